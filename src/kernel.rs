@@ -1,0 +1,67 @@
+//! The MPS weight function and the lattice constants n0 and λ (METHOD.md "Operators").
+
+/// Weight w(r) = r_e/r − 1 for r < r_e, else 0.
+#[inline(always)]
+pub fn weight(r: f64, re: f64) -> f64 {
+    if r < re && r > 0.0 {
+        re / r - 1.0
+    } else {
+        0.0
+    }
+}
+
+/// Constants of one influence radius, computed once on a perfect square lattice of spacing l0.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LatticeConstants {
+    /// Influence radius [m].
+    pub re: f64,
+    /// n0 = Σ_{j≠i} w(r_ij) of a full interior lattice particle.
+    pub n0: f64,
+    /// λ = Σ r² w / Σ w (METHOD.md, reconstructed eq. 2).
+    pub lambda: f64,
+    /// Σ r_e/r³ of a full interior particle: the normalisation the HL operator (eq. 15) implies.
+    pub hl_sum: f64,
+}
+
+impl LatticeConstants {
+    pub fn new(l0: f64, re: f64) -> Self {
+        let m = (re / l0).ceil() as i64 + 1;
+        let (mut n0, mut r2w, mut hl) = (0.0, 0.0, 0.0);
+        for i in -m..=m {
+            for j in -m..=m {
+                if i == 0 && j == 0 {
+                    continue;
+                }
+                let r = l0 * ((i * i + j * j) as f64).sqrt();
+                let w = weight(r, re);
+                if w > 0.0 {
+                    n0 += w;
+                    r2w += r * r * w;
+                    hl += re / (r * r * r);
+                }
+            }
+        }
+        LatticeConstants {
+            re,
+            n0,
+            lambda: r2w / n0,
+            hl_sum: hl,
+        }
+    }
+
+    /// Pair coefficient of the standard Laplacian (eq. 1): (2d/(λ n0)) w(r), d = 2.
+    #[inline(always)]
+    pub fn sl_coeff(&self, r: f64) -> f64 {
+        4.0 / (self.lambda * self.n0) * weight(r, self.re)
+    }
+
+    /// Pair coefficient of the higher-order Laplacian (eq. 15, 2D): (1/n0) 3 r_e / r³.
+    #[inline(always)]
+    pub fn hl_coeff(&self, r: f64) -> f64 {
+        if r < self.re && r > 0.0 {
+            3.0 * self.re / (self.n0 * r * r * r)
+        } else {
+            0.0
+        }
+    }
+}

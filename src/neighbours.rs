@@ -1,0 +1,161 @@
+//! Cell-list neighbour search. Lists are built for the particles that need operators
+//! (fluid and wall layer) and hold every particle within the search radius.
+
+use crate::particles::Vec2;
+use rayon::prelude::*;
+
+/// Neighbour lists in compressed-row form: the neighbours of i are `idx[start[i]..start[i+1]]`.
+#[derive(Debug, Clone, Default)]
+pub struct NeighbourList {
+    pub start: Vec<usize>,
+    pub idx: Vec<u32>,
+    /// Radius the lists were built with (influence radius plus skin).
+    pub radius: f64,
+}
+
+impl NeighbourList {
+    #[inline(always)]
+    pub fn of(&self, i: usize) -> &[u32] {
+        &self.idx[self.start[i]..self.start[i + 1]]
+    }
+    pub fn rows(&self) -> usize {
+        self.start.len().saturating_sub(1)
+    }
+}
+
+/// Rows per parallel work item: large enough that the concatenation is cheap.
+const CHUNK: usize = 512;
+
+/// Builds a compressed-row structure in parallel: `fill(i, out)` appends row i's entries.
+pub fn build_rows<T: Send, F>(rows: usize, fill: F) -> (Vec<usize>, Vec<T>)
+where
+    F: Fn(usize, &mut Vec<T>) + Sync,
+{
+    let chunks: Vec<(Vec<usize>, Vec<T>)> = (0..rows.div_ceil(CHUNK))
+        .into_par_iter()
+        .map(|c| {
+            let lo = c * CHUNK;
+            let hi = (lo + CHUNK).min(rows);
+            let mut lens = Vec::with_capacity(hi - lo);
+            let mut out = Vec::with_capacity((hi - lo) * 24);
+            for i in lo..hi {
+                let before = out.len();
+                fill(i, &mut out);
+                lens.push(out.len() - before);
+            }
+            (lens, out)
+        })
+        .collect();
+    let total: usize = chunks.iter().map(|c| c.1.len()).sum();
+    let mut start = Vec::with_capacity(rows + 1);
+    let mut data = Vec::with_capacity(total);
+    start.push(0);
+    for (lens, out) in chunks {
+        for l in lens {
+            let last = *start.last().unwrap();
+            start.push(last + l);
+        }
+        data.extend(out);
+    }
+    (start, data)
+}
+
+/// Finds, for each of the first `rows` particles, all particles within `radius` (excluding itself).
+/// Returns None when the positions do not fit a sane grid (non-finite or absurdly spread),
+/// which the caller treats as a diverged state.
+pub fn build(pos: &[Vec2], rows: usize, radius: f64) -> Option<NeighbourList> {
+    let (mut lo, mut hi) = (Vec2::repeat(f64::INFINITY), Vec2::repeat(f64::NEG_INFINITY));
+    for p in pos {
+        if !(p.x.is_finite() && p.y.is_finite()) {
+            return None;
+        }
+        lo = lo.inf(p);
+        hi = hi.sup(p);
+    }
+    let cell = radius;
+    let nx = ((hi.x - lo.x) / cell).floor() as usize + 1;
+    let ny = ((hi.y - lo.y) / cell).floor() as usize + 1;
+    if nx.saturating_mul(ny) > 16 * pos.len() + 1024 {
+        return None;
+    }
+    let cell_of = |p: &Vec2| -> (usize, usize) {
+        (
+            (((p.x - lo.x) / cell) as usize).min(nx - 1),
+            (((p.y - lo.y) / cell) as usize).min(ny - 1),
+        )
+    };
+    // Counting sort of particles by cell.
+    let mut count = vec![0u32; nx * ny + 1];
+    let cells: Vec<usize> = pos
+        .iter()
+        .map(|p| {
+            let (cx, cy) = cell_of(p);
+            cy * nx + cx
+        })
+        .collect();
+    for &c in &cells {
+        count[c + 1] += 1;
+    }
+    for k in 0..nx * ny {
+        count[k + 1] += count[k];
+    }
+    let mut fill = count.clone();
+    let mut sorted = vec![0u32; pos.len()];
+    for (i, &c) in cells.iter().enumerate() {
+        sorted[fill[c] as usize] = i as u32;
+        fill[c] += 1;
+    }
+    let r2 = radius * radius;
+    let (start, idx) = build_rows(rows, |i, out: &mut Vec<u32>| {
+        let pi = pos[i];
+        let (cx, cy) = cell_of(&pi);
+        for yy in cy.saturating_sub(1)..=(cy + 1).min(ny - 1) {
+            for xx in cx.saturating_sub(1)..=(cx + 1).min(nx - 1) {
+                let c = yy * nx + xx;
+                for &j in &sorted[count[c] as usize..count[c + 1] as usize] {
+                    if j as usize != i && (pos[j as usize] - pi).norm_squared() < r2 {
+                        out.push(j);
+                    }
+                }
+            }
+        }
+    });
+    Some(NeighbourList { start, idx, radius })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn cell_list_matches_brute_force() {
+        // A jittered lattice: deterministic pseudo-random offsets.
+        let mut pos = Vec::new();
+        let mut s = 12345u64;
+        for j in 0..20 {
+            for i in 0..23 {
+                s = s
+                    .wrapping_mul(6364136223846793005)
+                    .wrapping_add(1442695040888963407);
+                let dx = ((s >> 33) as f64 / (1u64 << 31) as f64 - 0.5) * 0.4;
+                let dy = ((s >> 13 & 0xffff) as f64 / 65536.0 - 0.5) * 0.4;
+                pos.push(Vec2::new(i as f64 + dx, j as f64 + dy));
+            }
+        }
+        let nl = build(&pos, pos.len(), 2.6).unwrap();
+        for i in 0..pos.len() {
+            let mut got: Vec<u32> = nl.of(i).to_vec();
+            got.sort();
+            let want: Vec<u32> = (0..pos.len() as u32)
+                .filter(|&j| j as usize != i && (pos[j as usize] - pos[i]).norm() < 2.6)
+                .collect();
+            assert_eq!(got, want, "particle {i}");
+        }
+    }
+
+    #[test]
+    fn non_finite_positions_are_refused() {
+        let pos = vec![Vec2::new(0.0, 0.0), Vec2::new(f64::NAN, 1.0)];
+        assert!(build(&pos, 2, 1.0).is_none());
+    }
+}

@@ -1,0 +1,358 @@
+//! MPS particle operators of METHOD.md, as per-particle sums over a neighbour list.
+//! Differences always use the ordering j − i (r_ij = r_j − r_i, φ_ij = φ_j − φ_i).
+
+use crate::kernel::{weight, LatticeConstants};
+use crate::neighbours::NeighbourList;
+use crate::particles::Vec2;
+use crate::scene::GradientForm;
+
+/// The Laplacian model of the PPE and of the viscous term.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Laplacian {
+    /// SL, eq. 1: (2d/(λ n0)) Σ φ_ij w_ij.
+    Standard(LatticeConstants),
+    /// HL, eq. 15 (2D): (1/n0) Σ 3 r_e φ_ij / r³.
+    Higher(LatticeConstants),
+}
+
+impl Laplacian {
+    /// Pair coefficient c(r): ⟨∇²φ⟩_i = Σ c(r_ij) φ_ij.
+    #[inline(always)]
+    pub fn coeff(&self, r: f64) -> f64 {
+        match self {
+            Laplacian::Standard(c) => c.sl_coeff(r),
+            Laplacian::Higher(c) => c.hl_coeff(r),
+        }
+    }
+    pub fn re(&self) -> f64 {
+        match self {
+            Laplacian::Standard(c) | Laplacian::Higher(c) => c.re,
+        }
+    }
+}
+
+/// Number density n_i = Σ_{j≠i} w(r_ij).
+#[inline]
+pub fn number_density(i: usize, pos: &[Vec2], nl: &NeighbourList, re: f64) -> f64 {
+    let pi = pos[i];
+    nl.of(i)
+        .iter()
+        .map(|&j| weight((pos[j as usize] - pi).norm(), re))
+        .sum()
+}
+
+/// Laplacian of a scalar field at particle i over the neighbours j < `upto`.
+#[inline]
+pub fn laplacian_scalar(
+    i: usize,
+    pos: &[Vec2],
+    phi: &[f64],
+    nl: &NeighbourList,
+    lap: &Laplacian,
+    upto: usize,
+) -> f64 {
+    let pi = pos[i];
+    let mut s = 0.0;
+    for &j in nl.of(i) {
+        let j = j as usize;
+        if j < upto {
+            s += lap.coeff((pos[j] - pi).norm()) * (phi[j] - phi[i]);
+        }
+    }
+    s
+}
+
+/// Laplacian of the velocity at particle i over all neighbours (walls carry their own velocity: no slip).
+#[inline]
+pub fn laplacian_vector(
+    i: usize,
+    pos: &[Vec2],
+    vel: &[Vec2],
+    nl: &NeighbourList,
+    lap: &Laplacian,
+) -> Vec2 {
+    let pi = pos[i];
+    let ui = vel[i];
+    let mut s = Vec2::zeros();
+    for &j in nl.of(i) {
+        let j = j as usize;
+        s += lap.coeff((pos[j] - pi).norm()) * (vel[j] - ui);
+    }
+    s
+}
+
+/// The HS sum Σ (r_e/r³)(r_ij·u_ij) = −Dn_i/Dt (METHOD.md, reconstructed eqs. 5–6).
+/// Negative for approaching particles.
+#[inline]
+pub fn hs_sum(i: usize, pos: &[Vec2], vel: &[Vec2], nl: &NeighbourList, re: f64) -> f64 {
+    let pi = pos[i];
+    let ui = vel[i];
+    let mut s = 0.0;
+    for &j in nl.of(i) {
+        let j = j as usize;
+        let rij = pos[j] - pi;
+        let r2 = rij.norm_squared();
+        if r2 < re * re && r2 > 0.0 {
+            let r = r2.sqrt();
+            s += re / (r2 * r) * rij.dot(&(vel[j] - ui));
+        }
+    }
+    s
+}
+
+/// p̂_i: the minimum pressure over i and its pressure-carrying neighbours within r_e.
+#[inline]
+pub fn min_pressure(
+    i: usize,
+    pos: &[Vec2],
+    p: &[f64],
+    nl: &NeighbourList,
+    re: f64,
+    upto: usize,
+) -> f64 {
+    let pi = pos[i];
+    let mut m = p[i];
+    for &j in nl.of(i) {
+        let j = j as usize;
+        if j < upto && (pos[j] - pi).norm_squared() < re * re {
+            m = m.min(p[j]);
+        }
+    }
+    m
+}
+
+/// Pressure gradient at particle i: (d/n0) Σ B_ij r_ij w_ij / r², d = 2, with the bracket B_ij of
+/// the chosen form (METHOD.md "CMPS pressure gradient"). `p_min` holds p̂ for every
+/// pressure-carrying particle (needed by the forms that use it).
+#[inline]
+#[allow(clippy::too_many_arguments)]
+pub fn pressure_gradient(
+    i: usize,
+    pos: &[Vec2],
+    p: &[f64],
+    p_min: &[f64],
+    nl: &NeighbourList,
+    c: &LatticeConstants,
+    form: GradientForm,
+    upto: usize,
+) -> Vec2 {
+    let pi = pos[i];
+    let mut g = Vec2::zeros();
+    for &j in nl.of(i) {
+        let j = j as usize;
+        if j >= upto {
+            continue;
+        }
+        let rij = pos[j] - pi;
+        let r2 = rij.norm_squared();
+        let w = weight(r2.sqrt(), c.re);
+        if w == 0.0 {
+            continue;
+        }
+        let b = match form {
+            GradientForm::Symmetric => p[i] + p[j],
+            GradientForm::Koshizuka => p[j] - p_min[i],
+            GradientForm::SymmetricMinusMin => p[i] + p[j] - 2.0 * p_min[i],
+            GradientForm::Cmps => p[i] + p[j] - p_min[i] - p_min[j],
+        };
+        g += (b * w / r2) * rij;
+    }
+    g * (2.0 / c.n0)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::neighbours;
+
+    const L0: f64 = 0.01;
+
+    /// A (2m+1)² lattice; the centre particle has a full neighbourhood.
+    fn lattice(m: i64) -> (Vec<Vec2>, usize) {
+        let mut pos = Vec::new();
+        let mut centre = 0;
+        for j in -m..=m {
+            for i in -m..=m {
+                if i == 0 && j == 0 {
+                    centre = pos.len();
+                }
+                pos.push(Vec2::new(i as f64 * L0, j as f64 * L0));
+            }
+        }
+        (pos, centre)
+    }
+
+    fn bulk(pos: &[Vec2], re: f64) -> Vec<usize> {
+        // Particles whose full neighbourhood lies inside the lattice.
+        let edge = pos.iter().map(|p| p.x.abs()).fold(0.0, f64::max);
+        (0..pos.len())
+            .filter(|&k| pos[k].x.abs() + re < edge + 1e-12 && pos[k].y.abs() + re < edge + 1e-12)
+            .collect()
+    }
+
+    #[test]
+    fn number_density_equals_n0_in_the_bulk() {
+        for re_l in [2.1, 3.1, 4.0] {
+            let re = re_l * L0;
+            let c = LatticeConstants::new(L0, re);
+            let (pos, centre) = lattice(6);
+            let nl = neighbours::build(&pos, pos.len(), re).unwrap();
+            let n = number_density(centre, &pos, &nl, re);
+            assert!(
+                (n - c.n0).abs() < 1e-12 * c.n0,
+                "re {re_l}: {n} vs {}",
+                c.n0
+            );
+        }
+    }
+
+    #[test]
+    fn standard_laplacian_is_exact_for_x_squared() {
+        for re_l in [2.1, 3.1, 4.0] {
+            let re = re_l * L0;
+            let c = LatticeConstants::new(L0, re);
+            let (pos, _) = lattice(7);
+            let phi: Vec<f64> = pos.iter().map(|p| p.x * p.x).collect();
+            let nl = neighbours::build(&pos, pos.len(), re).unwrap();
+            for i in bulk(&pos, re) {
+                let v = laplacian_scalar(i, &pos, &phi, &nl, &Laplacian::Standard(c), pos.len());
+                assert!((v - 2.0).abs() < 1e-9, "re {re_l}: SL(x²) = {v}");
+            }
+        }
+    }
+
+    #[test]
+    fn higher_laplacian_matches_the_lattice_values_of_method_md() {
+        // METHOD.md: HL applied to x² on a perfect lattice gives 4.25, 3.71, 3.35 (not 2).
+        // r_e = 4 l0 exactly puts lattice points on the cut-off, where HL's kernel 3r_e/r³ jumps
+        // and round-off decides inclusion (3.35 excluded, 3.52 included): test just below it.
+        for (re_l, want) in [(2.1, 4.25), (3.1, 3.71), (3.999, 3.35)] {
+            let re = re_l * L0;
+            let c = LatticeConstants::new(L0, re);
+            let (pos, _) = lattice(7);
+            let phi: Vec<f64> = pos.iter().map(|p| p.x * p.x + 3.0 * p.y).collect();
+            let nl = neighbours::build(&pos, pos.len(), re).unwrap();
+            for i in bulk(&pos, re) {
+                let v = laplacian_scalar(i, &pos, &phi, &nl, &Laplacian::Higher(c), pos.len());
+                // The table quotes two decimals.
+                assert!(
+                    (v - want).abs() < 0.006,
+                    "re {re_l}: HL(x²) = {v}, METHOD.md {want}"
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn gradient_is_exact_for_linear_fields_in_the_bulk() {
+        let (a, b) = (3.0, -7.5);
+        // Radii off the lattice distances (see the HL test): 4.0 would be decided by round-off.
+        for re_l in [2.1, 3.1, 3.9] {
+            let re = re_l * L0;
+            let c = LatticeConstants::new(L0, re);
+            let (pos, _) = lattice(10);
+            let n = pos.len();
+            let p: Vec<f64> = pos.iter().map(|q| 100.0 + a * q.x + b * q.y).collect();
+            let nl = neighbours::build(&pos, n, re).unwrap();
+            let pmin: Vec<f64> = (0..n)
+                .map(|i| min_pressure(i, &pos, &p, &nl, re, n))
+                .collect();
+            // p̂ of a bulk particle needs its neighbours' p̂ to be bulk values too (CMPS form).
+            for i in bulk(&pos, 2.0 * re) {
+                for form in [
+                    GradientForm::Symmetric,
+                    GradientForm::Koshizuka,
+                    GradientForm::SymmetricMinusMin,
+                ] {
+                    let g = pressure_gradient(i, &pos, &p, &pmin, &nl, &c, form, n);
+                    assert!(
+                        (g.x - a).abs() < 1e-8 && (g.y - b).abs() < 1e-8,
+                        "{form:?} re {re_l}: {g:?}"
+                    );
+                }
+                // METHOD.md's caution: the printed CMPS form vanishes for linear p in the bulk.
+                let g = pressure_gradient(i, &pos, &p, &pmin, &nl, &c, GradientForm::Cmps, n);
+                assert!(
+                    g.norm() < 1e-8,
+                    "CMPS as printed, re {re_l}, particle {i} at {:?}: {g:?}",
+                    pos[i]
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn hs_source_vanishes_for_rigid_motion_and_is_negative_under_compression() {
+        let re = 2.1 * L0;
+        let (pos, centre) = lattice(5);
+        let nl = neighbours::build(&pos, pos.len(), re).unwrap();
+        let translate: Vec<Vec2> = pos.iter().map(|_| Vec2::new(0.7, -0.3)).collect();
+        // Rigid rotation about an arbitrary point: u = ω × (r − c).
+        let (w, cen) = (2.5, Vec2::new(0.013, -0.021));
+        let rotate: Vec<Vec2> = pos
+            .iter()
+            .map(|p| w * Vec2::new(-(p.y - cen.y), p.x - cen.x))
+            .collect();
+        for i in 0..pos.len() {
+            assert!(hs_sum(i, &pos, &translate, &nl, re).abs() < 1e-9);
+            assert!(hs_sum(i, &pos, &rotate, &nl, re).abs() < 1e-9);
+        }
+        // Uniform compression u = −ε r: approaching pairs, Dn/Dt > 0, HS sum < 0.
+        let squeeze: Vec<Vec2> = pos.iter().map(|p| -0.1 * p).collect();
+        let s = hs_sum(centre, &pos, &squeeze, &nl, re);
+        assert!(s < 0.0, "compression gives {s}");
+        // And it equals −Dn/Dt by finite differences of n along the flow.
+        let h = 1e-7;
+        let moved: Vec<Vec2> = pos.iter().zip(&squeeze).map(|(p, u)| p + h * u).collect();
+        let dn =
+            (number_density(centre, &moved, &nl, re) - number_density(centre, &pos, &nl, re)) / h;
+        assert!((s + dn).abs() < 1e-4 * dn.abs(), "HS {s} vs −Dn/Dt {}", -dn);
+    }
+
+    #[test]
+    fn symmetric_pressure_forces_conserve_momentum() {
+        // Jittered particles, random pressures: Σ_i ∇p_i (unit volumes) vanishes to round-off
+        // for the antisymmetric pair forces (symmetric and CMPS forms), not for Koshizuka's.
+        let re = 2.1 * L0;
+        let c = LatticeConstants::new(L0, re);
+        let (mut pos, _) = lattice(6);
+        let mut s = 7u64;
+        let mut rnd = || {
+            s = s
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (s >> 11) as f64 / (1u64 << 53) as f64
+        };
+        for p in pos.iter_mut() {
+            *p += Vec2::new(rnd() - 0.5, rnd() - 0.5) * 0.3 * L0;
+        }
+        let n = pos.len();
+        let p: Vec<f64> = (0..n).map(|_| 1000.0 * rnd()).collect();
+        let nl = neighbours::build(&pos, n, re).unwrap();
+        let pmin: Vec<f64> = (0..n)
+            .map(|i| min_pressure(i, &pos, &p, &nl, re, n))
+            .collect();
+        let total = |form| {
+            (0..n)
+                .map(|i| pressure_gradient(i, &pos, &p, &pmin, &nl, &c, form, n))
+                .fold(Vec2::zeros(), |a, b| a + b)
+        };
+        let scale = (0..n)
+            .map(|i| {
+                pressure_gradient(i, &pos, &p, &pmin, &nl, &c, GradientForm::Symmetric, n).norm()
+            })
+            .sum::<f64>();
+        for form in [GradientForm::Symmetric, GradientForm::Cmps] {
+            let t = total(form);
+            assert!(
+                t.norm() < 1e-12 * scale,
+                "{form:?}: Σ∇p = {t:?} (scale {scale})"
+            );
+        }
+        let t = total(GradientForm::Koshizuka);
+        assert!(
+            t.norm() > 1e-6 * scale,
+            "Koshizuka's form is not expected to conserve: {t:?}"
+        );
+    }
+}

@@ -1,0 +1,138 @@
+//! Wall pressure probes and the fluid's load on the tank.
+
+use crate::neighbours::NeighbourList;
+use crate::particles::{Particles, Vec2};
+use crate::scene::{ProbeSpec, Wall};
+
+/// A probe resolved against the particles: the wall-layer particles its sensor covers.
+#[derive(Debug, Clone)]
+pub struct Probe {
+    pub name: String,
+    pub wall: Wall,
+    pub position: f64,
+    pub half_size: f64,
+    /// Indices of the wall-layer particles under the sensor.
+    pub wall_particles: Vec<usize>,
+}
+
+/// Coordinate along a wall and inward distance from it (tank coordinates).
+fn wall_coords(wall: Wall, q: Vec2, length: f64, height: f64) -> (f64, f64) {
+    match wall {
+        Wall::Left => (q.y, q.x),
+        Wall::Right => (q.y, length - q.x),
+        Wall::Bottom => (q.x, q.y),
+        Wall::Roof => (q.x, height - q.y),
+    }
+}
+
+impl Probe {
+    pub fn new(spec: &ProbeSpec, particles: &Particles, l0: f64) -> Probe {
+        let half = spec.size.unwrap_or(l0).max(l0) / 2.0;
+        let nf = particles.n_fluid;
+        let along = |k: usize| -> f64 {
+            let q = particles.rest[k];
+            match spec.wall {
+                Wall::Left | Wall::Right => q.y,
+                Wall::Bottom | Wall::Roof => q.x,
+            }
+        };
+        let on_wall: Vec<usize> = (0..particles.n_wall)
+            .filter(|&k| particles.wall_of[k] == Some(spec.wall))
+            .collect();
+        let mut chosen: Vec<usize> = on_wall
+            .iter()
+            .copied()
+            .filter(|&k| (along(k) - spec.position).abs() <= half + 1e-9 * l0)
+            .collect();
+        if chosen.is_empty() {
+            // A sensor narrower than the spacing: the nearest wall particle.
+            if let Some(&k) = on_wall.iter().min_by(|&&a, &&b| {
+                (along(a) - spec.position)
+                    .abs()
+                    .total_cmp(&(along(b) - spec.position).abs())
+            }) {
+                chosen.push(k);
+            }
+        }
+        Probe {
+            name: spec.name.clone(),
+            wall: spec.wall,
+            position: spec.position,
+            half_size: half,
+            wall_particles: chosen.into_iter().map(|k| k + nf).collect(),
+        }
+    }
+
+    /// Pressure at the physical wall: the mean of the wall-layer particles under the sensor
+    /// averaged with the mean of the first fluid row in front of them (each sits l0/2 from the
+    /// wall, so the average is the wall value for a linear profile; METHOD.md finding 3).
+    /// `tank_pos(i)` gives particle i's tank coordinates.
+    pub fn sample(
+        &self,
+        particles: &Particles,
+        nl: &NeighbourList,
+        tank_pos: impl Fn(usize) -> Vec2,
+        l0: f64,
+        size: (f64, f64),
+    ) -> f64 {
+        let p = &particles.pressure;
+        let wall_mean = self.wall_particles.iter().map(|&i| p[i]).sum::<f64>()
+            / self.wall_particles.len() as f64;
+        // Collect, then sum in index order: the value must not depend on neighbour-list order
+        // (a restored state rebuilds its lists).
+        let mut front: Vec<usize> = Vec::new();
+        for &w in &self.wall_particles {
+            for &j in nl.of(w) {
+                let j = j as usize;
+                if j >= particles.n_fluid {
+                    continue;
+                }
+                let (s, d) = wall_coords(self.wall, tank_pos(j), size.0, size.1);
+                if d < l0 && d > -0.5 * l0 && (s - self.position).abs() <= self.half_size + 0.5 * l0
+                {
+                    front.push(j);
+                }
+            }
+        }
+        front.sort_unstable();
+        front.dedup();
+        let count = front.len();
+        let sum: f64 = front.iter().map(|&j| p[j]).sum();
+        if count > 0 {
+            0.5 * (wall_mean + sum / count as f64)
+        } else {
+            wall_mean
+        }
+    }
+}
+
+/// What the solver reports each step: probe pressures and the load on the tank.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Outputs {
+    /// Probe pressures [Pa], in the scene's probe order.
+    pub probes: Vec<f64>,
+    /// Force of the fluid on the tank, inertial axes [N/m, or N with a breadth].
+    pub force: [f64; 2],
+    /// Moment about the reference point [N·m/m, or N·m with a breadth].
+    pub moment: f64,
+}
+
+/// F = −Σ p_k n_k s_k over the wall layer (n inward), in tank axes, and the moment about `reference`
+/// of the same forces applied at the physical wall.
+pub fn wall_load(particles: &Particles, l0: f64, reference: Vec2) -> (Vec2, f64) {
+    let nf = particles.n_fluid;
+    let mut f = Vec2::zeros();
+    let mut m = 0.0;
+    for k in 0..particles.n_wall {
+        let s = particles.wall_segment[k];
+        if s == 0.0 {
+            continue;
+        }
+        let n = particles.wall_normal[k];
+        let fk = -particles.pressure[nf + k] * s * n;
+        let at = particles.rest[k] + 0.5 * l0 * n - reference;
+        f += fk;
+        m += at.x * fk.y - at.y * fk.x;
+    }
+    (f, m)
+}

@@ -1,0 +1,140 @@
+//! Recorders observe a run: after every solver step, at every output time, and at the end.
+//! The CSV writer is one; the Rerun recorder (feature `rerun`) is another.
+
+use crate::simulation::Simulation;
+use std::fs::File;
+use std::io::{BufWriter, Write};
+use std::path::Path;
+
+pub type RecResult = Result<(), String>;
+
+/// An observer of a run. All methods default to doing nothing.
+pub trait Recorder {
+    /// Once, before the first step (the initial state).
+    fn on_start(&mut self, _sim: &Simulation) -> RecResult {
+        Ok(())
+    }
+    /// After every solver step.
+    fn on_step(&mut self, _sim: &Simulation) -> RecResult {
+        Ok(())
+    }
+    /// At every output time (and at the start).
+    fn on_output(&mut self, _sim: &Simulation) -> RecResult {
+        Ok(())
+    }
+    /// Once, when the run ends (normally or not).
+    fn on_finish(&mut self, _sim: &Simulation) -> RecResult {
+        Ok(())
+    }
+}
+
+/// Records nothing.
+pub struct NoRecorder;
+impl Recorder for NoRecorder {}
+
+/// Fans out to several recorders in order.
+#[derive(Default)]
+pub struct Recorders(pub Vec<Box<dyn Recorder>>);
+
+impl Recorder for Recorders {
+    fn on_start(&mut self, sim: &Simulation) -> RecResult {
+        self.0.iter_mut().try_for_each(|r| r.on_start(sim))
+    }
+    fn on_step(&mut self, sim: &Simulation) -> RecResult {
+        self.0.iter_mut().try_for_each(|r| r.on_step(sim))
+    }
+    fn on_output(&mut self, sim: &Simulation) -> RecResult {
+        self.0.iter_mut().try_for_each(|r| r.on_output(sim))
+    }
+    fn on_finish(&mut self, sim: &Simulation) -> RecResult {
+        self.0.iter_mut().try_for_each(|r| r.on_finish(sim))
+    }
+}
+
+/// Header of probes.csv for a simulation: `t, p_<probe>..., fx, fy, mz`.
+pub fn csv_header(sim: &Simulation) -> Vec<String> {
+    let mut h = vec!["t".to_string()];
+    h.extend(sim.probe_names().iter().map(|n| format!("p_{n}")));
+    h.extend(["fx", "fy", "mz"].map(String::from));
+    h
+}
+
+/// Writes `probes.csv`: one row per output time, flushed as it goes so that a run that stops
+/// early keeps every row written so far.
+pub struct CsvRecorder {
+    out: BufWriter<File>,
+}
+
+impl CsvRecorder {
+    pub fn create(path: &Path) -> Result<CsvRecorder, String> {
+        let f = File::create(path).map_err(|e| format!("cannot create {}: {e}", path.display()))?;
+        Ok(CsvRecorder {
+            out: BufWriter::new(f),
+        })
+    }
+}
+
+impl Recorder for CsvRecorder {
+    fn on_start(&mut self, sim: &Simulation) -> RecResult {
+        writeln!(self.out, "{}", csv_header(sim).join(",")).map_err(|e| e.to_string())
+    }
+    fn on_output(&mut self, sim: &Simulation) -> RecResult {
+        let o = sim.outputs();
+        let mut row = format!("{:.9}", sim.time());
+        for p in &o.probes {
+            row += &format!(",{p:.6}");
+        }
+        row += &format!(",{:.6},{:.6},{:.6}", o.force[0], o.force[1], o.moment);
+        writeln!(self.out, "{row}").map_err(|e| e.to_string())?;
+        self.out.flush().map_err(|e| e.to_string())
+    }
+    fn on_finish(&mut self, _sim: &Simulation) -> RecResult {
+        self.out.flush().map_err(|e| e.to_string())
+    }
+}
+
+/// Keeps the output-time series in memory (for tests, studies and hosts).
+#[derive(Default, Debug, Clone)]
+pub struct SeriesRecorder {
+    pub t: Vec<f64>,
+    pub probes: Vec<Vec<f64>>,
+    pub force: Vec<[f64; 2]>,
+    pub moment: Vec<f64>,
+    /// Record after every solver step instead of at output times.
+    pub every_step: bool,
+}
+
+impl SeriesRecorder {
+    pub fn every_step() -> Self {
+        SeriesRecorder {
+            every_step: true,
+            ..Default::default()
+        }
+    }
+    fn push(&mut self, sim: &Simulation) {
+        let o = sim.outputs();
+        self.t.push(sim.time());
+        self.probes.push(o.probes.clone());
+        self.force.push(o.force);
+        self.moment.push(o.moment);
+    }
+    /// The series of probe k.
+    pub fn probe(&self, k: usize) -> Vec<f64> {
+        self.probes.iter().map(|p| p[k]).collect()
+    }
+}
+
+impl Recorder for SeriesRecorder {
+    fn on_step(&mut self, sim: &Simulation) -> RecResult {
+        if self.every_step {
+            self.push(sim);
+        }
+        Ok(())
+    }
+    fn on_output(&mut self, sim: &Simulation) -> RecResult {
+        if !self.every_step {
+            self.push(sim);
+        }
+        Ok(())
+    }
+}

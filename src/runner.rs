@@ -1,0 +1,114 @@
+//! Runs a simulation to its end time with output at the scene's interval, and summarises it.
+
+use crate::recorder::Recorder;
+use crate::simulation::Simulation;
+use serde::Serialize;
+use std::time::Instant;
+
+/// `summary.json`: what a run did and how it ended.
+#[derive(Debug, Clone, Serialize)]
+pub struct Summary {
+    pub scene: String,
+    /// `ok`, or the reason the run stopped.
+    pub status: String,
+    pub t_end: f64,
+    pub steps: u64,
+    pub particles_fluid: usize,
+    pub particles_total: usize,
+    pub wall_seconds: f64,
+    pub mean_dt: f64,
+    pub ppe_iterations_mean: f64,
+    pub ppe_solver: String,
+    pub variant: String,
+    pub frame: String,
+    pub l0: f64,
+    pub threads: usize,
+    pub wall_clamps: u64,
+    pub neighbour_builds: u64,
+    /// Microseconds of wall time per particle-step, counting all particles.
+    pub us_per_particle_step: f64,
+    /// The same, counting fluid particles only.
+    pub us_per_fluid_particle_step: f64,
+    pub stage_seconds: crate::simulation::StageTimes,
+}
+
+impl Summary {
+    pub fn of(sim: &Simulation, wall_seconds: f64) -> Summary {
+        let s = sim.stats();
+        let p = sim.particles();
+        let steps = s.steps.max(1) as f64;
+        Summary {
+            scene: sim.scene().name.clone(),
+            status: sim.status().label(),
+            t_end: sim.time(),
+            steps: s.steps,
+            particles_fluid: p.n_fluid,
+            particles_total: p.len(),
+            wall_seconds,
+            mean_dt: if s.steps > 0 {
+                s.dt_sum / s.steps as f64
+            } else {
+                0.0
+            },
+            ppe_iterations_mean: s.ppe_iterations_total as f64 / steps,
+            ppe_solver: sim.solver_name().into(),
+            variant: sim.scene().physics.variant.as_str().into(),
+            frame: format!("{:?}", sim.frame()).to_lowercase(),
+            l0: sim.l0(),
+            threads: sim.threads(),
+            wall_clamps: s.wall_clamps,
+            neighbour_builds: s.neighbour_builds,
+            us_per_particle_step: 1e6 * wall_seconds / (steps * p.len() as f64),
+            us_per_fluid_particle_step: 1e6 * wall_seconds / (steps * p.n_fluid.max(1) as f64),
+            stage_seconds: s.times.clone(),
+        }
+    }
+}
+
+/// Runs to `until` (default: the scene's end time), calling the recorder at every output time.
+/// A diverged run stops at its last good state; the summary says why. Recorder failures
+/// (a full disk) also stop the run, with the reason in the status.
+pub fn run(
+    sim: &mut Simulation,
+    until: Option<f64>,
+    recorder: &mut dyn Recorder,
+    mut progress: impl FnMut(f64, f64),
+) -> Summary {
+    let end = until.unwrap_or(sim.scene().time.end);
+    let interval = sim.scene().time.output_interval;
+    let started = Instant::now();
+    let mut rec_error = None;
+    if let Err(e) = recorder.on_start(sim).and_then(|_| recorder.on_output(sim)) {
+        rec_error = Some(e);
+    }
+    let mut k = 1u64;
+    while rec_error.is_none() && sim.time() < end - 1e-12 {
+        let target = (k as f64 * interval).min(end);
+        k += 1;
+        if target <= sim.time() {
+            continue;
+        }
+        match sim.advance_to(target, recorder) {
+            Ok(()) => {
+                if let Err(e) = recorder.on_output(sim) {
+                    rec_error = Some(e);
+                }
+            }
+            Err(crate::error::SloshError::Io(e)) => {
+                rec_error = Some(e);
+            }
+            Err(_) => {
+                // The last good state is an output too: nothing computed is lost.
+                let _ = recorder.on_output(sim);
+                break;
+            }
+        }
+        progress(sim.time(), end);
+    }
+    let _ = recorder.on_finish(sim);
+    let mut summary = Summary::of(sim, started.elapsed().as_secs_f64());
+    if let Some(e) = rec_error {
+        summary.status = format!("recorder failed: {e}");
+    }
+    summary
+}

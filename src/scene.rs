@@ -1,0 +1,769 @@
+//! Scene files (TOML): what a run simulates. A scene declares only the physics it needs;
+//! everything else takes the documented default. Unknown keys are rejected by serde
+//! (`deny_unknown_fields`), impossible values by [`Scene::validate`], each naming the key.
+
+use crate::error::SceneError;
+use serde::{Deserialize, Serialize};
+use std::path::{Path, PathBuf};
+
+/// Upper bound on the number of particles a scene may request, checked before any allocation.
+pub const MAX_PARTICLES: usize = 4_000_000;
+
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct Scene {
+    /// Short name used in outputs.
+    #[serde(default = "default_name")]
+    pub name: String,
+    #[serde(default)]
+    pub description: String,
+    pub tank: Tank,
+    pub fluid: Fluid,
+    /// Initial particle spacing l0 [m].
+    pub l0: f64,
+    #[serde(default)]
+    pub physics: Physics,
+    #[serde(default)]
+    pub gravity: Gravity,
+    #[serde(default)]
+    pub motion: MotionSpec,
+    pub time: TimeSpec,
+    #[serde(default)]
+    pub solver: SolverSpec,
+    #[serde(default)]
+    pub probes: Vec<ProbeSpec>,
+    #[serde(default)]
+    pub output: OutputSpec,
+    /// Directory that relative paths in the scene (motion tables) are resolved against.
+    /// Set by [`Scene::from_file`]; not a scene key.
+    #[serde(skip)]
+    pub base_dir: Option<PathBuf>,
+}
+
+fn default_name() -> String {
+    "scene".into()
+}
+
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct Tank {
+    /// Inner length along x [m].
+    pub length: f64,
+    /// Inner height along y [m].
+    pub height: f64,
+    /// Whether the tank has a roof (a wall at y = height).
+    #[serde(default)]
+    pub closed: bool,
+    /// Tank breadth [m]; forces and moments are per metre of breadth when absent.
+    #[serde(default)]
+    pub breadth: Option<f64>,
+    /// Roll axis in tank coordinates [m]; default: bottom centre (length/2, 0).
+    #[serde(default)]
+    pub roll_axis: Option<[f64; 2]>,
+}
+
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct Fluid {
+    /// Still-water depth above the floor [m] when the fluid fills the whole tank length.
+    #[serde(default)]
+    pub depth: Option<f64>,
+    /// A rectangular column against the left wall instead of a full-length fill (dam break).
+    #[serde(default)]
+    pub column: Option<Column>,
+    /// Density ρ [kg/m³].
+    #[serde(default = "default_density")]
+    pub density: f64,
+    /// Kinematic viscosity ν [m²/s].
+    #[serde(default = "default_nu")]
+    pub viscosity: f64,
+}
+
+fn default_density() -> f64 {
+    1000.0
+}
+fn default_nu() -> f64 {
+    1.0e-6
+}
+
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct Column {
+    pub width: f64,
+    pub height: f64,
+}
+
+/// The paper's two variants (METHOD.md): baseline and proposal.
+#[derive(Debug, Clone, Copy, Serialize, Deserialize, PartialEq, Eq, Default)]
+pub enum Variant {
+    /// CMPS-HS-SL-SV: standard Laplacian for the PPE and the viscous term.
+    #[serde(rename = "sl-sv")]
+    SlSv,
+    /// CMPS-HS-HL-HV: higher-order Laplacian (eq. 15) for both.
+    #[default]
+    #[serde(rename = "hl-hv")]
+    HlHv,
+}
+
+impl Variant {
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Variant::SlSv => "sl-sv",
+            Variant::HlHv => "hl-hv",
+        }
+    }
+    pub fn parse(s: &str) -> Option<Self> {
+        match s {
+            "sl-sv" => Some(Variant::SlSv),
+            "hl-hv" => Some(Variant::HlHv),
+            _ => None,
+        }
+    }
+}
+
+/// PPE source term.
+#[derive(Debug, Clone, Copy, Serialize, Deserialize, PartialEq, Eq, Default)]
+#[serde(rename_all = "kebab-case")]
+pub enum SourceTerm {
+    /// HS (Khayyer & Gotoh 2009), METHOD.md eqs. 5–6.
+    #[default]
+    Hs,
+    /// Standard MPS: −(ρ/Δt²)(n* − n0)/n0.
+    Standard,
+}
+
+/// Pressure-gradient form (METHOD.md "CMPS pressure gradient").
+#[derive(Debug, Clone, Copy, Serialize, Deserialize, PartialEq, Eq, Default)]
+#[serde(rename_all = "kebab-case")]
+pub enum GradientForm {
+    /// (p_i + p_j): antisymmetric pair force, momentum-conserving.
+    #[default]
+    Symmetric,
+    /// (p_j − p̂_i): Koshizuka's form; stable, not exactly momentum-conserving.
+    Koshizuka,
+    /// (p_i + p_j) − 2 p̂_i.
+    SymmetricMinusMin,
+    /// (p_i + p_j) − (p̂_i + p̂_j): CMPS as usually printed (zero for linear p in the bulk).
+    Cmps,
+}
+
+/// Frame of reference for tank motion (METHOD.md "Frames of reference").
+#[derive(Debug, Clone, Copy, Serialize, Deserialize, PartialEq, Eq, Default)]
+#[serde(rename_all = "kebab-case")]
+pub enum Frame {
+    /// Walls move with the prescribed motion (as in the paper).
+    #[default]
+    Inertial,
+    /// Walls fixed; the fluid feels the fictitious forces.
+    Tank,
+}
+
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields, default)]
+pub struct Physics {
+    pub variant: Variant,
+    pub source: SourceTerm,
+    pub gradient: GradientForm,
+    /// Influence radius of the number density and the HS source, in units of l0.
+    pub re_density: f64,
+    /// Influence radius of the pressure gradient, in l0.
+    pub re_gradient: f64,
+    /// Influence radius of the Laplacians (PPE and viscosity), in l0.
+    pub re_laplacian: f64,
+    /// Free-surface threshold β: n* < β n0 marks a Dirichlet (p = 0) particle.
+    pub surface_beta: f64,
+    /// Viscous term on/off (off: no viscous sweep at all).
+    pub viscosity: bool,
+    pub frame: Frame,
+    /// Positions frozen (case 1): no particle moves, no neighbour rebuild.
+    pub frozen: bool,
+    /// Collision distance in l0 (0 disables the close-pair treatment).
+    pub collision_distance: f64,
+    /// Coefficient of restitution of the collision step.
+    pub restitution: f64,
+    /// Negative PPE pressures are set to zero before the gradient (suppresses tensile clumping).
+    pub clamp_negative_pressure: bool,
+}
+
+impl Default for Physics {
+    fn default() -> Self {
+        Physics {
+            variant: Variant::HlHv,
+            source: SourceTerm::Hs,
+            gradient: GradientForm::Symmetric,
+            re_density: 2.1,
+            re_gradient: 2.1,
+            re_laplacian: 2.1,
+            surface_beta: 0.97,
+            viscosity: true,
+            frame: Frame::Inertial,
+            frozen: false,
+            collision_distance: 0.5,
+            restitution: 0.2,
+            clamp_negative_pressure: true,
+        }
+    }
+}
+
+/// Vertical gravity g(t) = g + amplitude·exp(growth·t)·sin(2πt/period), pointing down.
+/// Case 1 of the paper uses g = 2g₀, amplitude 0.4g₀, growth 0.05π/T.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields, default)]
+pub struct Gravity {
+    pub g: f64,
+    pub amplitude: f64,
+    pub growth: f64,
+    pub period: f64,
+}
+
+impl Default for Gravity {
+    fn default() -> Self {
+        Gravity {
+            g: 9.81,
+            amplitude: 0.0,
+            growth: 0.0,
+            period: 0.0,
+        }
+    }
+}
+
+impl Gravity {
+    pub fn is_constant(&self) -> bool {
+        self.amplitude == 0.0
+    }
+    /// Downward acceleration magnitude at time t.
+    pub fn at(&self, t: f64) -> f64 {
+        if self.is_constant() {
+            self.g
+        } else {
+            self.g
+                + self.amplitude
+                    * (self.growth * t).exp()
+                    * (2.0 * std::f64::consts::PI * t / self.period).sin()
+        }
+    }
+}
+
+/// Degree of freedom of a sinusoidal motion.
+#[derive(Debug, Clone, Copy, Serialize, Deserialize, PartialEq, Eq)]
+#[serde(rename_all = "kebab-case")]
+pub enum Dof {
+    Sway,
+    Heave,
+    Roll,
+}
+
+/// Prescribed tank motion.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq, Default)]
+#[serde(tag = "type", rename_all = "kebab-case", deny_unknown_fields)]
+pub enum MotionSpec {
+    /// A still tank.
+    #[default]
+    None,
+    /// x(t) = A sin(2πt/T + phase) on one degree of freedom, optionally ramped in over `ramp` s.
+    Sinusoidal {
+        dof: Dof,
+        /// [m] for sway/heave, [rad] for roll.
+        amplitude: f64,
+        period: f64,
+        #[serde(default)]
+        phase: f64,
+        #[serde(default)]
+        ramp: f64,
+    },
+    /// A CSV time table with header `t,x,y,theta`, interpolated with cubic splines.
+    Table { file: String },
+    /// Kinematics supplied step by step by a host (FMU, C ABI, Rust API).
+    External,
+}
+
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct TimeSpec {
+    /// End time [s].
+    pub end: f64,
+    /// Output interval of probes.csv [s].
+    #[serde(default = "default_output_interval")]
+    pub output_interval: f64,
+    /// Courant number C = |u|max Δt / l0.
+    #[serde(default = "default_courant")]
+    pub courant: f64,
+    /// Upper bound on Δt [s].
+    #[serde(default = "default_dt_max")]
+    pub dt_max: f64,
+    /// A fixed Δt [s] instead of the Courant limit (case 1).
+    #[serde(default)]
+    pub dt_fixed: Option<f64>,
+}
+
+fn default_output_interval() -> f64 {
+    0.01
+}
+fn default_courant() -> f64 {
+    0.15
+}
+fn default_dt_max() -> f64 {
+    1.0e-3
+}
+
+/// Linear solver of the PPE.
+#[derive(Debug, Clone, Copy, Serialize, Deserialize, PartialEq, Eq, Default)]
+#[serde(rename_all = "kebab-case")]
+pub enum PpeMethod {
+    /// Jacobi-preconditioned conjugate gradient (faer), warm-started from the last pressure.
+    #[default]
+    Cg,
+    /// Sparse Cholesky (faer), symbolic analysis reused while the pattern is unchanged.
+    Cholesky,
+}
+
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields, default)]
+pub struct SolverSpec {
+    pub method: PpeMethod,
+    /// Relative residual tolerance of CG.
+    pub tolerance: f64,
+    pub max_iterations: usize,
+    /// Worker threads (0: all cores).
+    pub threads: usize,
+}
+
+impl Default for SolverSpec {
+    fn default() -> Self {
+        SolverSpec {
+            method: PpeMethod::Cg,
+            tolerance: 1.0e-8,
+            max_iterations: 5000,
+            threads: 1,
+        }
+    }
+}
+
+/// A wall of the tank.
+#[derive(Debug, Clone, Copy, Serialize, Deserialize, PartialEq, Eq)]
+#[serde(rename_all = "kebab-case")]
+pub enum Wall {
+    Left,
+    Right,
+    Bottom,
+    Roof,
+}
+
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct ProbeSpec {
+    pub name: String,
+    pub wall: Wall,
+    /// Position along the wall [m]: y for side walls, x for bottom and roof (tank coordinates).
+    pub position: f64,
+    /// Sensor size along the wall [m]; default l0.
+    #[serde(default)]
+    pub size: Option<f64>,
+}
+
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields, default)]
+pub struct OutputSpec {
+    /// Reference point of the moment mz, in tank coordinates [m]; default: bottom centre.
+    pub moment_reference: Option<[f64; 2]>,
+}
+
+impl Default for OutputSpec {
+    fn default() -> Self {
+        OutputSpec {
+            moment_reference: None,
+        }
+    }
+}
+
+/// Scenes shipped with slosh, embedded so a binary (or the FMU) can run them without files.
+pub const BUNDLED: &[(&str, &str)] = &[
+    (
+        "case1_oscillating_gravity",
+        include_str!("../cases/case1_oscillating_gravity.toml"),
+    ),
+    (
+        "case2_kishev_sway",
+        include_str!("../cases/case2_kishev_sway.toml"),
+    ),
+    ("hydrostatic", include_str!("../cases/hydrostatic.toml")),
+    ("dambreak_2d", include_str!("../cases/dambreak_2d.toml")),
+    ("default", include_str!("../cases/default.toml")),
+];
+
+impl Scene {
+    /// Parses and validates a scene from TOML text.
+    pub fn from_toml_str(text: &str) -> Result<Scene, SceneError> {
+        let scene: Scene = toml::from_str(text).map_err(|e| SceneError::Parse(e.to_string()))?;
+        scene.validate()?;
+        Ok(scene)
+    }
+
+    /// Reads, parses and validates a scene file; relative paths inside it resolve against its folder.
+    pub fn from_file(path: &Path) -> Result<Scene, SceneError> {
+        let text = std::fs::read_to_string(path).map_err(|e| SceneError::Io {
+            path: path.display().to_string(),
+            reason: e.to_string(),
+        })?;
+        let mut scene: Scene = toml::from_str(&text)
+            .map_err(|e| SceneError::Parse(format!("{}: {e}", path.display())))?;
+        scene.base_dir = path.parent().map(|p| p.to_path_buf());
+        scene.validate()?;
+        Ok(scene)
+    }
+
+    /// A bundled scene by name (see [`BUNDLED`]).
+    pub fn bundled(name: &str) -> Result<Scene, SceneError> {
+        let (_, text) = BUNDLED.iter().find(|(n, _)| *n == name).ok_or_else(|| {
+            let names: Vec<&str> = BUNDLED.iter().map(|(n, _)| *n).collect();
+            SceneError::invalid(
+                "scene",
+                format!("no bundled scene `{name}` (have: {})", names.join(", ")),
+            )
+        })?;
+        Scene::from_toml_str(text)
+    }
+
+    /// Fill rectangle [x0, x1] × [0, h] in tank coordinates.
+    pub fn fill_rect(&self) -> (f64, f64) {
+        match (&self.fluid.column, self.fluid.depth) {
+            (Some(c), _) => (c.width, c.height),
+            (None, Some(d)) => (self.tank.length, d),
+            (None, None) => (0.0, 0.0),
+        }
+    }
+
+    /// Number of wall + dummy layers: their thickness must cover the largest influence radius.
+    pub fn wall_layers(&self) -> usize {
+        let re = self.max_re();
+        (re - 1e-9).ceil().max(2.0) as usize
+    }
+
+    pub fn max_re(&self) -> f64 {
+        let p = &self.physics;
+        p.re_density.max(p.re_gradient).max(p.re_laplacian)
+    }
+
+    /// Particle counts (fluid, total) the scene will create, computed without allocating.
+    pub fn particle_counts(&self) -> (usize, usize) {
+        let l0 = self.l0;
+        let (w, h) = self.fill_rect();
+        let nfx = (w / l0 + 1e-9).floor();
+        let nfy = (h / l0 + 1e-9).floor();
+        let nx = (self.tank.length / l0 + 1e-9).round();
+        let ny = (self.tank.height / l0 + 1e-9).round();
+        let nl = self.wall_layers() as f64;
+        let outer_x = nx + 2.0 * nl;
+        let outer_y = ny + nl * if self.tank.closed { 2.0 } else { 1.0 };
+        let fluid = nfx * nfy;
+        let total = fluid + outer_x * outer_y - nx * ny;
+        let clamp = |v: f64| {
+            if v.is_finite() && v < 1e15 {
+                v as usize
+            } else {
+                usize::MAX
+            }
+        };
+        (clamp(fluid), clamp(total))
+    }
+
+    /// Checks every value; the first problem found is returned naming its key.
+    pub fn validate(&self) -> Result<(), SceneError> {
+        let bad = |k: &str, r: String| Err(SceneError::invalid(k, r));
+        let finite_pos = |k: &str, v: f64| -> Result<(), SceneError> {
+            if !v.is_finite() || v <= 0.0 {
+                Err(SceneError::invalid(
+                    k,
+                    format!("must be a positive finite number, got {v}"),
+                ))
+            } else {
+                Ok(())
+            }
+        };
+        let finite = |k: &str, v: f64| -> Result<(), SceneError> {
+            if !v.is_finite() {
+                Err(SceneError::invalid(k, format!("must be finite, got {v}")))
+            } else {
+                Ok(())
+            }
+        };
+        finite_pos("l0", self.l0)?;
+        finite_pos("tank.length", self.tank.length)?;
+        finite_pos("tank.height", self.tank.height)?;
+        if let Some(b) = self.tank.breadth {
+            finite_pos("tank.breadth", b)?;
+        }
+        let l0 = self.l0;
+        for (k, v) in [
+            ("tank.length", self.tank.length),
+            ("tank.height", self.tank.height),
+        ] {
+            if v < 4.0 * l0 {
+                return bad(
+                    k,
+                    format!("{v} m is less than 4 particle spacings (l0 = {l0} m)"),
+                );
+            }
+            let cells = v / l0;
+            if (cells - cells.round()).abs() > 1e-6 * cells.max(1.0) {
+                return bad(
+                    k,
+                    format!(
+                        "{v} m is not a whole number of particle spacings l0 = {l0} m ({cells:.4})"
+                    ),
+                );
+            }
+        }
+        finite_pos("fluid.density", self.fluid.density)?;
+        if !self.fluid.viscosity.is_finite() || self.fluid.viscosity < 0.0 {
+            return bad(
+                "fluid.viscosity",
+                format!("must be finite and ≥ 0, got {}", self.fluid.viscosity),
+            );
+        }
+        match (&self.fluid.column, self.fluid.depth) {
+            (Some(_), Some(_)) => {
+                return bad("fluid", "give either `depth` or `column`, not both".into());
+            }
+            (None, None) => {
+                return bad(
+                    "fluid",
+                    "give `depth` (full-length fill) or `column`".into(),
+                )
+            }
+            (None, Some(d)) => {
+                finite_pos("fluid.depth", d)?;
+                if d > self.tank.height + 1e-12 {
+                    return bad(
+                        "fluid.depth",
+                        format!("{d} m is above the tank height {} m", self.tank.height),
+                    );
+                }
+                if d < l0 {
+                    return bad(
+                        "fluid.depth",
+                        format!("{d} m is less than one particle spacing l0 = {l0} m"),
+                    );
+                }
+            }
+            (Some(c), None) => {
+                finite_pos("fluid.column.width", c.width)?;
+                finite_pos("fluid.column.height", c.height)?;
+                if c.width > self.tank.length + 1e-12 {
+                    return bad(
+                        "fluid.column.width",
+                        format!("{} m is wider than the tank", c.width),
+                    );
+                }
+                if c.height > self.tank.height + 1e-12 {
+                    return bad(
+                        "fluid.column.height",
+                        format!("{} m is above the tank height", c.height),
+                    );
+                }
+                if c.width < l0 || c.height < l0 {
+                    return bad("fluid.column", "smaller than one particle spacing".into());
+                }
+            }
+        }
+        let p = &self.physics;
+        for (k, v) in [
+            ("physics.re_density", p.re_density),
+            ("physics.re_gradient", p.re_gradient),
+            ("physics.re_laplacian", p.re_laplacian),
+        ] {
+            if !v.is_finite() || v <= 1.0 {
+                return bad(
+                    k,
+                    format!("influence radius must exceed l0 (value in units of l0 > 1), got {v}"),
+                );
+            }
+            if v > 6.0 {
+                return bad(
+                    k,
+                    format!("influence radius {v} l0 is larger than the supported 6 l0"),
+                );
+            }
+        }
+        if !(p.surface_beta > 0.5 && p.surface_beta < 1.0) {
+            return bad(
+                "physics.surface_beta",
+                format!("must lie in (0.5, 1), got {}", p.surface_beta),
+            );
+        }
+        if !p.collision_distance.is_finite() || !(0.0..0.95).contains(&p.collision_distance) {
+            return bad(
+                "physics.collision_distance",
+                format!("must lie in [0, 0.95) l0, got {}", p.collision_distance),
+            );
+        }
+        if !(0.0..=1.0).contains(&p.restitution) {
+            return bad(
+                "physics.restitution",
+                format!("must lie in [0, 1], got {}", p.restitution),
+            );
+        }
+        if p.frozen && !matches!(self.motion, MotionSpec::None) {
+            return bad(
+                "physics.frozen",
+                "frozen particles cannot be combined with tank motion".into(),
+            );
+        }
+        let g = &self.gravity;
+        finite("gravity.g", g.g)?;
+        finite("gravity.amplitude", g.amplitude)?;
+        finite("gravity.growth", g.growth)?;
+        if g.amplitude != 0.0 {
+            finite_pos("gravity.period", g.period)?;
+        }
+        if g.g.abs() > 1000.0 * 9.81 || g.amplitude.abs() > 1000.0 * 9.81 {
+            return bad(
+                "gravity",
+                "accelerations above 1000 g are not supported".into(),
+            );
+        }
+        match &self.motion {
+            MotionSpec::Sinusoidal {
+                dof,
+                amplitude,
+                period,
+                phase,
+                ramp,
+            } => {
+                finite("motion.amplitude", *amplitude)?;
+                finite_pos("motion.period", *period)?;
+                finite("motion.phase", *phase)?;
+                if !ramp.is_finite() || *ramp < 0.0 {
+                    return bad("motion.ramp", format!("must be finite and ≥ 0, got {ramp}"));
+                }
+                if *dof == Dof::Roll && amplitude.abs() > std::f64::consts::FRAC_PI_2 {
+                    return bad(
+                        "motion.amplitude",
+                        format!("roll amplitude {amplitude} rad exceeds π/2"),
+                    );
+                }
+                let omega = 2.0 * std::f64::consts::PI / period;
+                let acc = amplitude.abs()
+                    * omega
+                    * omega
+                    * if *dof == Dof::Roll {
+                        self.tank.length.max(self.tank.height)
+                    } else {
+                        1.0
+                    };
+                if acc > 1000.0 * 9.81 {
+                    return bad(
+                        "motion",
+                        format!("peak acceleration {acc:.3e} m/s² exceeds the supported 1000 g"),
+                    );
+                }
+            }
+            MotionSpec::Table { file } => {
+                if file.trim().is_empty() {
+                    return bad("motion.file", "empty path".into());
+                }
+            }
+            MotionSpec::None | MotionSpec::External => {}
+        }
+        let t = &self.time;
+        finite_pos("time.end", t.end)?;
+        finite_pos("time.output_interval", t.output_interval)?;
+        if !(t.courant > 0.0 && t.courant <= 0.5) {
+            return bad(
+                "time.courant",
+                format!("must lie in (0, 0.5], got {}", t.courant),
+            );
+        }
+        finite_pos("time.dt_max", t.dt_max)?;
+        if let Some(dt) = t.dt_fixed {
+            finite_pos("time.dt_fixed", dt)?;
+        }
+        if t.end / t.dt_fixed.unwrap_or(t.dt_max).min(t.output_interval) > 1.0e9 {
+            return bad("time.end", "more than 10⁹ steps requested".into());
+        }
+        let s = &self.solver;
+        if !(s.tolerance > 0.0 && s.tolerance < 1.0) {
+            return bad(
+                "solver.tolerance",
+                format!("must lie in (0, 1), got {}", s.tolerance),
+            );
+        }
+        if s.max_iterations == 0 {
+            return bad("solver.max_iterations", "must be at least 1".into());
+        }
+        if s.threads > 1024 {
+            return bad("solver.threads", format!("{} threads is absurd", s.threads));
+        }
+        let mut names = std::collections::HashSet::new();
+        for (i, pr) in self.probes.iter().enumerate() {
+            let key = format!("probes[{i}]");
+            if pr.name.is_empty()
+                || !pr
+                    .name
+                    .chars()
+                    .all(|c| c.is_ascii_alphanumeric() || c == '_')
+            {
+                return bad(
+                    &format!("{key}.name"),
+                    format!("`{}` must be non-empty ASCII letters, digits or _", pr.name),
+                );
+            }
+            if !names.insert(pr.name.clone()) {
+                return bad(
+                    &format!("{key}.name"),
+                    format!("duplicate probe name `{}`", pr.name),
+                );
+            }
+            finite(&format!("{key}.position"), pr.position)?;
+            let span = match pr.wall {
+                Wall::Left | Wall::Right => self.tank.height,
+                Wall::Bottom | Wall::Roof => self.tank.length,
+            };
+            if pr.position < 0.0 || pr.position > span {
+                return bad(
+                    &format!("{key}.position"),
+                    format!(
+                        "{} m is outside the {:?} wall (0 to {span} m)",
+                        pr.position, pr.wall
+                    ),
+                );
+            }
+            if pr.wall == Wall::Roof && !self.tank.closed {
+                return bad(
+                    &format!("{key}.wall"),
+                    "roof probe in a tank without roof (tank.closed = false)".into(),
+                );
+            }
+            if let Some(sz) = pr.size {
+                finite_pos(&format!("{key}.size"), sz)?;
+                if sz > span {
+                    return bad(
+                        &format!("{key}.size"),
+                        format!("{sz} m is larger than the wall"),
+                    );
+                }
+            }
+        }
+        if let Some([x, y]) = self.tank.roll_axis {
+            finite("tank.roll_axis[0]", x)?;
+            finite("tank.roll_axis[1]", y)?;
+        }
+        if let Some([x, y]) = self.output.moment_reference {
+            finite("output.moment_reference[0]", x)?;
+            finite("output.moment_reference[1]", y)?;
+        }
+        let (fluid, total) = self.particle_counts();
+        if total > MAX_PARTICLES {
+            return bad(
+                "l0",
+                format!(
+                    "l0 = {l0} m would create about {total} particles, above the limit of {MAX_PARTICLES}"
+                ),
+            );
+        }
+        if fluid == 0 {
+            return bad("fluid", "the fill holds no particle at this l0".into());
+        }
+        Ok(())
+    }
+}
