@@ -14,6 +14,7 @@ pub mod particles;
 pub mod ppe;
 pub mod probes;
 pub mod recorder;
+pub mod rerun_rec;
 pub mod runner;
 pub mod scene;
 pub mod simulation;
