@@ -21,6 +21,8 @@ pub struct LatticeConstants {
     pub lambda: f64,
     /// Σ r_e/r³ of a full interior particle: the normalisation the HL operator (eq. 15) implies.
     pub hl_sum: f64,
+    /// Numerator of the HL pair coefficient: 3 as printed (eq. 15, 2D), 2 when made consistent.
+    pub hl_factor: f64,
 }
 
 impl LatticeConstants {
@@ -46,6 +48,7 @@ impl LatticeConstants {
             n0,
             lambda: r2w / n0,
             hl_sum: hl,
+            hl_factor: 3.0,
         }
     }
 
@@ -59,7 +62,7 @@ impl LatticeConstants {
     #[inline(always)]
     pub fn hl_coeff(&self, r: f64) -> f64 {
         if r < self.re && r > 0.0 {
-            3.0 * self.re / (self.n0 * r * r * r)
+            self.hl_factor * self.re / (self.n0 * r * r * r)
         } else {
             0.0
         }

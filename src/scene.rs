@@ -183,6 +183,23 @@ pub struct Physics {
     pub restitution: f64,
     /// Negative PPE pressures are set to zero before the gradient (suppresses tensile clumping).
     pub clamp_negative_pressure: bool,
+    /// Normalisation of the HL operator: the paper's eq. 15, or scaled by 2/3 so that in 2D it
+    /// equals the HS divergence of the MPS gradient (METHOD.md "Known consistency caveats").
+    pub hl_normalisation: HlNormalisation,
+    /// γ of a density-error term added to the source: −γ (ρ/Δt²)(n* − n0)/n0 (0 = pure source).
+    pub density_correction: f64,
+}
+
+/// Normalisation of the higher-order Laplacian.
+#[derive(Debug, Clone, Copy, Serialize, Deserialize, PartialEq, Eq, Default)]
+#[serde(rename_all = "kebab-case")]
+pub enum HlNormalisation {
+    /// (1/n0) Σ 3 r_e φ_ij / r³, as printed (eq. 15).
+    Paper,
+    /// (1/n0) Σ 2 r_e φ_ij / r³: consistent with D∘G in 2D. The default: measured closer to
+    /// hydrostatics (−4 % against −20 %) and case 1 (1.8 % against 2.9 % RMS) than `paper`.
+    #[default]
+    Consistent,
 }
 
 impl Default for Physics {
@@ -201,6 +218,8 @@ impl Default for Physics {
             collision_distance: 0.5,
             restitution: 0.2,
             clamp_negative_pressure: true,
+            hl_normalisation: HlNormalisation::Consistent,
+            density_correction: 0.0,
         }
     }
 }
@@ -389,6 +408,7 @@ pub const BUNDLED: &[(&str, &str)] = &[
     ("hydrostatic", include_str!("../cases/hydrostatic.toml")),
     ("dambreak_2d", include_str!("../cases/dambreak_2d.toml")),
     ("default", include_str!("../cases/default.toml")),
+    ("fmu_sway", include_str!("../cases/fmu_sway.toml")),
 ];
 
 impl Scene {
@@ -601,6 +621,12 @@ impl Scene {
             return bad(
                 "physics.restitution",
                 format!("must lie in [0, 1], got {}", p.restitution),
+            );
+        }
+        if !p.density_correction.is_finite() || !(0.0..=1.0).contains(&p.density_correction) {
+            return bad(
+                "physics.density_correction",
+                format!("must lie in [0, 1], got {}", p.density_correction),
             );
         }
         if p.frozen && !matches!(self.motion, MotionSpec::None) {

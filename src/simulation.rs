@@ -11,7 +11,9 @@ use crate::particles::{Particles, Vec2};
 use crate::ppe::{make_solver, PpeMatrix, PressureSolver, SolveInfo};
 use crate::probes::{wall_load, Outputs, Probe};
 use crate::recorder::Recorder;
-use crate::scene::{Frame, GradientForm, Gravity, MotionSpec, Scene, SourceTerm, Variant};
+use crate::scene::{
+    Frame, GradientForm, Gravity, HlNormalisation, MotionSpec, Scene, SourceTerm, Variant,
+};
 use rayon::prelude::*;
 use std::sync::Arc;
 use std::time::Instant;
@@ -95,6 +97,7 @@ pub(crate) struct Config {
     pub collision: f64,
     pub restitution: f64,
     pub clamp_negative: bool,
+    pub density_correction: f64,
     pub courant: f64,
     pub dt_max: f64,
     pub dt_fixed: Option<f64>,
@@ -147,7 +150,10 @@ impl Simulation {
         let motion = Motion::from_scene(&scene)?;
         let p = &scene.physics;
         let l0 = scene.l0;
-        let lap_consts = LatticeConstants::new(l0, p.re_laplacian * l0);
+        let mut lap_consts = LatticeConstants::new(l0, p.re_laplacian * l0);
+        if p.hl_normalisation == HlNormalisation::Consistent {
+            lap_consts.hl_factor = 2.0;
+        }
         let cfg = Config {
             l0,
             rho: scene.fluid.density,
@@ -167,6 +173,7 @@ impl Simulation {
             collision: p.collision_distance * l0,
             restitution: p.restitution,
             clamp_negative: p.clamp_negative_pressure,
+            density_correction: p.density_correction,
             courant: scene.time.courant,
             dt_max: scene.time.dt_max,
             dt_fixed: scene.time.dt_fixed,
@@ -633,12 +640,15 @@ impl Simulation {
                 .into_par_iter()
                 .map(|i| {
                     let nd = operators::number_density(i, &p.pos, nl, re);
+                    // Standard source: −(ρ/Δt²)(n* − n0)/n0.
+                    let density_error = -cfg.rho / (dt * dt) * (nd - n0) / n0;
                     let s = match cfg.source {
-                        // HS: ∇²p = (ρ/(n0 Δt)) Σ (r_e/r³)(r_ij·u_ij)*
+                        // HS: ∇²p = (ρ/(n0 Δt)) Σ (r_e/r³)(r_ij·u_ij)*, plus γ × the density error.
                         SourceTerm::Hs => {
                             cfg.rho / (n0 * dt) * operators::hs_sum(i, &p.pos, &p.vel, nl, re)
+                                + cfg.density_correction * density_error
                         }
-                        SourceTerm::Standard => -cfg.rho / (dt * dt) * (nd - n0) / n0,
+                        SourceTerm::Standard => density_error,
                     };
                     (nd, s)
                 })
