@@ -23,7 +23,12 @@ pub struct LatticeConstants {
     pub hl_sum: f64,
     /// Numerator of the HL pair coefficient: 3 as printed (eq. 15, 2D), 2 when made consistent.
     pub hl_factor: f64,
+    /// Smallest distance the singular kernels (HL, HS) see: [`R_FLOOR`] × l0.
+    pub r_floor: f64,
 }
+
+/// Distance floor of the 1/r³ kernels, in l0. Regular configurations (spacing ≈ l0) never reach it.
+pub const R_FLOOR: f64 = 0.5;
 
 impl LatticeConstants {
     pub fn new(l0: f64, re: f64) -> Self {
@@ -49,6 +54,7 @@ impl LatticeConstants {
             lambda: r2w / n0,
             hl_sum: hl,
             hl_factor: 3.0,
+            r_floor: R_FLOOR * l0,
         }
     }
 
@@ -59,9 +65,12 @@ impl LatticeConstants {
     }
 
     /// Pair coefficient of the higher-order Laplacian (eq. 15, 2D): (1/n0) 3 r_e / r³.
+    /// r is floored at [`R_FLOOR`] l0: the 1/r³ singularity must not turn a close pair (which
+    /// the collision step separates) into an unbounded coefficient.
     #[inline(always)]
     pub fn hl_coeff(&self, r: f64) -> f64 {
         if r < self.re && r > 0.0 {
+            let r = r.max(self.r_floor);
             self.hl_factor * self.re / (self.n0 * r * r * r)
         } else {
             0.0

@@ -84,7 +84,14 @@ pub fn laplacian_vector(
 /// The HS sum Σ (r_e/r³)(r_ij·u_ij) = −Dn_i/Dt (METHOD.md, reconstructed eqs. 5–6).
 /// Negative for approaching particles.
 #[inline]
-pub fn hs_sum(i: usize, pos: &[Vec2], vel: &[Vec2], nl: &NeighbourList, re: f64) -> f64 {
+pub fn hs_sum(
+    i: usize,
+    pos: &[Vec2],
+    vel: &[Vec2],
+    nl: &NeighbourList,
+    re: f64,
+    r_floor: f64,
+) -> f64 {
     let pi = pos[i];
     let ui = vel[i];
     let mut s = 0.0;
@@ -93,8 +100,10 @@ pub fn hs_sum(i: usize, pos: &[Vec2], vel: &[Vec2], nl: &NeighbourList, re: f64)
         let rij = pos[j] - pi;
         let r2 = rij.norm_squared();
         if r2 < re * re && r2 > 0.0 {
+            // r_ij·u_ij/r³ = (e_ij·u_ij)/r²: the distance floor applies to the 1/r² factor.
             let r = r2.sqrt();
-            s += re / (r2 * r) * rij.dot(&(vel[j] - ui));
+            let rf = r.max(r_floor);
+            s += re / (rf * rf * r) * rij.dot(&(vel[j] - ui));
         }
     }
     s
@@ -294,12 +303,12 @@ mod tests {
             .map(|p| w * Vec2::new(-(p.y - cen.y), p.x - cen.x))
             .collect();
         for i in 0..pos.len() {
-            assert!(hs_sum(i, &pos, &translate, &nl, re).abs() < 1e-9);
-            assert!(hs_sum(i, &pos, &rotate, &nl, re).abs() < 1e-9);
+            assert!(hs_sum(i, &pos, &translate, &nl, re, 0.5 * L0).abs() < 1e-9);
+            assert!(hs_sum(i, &pos, &rotate, &nl, re, 0.5 * L0).abs() < 1e-9);
         }
         // Uniform compression u = −ε r: approaching pairs, Dn/Dt > 0, HS sum < 0.
         let squeeze: Vec<Vec2> = pos.iter().map(|p| -0.1 * p).collect();
-        let s = hs_sum(centre, &pos, &squeeze, &nl, re);
+        let s = hs_sum(centre, &pos, &squeeze, &nl, re, 0.5 * L0);
         assert!(s < 0.0, "compression gives {s}");
         // And it equals −Dn/Dt by finite differences of n along the flow.
         let h = 1e-7;

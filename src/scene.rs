@@ -137,11 +137,12 @@ pub enum SourceTerm {
 #[serde(rename_all = "kebab-case")]
 pub enum GradientForm {
     /// (p_i + p_j): antisymmetric pair force, momentum-conserving.
-    #[default]
     Symmetric,
     /// (p_j − p̂_i): Koshizuka's form; stable, not exactly momentum-conserving.
     Koshizuka,
-    /// (p_i + p_j) − 2 p̂_i.
+    /// (p_i + p_j) − 2 p̂_i. The default: measured case 1 0.8 % RMS (symmetric 1.8 %) and
+    /// mode-1 period −11 % (symmetric −17 %) at l0 = 0.01 m; see README "Accuracy".
+    #[default]
     SymmetricMinusMin,
     /// (p_i + p_j) − (p̂_i + p̂_j): CMPS as usually printed (zero for linear p in the bulk).
     Cmps,
@@ -186,7 +187,9 @@ pub struct Physics {
     /// Normalisation of the HL operator: the paper's eq. 15, or scaled by 2/3 so that in 2D it
     /// equals the HS divergence of the MPS gradient (METHOD.md "Known consistency caveats").
     pub hl_normalisation: HlNormalisation,
-    /// γ of a density-error term added to the source: −γ (ρ/Δt²)(n* − n0)/n0 (0 = pure source).
+    /// γ of a density-error term added to the source: −γ (ρ/Δt²)(n* − n0)/n0 (0 = pure HS).
+    /// Default 0.005: pure HS lost 7 % of the fluid volume in 4.5 s of free sloshing (no
+    /// feedback on accumulated compression); with 0.005 the volume stayed within 0.6 %.
     pub density_correction: f64,
 }
 
@@ -207,7 +210,7 @@ impl Default for Physics {
         Physics {
             variant: Variant::HlHv,
             source: SourceTerm::Hs,
-            gradient: GradientForm::Symmetric,
+            gradient: GradientForm::SymmetricMinusMin,
             re_density: 2.1,
             re_gradient: 2.1,
             re_laplacian: 2.1,
@@ -219,7 +222,7 @@ impl Default for Physics {
             restitution: 0.2,
             clamp_negative_pressure: true,
             hl_normalisation: HlNormalisation::Consistent,
-            density_correction: 0.0,
+            density_correction: 0.005,
         }
     }
 }

@@ -645,7 +645,8 @@ impl Simulation {
                     let s = match cfg.source {
                         // HS: ∇²p = (ρ/(n0 Δt)) Σ (r_e/r³)(r_ij·u_ij)*, plus γ × the density error.
                         SourceTerm::Hs => {
-                            cfg.rho / (n0 * dt) * operators::hs_sum(i, &p.pos, &p.vel, nl, re)
+                            cfg.rho / (n0 * dt)
+                                * operators::hs_sum(i, &p.pos, &p.vel, nl, re, cfg.density.r_floor)
                                 + cfg.density_correction * density_error
                         }
                         SourceTerm::Standard => density_error,
