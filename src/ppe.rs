@@ -1,7 +1,7 @@
 //! The pressure Poisson equation as a sparse SPD system A p = b (A = −L with the Dirichlet
 //! rows of free-surface particles eliminated), and the solvers behind [`PressureSolver`].
 
-use crate::scene::PpeMethod;
+use crate::scene::{PpeMethod, Preconditioner, SolverSpec};
 use faer::dyn_stack::{MemBuffer, MemStack, StackReq};
 use faer::linalg::solvers::SolveCore;
 use faer::matrix_free::conjugate_gradient::{
@@ -81,6 +81,20 @@ impl LinOp<f64> for PpeMatrix {
         _stack: &mut MemStack,
     ) {
         for k in 0..rhs.ncols() {
+            // CG hands over contiguous columns; copy only if a caller does not.
+            let contiguous = rhs.col(k).try_as_col_major().is_some()
+                && out.as_mut().col_mut(k).try_as_col_major_mut().is_some();
+            if contiguous {
+                let x = rhs.col(k).try_as_col_major().unwrap().as_slice();
+                let y = out
+                    .as_mut()
+                    .col_mut(k)
+                    .try_as_col_major_mut()
+                    .unwrap()
+                    .as_slice_mut();
+                self.mul(x, y);
+                continue;
+            }
             let x: Vec<f64> = (0..self.n).map(|i| rhs[(i, k)]).collect();
             let mut y = vec![0.0; self.n];
             self.mul(&x, &mut y);
@@ -157,6 +171,153 @@ impl Precond<f64> for Jacobi {
     }
 }
 
+/// Incomplete Cholesky IC(0): L with the lower pattern of A, applied as (L Lᵀ)⁻¹. The PPE
+/// matrix is a diagonally dominant M-matrix, for which IC(0) exists without breakdown.
+#[derive(Debug, Clone)]
+pub struct IncompleteCholesky {
+    n: usize,
+    /// Strictly lower part of L, row by row (sorted columns), and its diagonal.
+    row_ptr: Vec<usize>,
+    col: Vec<usize>,
+    val: Vec<f64>,
+    diag: Vec<f64>,
+}
+
+impl IncompleteCholesky {
+    /// Factorises; None if a pivot is not positive (the caller falls back to Jacobi).
+    pub fn new(a: &PpeMatrix) -> Option<IncompleteCholesky> {
+        let n = a.n;
+        let mut row_ptr = Vec::with_capacity(n + 1);
+        let mut col = Vec::new();
+        let mut val = Vec::new();
+        let mut diag = vec![0.0; n];
+        row_ptr.push(0);
+        for i in 0..n {
+            let start = col.len();
+            let mut a_ii = 0.0;
+            for k in a.row_ptr[i]..a.row_ptr[i + 1] {
+                let j = a.col[k];
+                if j < i {
+                    col.push(j);
+                    val.push(a.val[k]);
+                } else if j == i {
+                    a_ii = a.val[k];
+                }
+            }
+            // L_ik = (A_ik − Σ_{j<k} L_ij L_kj) / L_kk, over the pattern of row i.
+            for p in start..col.len() {
+                let k = col[p];
+                let (mut x, mut y) = (start, row_ptr[k]);
+                let (xe, ye) = (p, row_ptr[k + 1]);
+                let mut dot = 0.0;
+                while x < xe && y < ye {
+                    match col[x].cmp(&col[y]) {
+                        std::cmp::Ordering::Less => x += 1,
+                        std::cmp::Ordering::Greater => y += 1,
+                        std::cmp::Ordering::Equal => {
+                            dot += val[x] * val[y];
+                            x += 1;
+                            y += 1;
+                        }
+                    }
+                }
+                val[p] = (val[p] - dot) / diag[k];
+            }
+            let d = a_ii - val[start..].iter().map(|v| v * v).sum::<f64>();
+            if !(d > 0.0) {
+                return None;
+            }
+            diag[i] = d.sqrt();
+            row_ptr.push(col.len());
+        }
+        Some(IncompleteCholesky {
+            n,
+            row_ptr,
+            col,
+            val,
+            diag,
+        })
+    }
+
+    /// x ← (L Lᵀ)⁻¹ x.
+    pub fn solve_in_place(&self, x: &mut [f64]) {
+        for i in 0..self.n {
+            let r = self.row_ptr[i]..self.row_ptr[i + 1];
+            let s: f64 = self.col[r.clone()]
+                .iter()
+                .zip(&self.val[r])
+                .map(|(&j, &v)| v * x[j])
+                .sum();
+            x[i] = (x[i] - s) / self.diag[i];
+        }
+        for i in (0..self.n).rev() {
+            x[i] /= self.diag[i];
+            let xi = x[i];
+            for k in self.row_ptr[i]..self.row_ptr[i + 1] {
+                x[self.col[k]] -= self.val[k] * xi;
+            }
+        }
+    }
+}
+
+impl LinOp<f64> for IncompleteCholesky {
+    fn apply_scratch(&self, _rhs_ncols: usize, _par: Par) -> StackReq {
+        StackReq::EMPTY
+    }
+    fn nrows(&self) -> usize {
+        self.n
+    }
+    fn ncols(&self) -> usize {
+        self.n
+    }
+    fn apply(
+        &self,
+        mut out: MatMut<'_, f64>,
+        rhs: MatRef<'_, f64>,
+        _par: Par,
+        _stack: &mut MemStack,
+    ) {
+        for k in 0..rhs.ncols() {
+            let mut x: Vec<f64> = (0..self.n).map(|i| rhs[(i, k)]).collect();
+            self.solve_in_place(&mut x);
+            for (i, v) in x.into_iter().enumerate() {
+                out[(i, k)] = v;
+            }
+        }
+    }
+    fn conj_apply(
+        &self,
+        out: MatMut<'_, f64>,
+        rhs: MatRef<'_, f64>,
+        par: Par,
+        stack: &mut MemStack,
+    ) {
+        self.apply(out, rhs, par, stack)
+    }
+}
+
+impl Precond<f64> for IncompleteCholesky {
+    fn apply_in_place_scratch(&self, _rhs_ncols: usize, _par: Par) -> StackReq {
+        StackReq::EMPTY
+    }
+    fn apply_in_place(&self, mut rhs: MatMut<'_, f64>, _par: Par, _stack: &mut MemStack) {
+        for k in 0..rhs.ncols() {
+            if let Some(col) = rhs.as_mut().col_mut(k).try_as_col_major_mut() {
+                self.solve_in_place(col.as_slice_mut());
+            } else {
+                let mut x: Vec<f64> = (0..self.n).map(|i| rhs[(i, k)]).collect();
+                self.solve_in_place(&mut x);
+                for (i, v) in x.into_iter().enumerate() {
+                    rhs[(i, k)] = v;
+                }
+            }
+        }
+    }
+    fn conj_apply_in_place(&self, rhs: MatMut<'_, f64>, par: Par, stack: &mut MemStack) {
+        self.apply_in_place(rhs, par, stack)
+    }
+}
+
 /// Outcome of one PPE solve.
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
 pub struct SolveInfo {
@@ -173,15 +334,12 @@ pub trait PressureSolver: Send {
     fn name(&self) -> &'static str;
 }
 
-pub fn make_solver(
-    method: PpeMethod,
-    tolerance: f64,
-    max_iterations: usize,
-) -> Box<dyn PressureSolver> {
-    match method {
+pub fn make_solver(spec: &SolverSpec) -> Box<dyn PressureSolver> {
+    match spec.method {
         PpeMethod::Cg => Box::new(CgSolver {
-            tolerance,
-            max_iterations,
+            tolerance: spec.tolerance,
+            max_iterations: spec.max_iterations,
+            preconditioner: spec.preconditioner,
         }),
         PpeMethod::Cholesky => Box::new(CholeskySolver::default()),
     }
@@ -204,56 +362,76 @@ fn relative_residual(a: &PpeMatrix, b: &[f64], x: &[f64]) -> f64 {
     }
 }
 
-/// Jacobi-preconditioned conjugate gradient (faer), warm-started from the caller's guess.
+/// Preconditioned conjugate gradient (faer), warm-started from the caller's guess.
 #[derive(Debug, Clone)]
 pub struct CgSolver {
     pub tolerance: f64,
     pub max_iterations: usize,
+    pub preconditioner: Preconditioner,
+}
+
+fn run_cg(
+    pre: impl Precond<f64>,
+    a: &PpeMatrix,
+    b: &[f64],
+    x: &mut [f64],
+    tolerance: f64,
+    max_iterations: usize,
+) -> Result<SolveInfo, String> {
+    let n = a.n;
+    let params = CgParams {
+        initial_guess: InitialGuessStatus::MaybeNonZero,
+        abs_tolerance: 0.0,
+        rel_tolerance: tolerance,
+        max_iters: max_iterations,
+        ..Default::default()
+    };
+    let par = Par::Seq;
+    let mut buf = MemBuffer::new(conjugate_gradient_scratch(&pre, a, 1, par));
+    let rhs = MatRef::from_column_major_slice(b, n, 1);
+    let out = MatMut::from_column_major_slice_mut(x, n, 1);
+    match conjugate_gradient(
+        out,
+        &pre,
+        a,
+        rhs,
+        params,
+        |_| {},
+        par,
+        MemStack::new(&mut buf),
+    ) {
+        Ok(info) => Ok(SolveInfo {
+            iterations: info.iter_count,
+            residual: info.rel_residual,
+        }),
+        Err(e) => Err(format!("conjugate gradient failed: {e:?}")),
+    }
 }
 
 impl PressureSolver for CgSolver {
     fn solve(&mut self, a: &PpeMatrix, b: &[f64], x: &mut [f64]) -> Result<SolveInfo, String> {
-        let n = a.n;
-        if n == 0 {
+        if a.n == 0 {
             return Ok(SolveInfo::default());
         }
         let diag = a.diagonal();
         if let Some(i) = diag.iter().position(|d| !(*d > 0.0)) {
             return Err(format!("PPE row {i} has a non-positive diagonal"));
         }
-        let pre = Jacobi {
+        if self.preconditioner == Preconditioner::Ic0 {
+            if let Some(ic) = IncompleteCholesky::new(a) {
+                return run_cg(&ic, a, b, x, self.tolerance, self.max_iterations);
+            }
+        }
+        let jacobi = Jacobi {
             inv_diag: diag.iter().map(|d| 1.0 / d).collect(),
         };
-        let params = CgParams {
-            initial_guess: InitialGuessStatus::MaybeNonZero,
-            abs_tolerance: 0.0,
-            rel_tolerance: self.tolerance,
-            max_iters: self.max_iterations,
-            ..Default::default()
-        };
-        let par = Par::Seq;
-        let mut buf = MemBuffer::new(conjugate_gradient_scratch(&pre, a, 1, par));
-        let rhs = MatRef::from_column_major_slice(b, n, 1);
-        let out = MatMut::from_column_major_slice_mut(x, n, 1);
-        match conjugate_gradient(
-            out,
-            &pre,
-            a,
-            rhs,
-            params,
-            |_| {},
-            par,
-            MemStack::new(&mut buf),
-        ) {
-            Ok(info) => Ok(SolveInfo {
-                iterations: info.iter_count,
-                residual: info.rel_residual,
-            }),
-            Err(e) => Err(format!("conjugate gradient failed: {e:?}")),
-        }
+        run_cg(&jacobi, a, b, x, self.tolerance, self.max_iterations)
     }
     fn name(&self) -> &'static str {
-        "cg"
+        match self.preconditioner {
+            Preconditioner::Jacobi => "cg-jacobi",
+            Preconditioner::Ic0 => "cg-ic0",
+        }
     }
 }
 
@@ -333,9 +511,17 @@ mod tests {
         let want: Vec<f64> = (0..200).map(|i| (i as f64 * 0.1).sin()).collect();
         let mut b = vec![0.0; 200];
         a.mul(&want, &mut b);
+        let spec = |method, preconditioner| SolverSpec {
+            method,
+            preconditioner,
+            tolerance: 1e-12,
+            max_iterations: 10_000,
+            threads: 1,
+        };
         for mut solver in [
-            make_solver(PpeMethod::Cg, 1e-12, 10_000),
-            make_solver(PpeMethod::Cholesky, 0.0, 1),
+            make_solver(&spec(PpeMethod::Cg, Preconditioner::Jacobi)),
+            make_solver(&spec(PpeMethod::Cg, Preconditioner::Ic0)),
+            make_solver(&spec(PpeMethod::Cholesky, Preconditioner::Ic0)),
         ] {
             let mut x = vec![0.0; 200];
             let info = solver.solve(&a, &b, &mut x).unwrap();

@@ -332,17 +332,28 @@ fn default_dt_max() -> f64 {
 #[derive(Debug, Clone, Copy, Serialize, Deserialize, PartialEq, Eq, Default)]
 #[serde(rename_all = "kebab-case")]
 pub enum PpeMethod {
-    /// Jacobi-preconditioned conjugate gradient (faer), warm-started from the last pressure.
+    /// Preconditioned conjugate gradient (faer), warm-started from the last pressure.
     #[default]
     Cg,
     /// Sparse Cholesky (faer), symbolic analysis reused while the pattern is unchanged.
     Cholesky,
 }
 
+/// Preconditioner of the CG solver.
+#[derive(Debug, Clone, Copy, Serialize, Deserialize, PartialEq, Eq, Default)]
+#[serde(rename_all = "kebab-case")]
+pub enum Preconditioner {
+    Jacobi,
+    /// Incomplete Cholesky with the matrix's own pattern.
+    #[default]
+    Ic0,
+}
+
 #[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields, default)]
 pub struct SolverSpec {
     pub method: PpeMethod,
+    pub preconditioner: Preconditioner,
     /// Relative residual tolerance of CG.
     pub tolerance: f64,
     pub max_iterations: usize,
@@ -354,6 +365,7 @@ impl Default for SolverSpec {
     fn default() -> Self {
         SolverSpec {
             method: PpeMethod::Cg,
+            preconditioner: Preconditioner::Ic0,
             tolerance: 1.0e-8,
             max_iterations: 5000,
             threads: 1,

@@ -225,11 +225,7 @@ impl Simulation {
             .map_err(|e| {
                 SloshError::InvalidCall(format!("cannot start {threads} worker threads: {e}"))
             })?;
-        let solver = make_solver(
-            scene.solver.method,
-            scene.solver.tolerance,
-            scene.solver.max_iterations,
-        );
+        let solver = make_solver(&scene.solver);
         let n = particles.len();
         let np = particles.n_pressure();
         let mut sim = Simulation {
