@@ -171,7 +171,9 @@ pub struct Physics {
     pub re_gradient: f64,
     /// Influence radius of the Laplacians (PPE and viscosity), in l0.
     pub re_laplacian: f64,
-    /// Free-surface threshold β: n* < β n0 marks a Dirichlet (p = 0) particle.
+    /// Free-surface threshold β: n* < β n0 marks a Dirichlet (p = 0) particle. Default 0.9:
+    /// with METHOD.md's 0.97 the mode-1 period came out 10 % short and the settled hydrostatic
+    /// pressure scattered 17 % (sd); with 0.9, −1.5 % and 3 % (README "Accuracy").
     pub surface_beta: f64,
     /// Viscous term on/off (off: no viscous sweep at all).
     pub viscosity: bool,
@@ -214,7 +216,7 @@ impl Default for Physics {
             re_density: 2.1,
             re_gradient: 2.1,
             re_laplacian: 2.1,
-            surface_beta: 0.97,
+            surface_beta: 0.9,
             viscosity: true,
             frame: Frame::Inertial,
             frozen: false,
