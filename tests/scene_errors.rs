@@ -58,13 +58,29 @@ fn impossible_values_name_their_key() {
         ("depth = 0.06", "depth = 0.001", "`fluid.depth`"),
         ("length = 0.6", "length = 0.605", "`tank.length`"),
         ("position = 0.05", "position = 0.4", "`probes[0].position`"),
-        ("position = 0.05", "position = -0.01", "`probes[0].position`"),
+        (
+            "position = 0.05",
+            "position = -0.01",
+            "`probes[0].position`",
+        ),
         ("end = 1.0", "end = 0.0", "`time.end`"),
         ("end = 1.0", "end = 1.0\ncourant = 0.9", "`time.courant`"),
-        ("[tank]", "[physics]\nre_laplacian = 0.8\n[tank]", "`physics.re_laplacian`"),
-        ("[tank]", "[physics]\nsurface_beta = 1.2\n[tank]", "`physics.surface_beta`"),
+        (
+            "[tank]",
+            "[physics]\nre_laplacian = 0.8\n[tank]",
+            "`physics.re_laplacian`",
+        ),
+        (
+            "[tank]",
+            "[physics]\nsurface_beta = 1.2\n[tank]",
+            "`physics.surface_beta`",
+        ),
         ("[tank]", "[gravity]\ng = 1e6\n[tank]", "`gravity`"),
-        ("[tank]", "[solver]\ntolerance = 0.0\n[tank]", "`solver.tolerance`"),
+        (
+            "[tank]",
+            "[solver]\ntolerance = 0.0\n[tank]",
+            "`solver.tolerance`",
+        ),
         ("wall = \"left\"", "wall = \"roof\"", "`probes[0].wall`"),
         ("name = \"B\"", "name = \"B x\"", "`probes[0].name`"),
     ];
@@ -80,10 +96,15 @@ fn duplicate_probes_empty_scenes_and_absurd_sizes_are_rejected_before_allocation
     assert!(err(&dup).contains("duplicate probe name `B`"));
     assert!(err("").contains("could not be parsed"));
     // 10⁹ particles: refused by counting, in microseconds, without allocating.
-    let huge = with("l0 = 0.01", "l0 = 0.00001").replace("length = 0.6", "length = 0.6").replace("height = 0.3", "height = 0.3");
+    let huge = with("l0 = 0.01", "l0 = 0.00001")
+        .replace("length = 0.6", "length = 0.6")
+        .replace("height = 0.3", "height = 0.3");
     let e = err(&huge);
     assert!(e.contains("`l0`") && e.contains("particles"), "{e}");
-    let both = with("depth = 0.06", "depth = 0.06\ncolumn = { width = 0.1, height = 0.1 }");
+    let both = with(
+        "depth = 0.06",
+        "depth = 0.06\ncolumn = { width = 0.1, height = 0.1 }",
+    );
     assert!(err(&both).contains("`fluid`"));
 }
 
@@ -97,15 +118,27 @@ fn motion_tables_with_nan_or_inf_are_rejected_naming_the_line() {
         ("back.csv", "t,x\n0,0\n0,1\n", "does not increase"),
     ] {
         std::fs::write(dir.join(name), body).unwrap();
-        let text = with("[time]", &format!("[motion]\ntype = \"table\"\nfile = \"{name}\"\n[time]"));
+        let text = with(
+            "[time]",
+            &format!("[motion]\ntype = \"table\"\nfile = \"{name}\"\n[time]"),
+        );
         let path = dir.join("scene.toml");
         std::fs::write(&path, text).unwrap();
         let scene = Scene::from_file(&path).unwrap();
-        let e = slosh::Simulation::new(scene).err().expect("bad table accepted").to_string();
+        let e = slosh::Simulation::new(scene)
+            .err()
+            .expect("bad table accepted")
+            .to_string();
         assert!(e.contains("motion.file") && e.contains(want), "{name}: {e}");
     }
-    let missing = with("[time]", "[motion]\ntype = \"table\"\nfile = \"/no/such/file.csv\"\n[time]");
-    let e = slosh::Simulation::new(Scene::from_toml_str(&missing).unwrap()).err().unwrap().to_string();
+    let missing = with(
+        "[time]",
+        "[motion]\ntype = \"table\"\nfile = \"/no/such/file.csv\"\n[time]",
+    );
+    let e = slosh::Simulation::new(Scene::from_toml_str(&missing).unwrap())
+        .err()
+        .unwrap()
+        .to_string();
     assert!(e.contains("/no/such/file.csv"), "{e}");
     std::fs::remove_dir_all(&dir).ok();
     let _ = SceneError::Parse(String::new());
