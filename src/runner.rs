@@ -24,6 +24,7 @@ pub struct Summary {
     pub l0: f64,
     pub threads: usize,
     pub wall_clamps: u64,
+    pub rejected_steps: u64,
     pub neighbour_builds: u64,
     /// Microseconds of wall time per particle-step, counting all particles.
     pub us_per_particle_step: f64,
@@ -57,6 +58,7 @@ impl Summary {
             l0: sim.l0(),
             threads: sim.threads(),
             wall_clamps: s.wall_clamps,
+            rejected_steps: s.rejected_steps,
             neighbour_builds: s.neighbour_builds,
             us_per_particle_step: 1e6 * wall_seconds / (steps * p.len() as f64),
             us_per_fluid_particle_step: 1e6 * wall_seconds / (steps * p.n_fluid.max(1) as f64),

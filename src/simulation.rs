@@ -70,6 +70,8 @@ pub struct Stats {
     pub neighbour_builds: u64,
     /// Fluid particles put back inside the tank after crossing a wall.
     pub wall_clamps: u64,
+    /// Steps rolled back and retried with a smaller Δt.
+    pub rejected_steps: u64,
     /// Dirichlet (free-surface) particles of the last step.
     pub last_surface_particles: usize,
     /// Sub-steps taken by the last `advance_to`.
@@ -439,16 +441,33 @@ impl Simulation {
         }
         self.stats.last_substeps = 0;
         self.stats.last_advance_ppe_iterations = 0;
+        // A step that fails (NaN, PPE failure, velocity blow-up, escape) is rolled back and
+        // retried with a quarter of the step, up to RETRIES times, before the run stops.
+        const RETRIES: u32 = 3;
+        let mut shrink = 1.0;
         while target - self.t > eps {
             let remaining = target - self.t;
-            let dt_lim = self.dt_limit();
-            if !(dt_lim > 1e-12 * self.cfg.dt_max.max(1e-3)) || !dt_lim.is_finite() {
-                return Err(self.fail(format!("time step collapsed to {dt_lim:.3e} s")));
+            let dt_lim = self.dt_limit() * shrink;
+            if !(dt_lim > 1e-5 * self.cfg.dt_max) || !dt_lim.is_finite() {
+                return Err(self.fail(format!(
+                    "time step collapsed to {dt_lim:.3e} s (limit {:.1e} s)",
+                    1e-5 * self.cfg.dt_max
+                )));
             }
             let n = (remaining / dt_lim - 1e-9).ceil().max(1.0);
             let dt = remaining / n;
             let last = n == 1.0;
-            self.step(dt)?;
+            if let Err(reason) = self.step(dt) {
+                if shrink > 0.25f64.powi(RETRIES as i32) * 1.5 {
+                    shrink *= 0.25;
+                    self.stats.rejected_steps += 1;
+                    continue;
+                }
+                return Err(self.fail(format!(
+                    "{reason} (after {RETRIES} retries with smaller steps)"
+                )));
+            }
+            shrink = (shrink * 2.0).min(1.0);
             if last {
                 self.t = target;
             }
@@ -471,8 +490,9 @@ impl Simulation {
         }
     }
 
-    /// One projection step of length dt. On failure the state is restored to before the step.
-    fn step(&mut self, dt: f64) -> Result<(), SloshError> {
+    /// One projection step of length dt. On failure the state is restored to before the step
+    /// and the reason returned.
+    fn step(&mut self, dt: f64) -> Result<(), String> {
         let backup = Backup {
             pos: self.particles.pos.clone(),
             vel: self.particles.vel.clone(),
@@ -499,7 +519,7 @@ impl Simulation {
                 // The neighbour list may have been built from the failed state.
                 let _ = self.rebuild_neighbours();
                 self.compute_outputs();
-                Err(self.fail(reason))
+                Err(reason)
             }
         }
     }

@@ -274,14 +274,28 @@ fn case2_coarse_runs_clean_for_three_periods() {
 
 #[test]
 fn a_diverging_run_stops_at_the_last_good_state_and_keeps_its_output() {
-    // A fixed Δt far above any stable limit for a violent dam break.
-    let mut scene = bundled("dambreak_2d");
-    scene.l0 = 0.02;
-    scene.time.dt_fixed = Some(0.02);
-    scene.time.output_interval = 0.02;
-    let mut sim = Simulation::new(scene).unwrap();
+    // The tank is still until t = 0.1 s, then jumps 2 m sideways in 1 ms: the walls leave the
+    // fluid behind, no smaller step can save it, and the run must stop cleanly.
     let dir = std::env::temp_dir().join(format!("slosh-diverge-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
+    // Many knots on each side: a spline's ringing decays by ~4× per knot away from the jump.
+    let mut table = String::from("t,x\n");
+    for k in 0..=10 {
+        table += &format!("{},0\n{},2\n", 0.01 * k as f64, 0.101 + 0.01 * k as f64);
+    }
+    let mut rows: Vec<&str> = table.lines().skip(1).collect();
+    rows.sort_by(|a, b| {
+        let t = |r: &str| r.split(',').next().unwrap().parse::<f64>().unwrap();
+        t(a).total_cmp(&t(b))
+    });
+    std::fs::write(dir.join("jump.csv"), format!("t,x\n{}\n", rows.join("\n"))).unwrap();
+    let mut scene = bundled("dambreak_2d");
+    scene.l0 = 0.02;
+    scene.time.output_interval = 0.02;
+    scene.motion = slosh::scene::MotionSpec::Table {
+        file: dir.join("jump.csv").display().to_string(),
+    };
+    let mut sim = Simulation::new(scene).unwrap();
     let csv = dir.join("probes.csv");
     let mut rec = slosh::recorder::CsvRecorder::create(&csv).unwrap();
     let summary = run(&mut sim, Some(0.5), &mut rec, |_, _| {});
@@ -294,7 +308,8 @@ fn a_diverging_run_stops_at_the_last_good_state_and_keeps_its_output() {
         slosh::Status::Diverged { t_last_good, .. } => *t_last_good,
         s => panic!("{s:?}"),
     };
-    assert!(t_good < 0.5 && (sim.time() - t_good).abs() < 1e-12);
+    assert!(t_good > 0.05 && t_good < 0.2, "stopped at {t_good}");
+    assert!((sim.time() - t_good).abs() < 1e-12);
     // Every field of the state is still finite: the failed step was rolled back.
     assert!(sim
         .particles()
@@ -302,22 +317,24 @@ fn a_diverging_run_stops_at_the_last_good_state_and_keeps_its_output() {
         .iter()
         .all(|p| p.x.is_finite() && p.y.is_finite()));
     assert!(sim.outputs().probes.iter().all(|v| v.is_finite()));
-    // And the CSV holds every output time up to the stop, readable.
+    // The CSV holds every output time up to the stop, and the stop itself, readable.
     drop(rec);
     let text = std::fs::read_to_string(&csv).unwrap();
     let rows: Vec<&str> = text.lines().collect();
     assert!(rows[0].starts_with("t,"));
-    let last_t: f64 = rows
-        .last()
-        .unwrap()
-        .split(',')
-        .next()
-        .unwrap()
-        .parse()
-        .unwrap();
+    let times: Vec<f64> = rows[1..]
+        .iter()
+        .map(|r| r.split(',').next().unwrap().parse().unwrap())
+        .collect();
     assert!(
-        (last_t - t_good).abs() < 1e-6,
-        "last row at {last_t}, stop at {t_good}"
+        (times.last().unwrap() - t_good).abs() < 1e-6,
+        "last row at {:?}, stop at {t_good}",
+        times.last()
+    );
+    assert!(
+        times.len() as f64 >= (t_good / 0.02).floor(),
+        "rows {}",
+        times.len()
     );
     // A further call reports the stop rather than computing garbage.
     assert!(sim.advance_to(t_good + 0.1, &mut NoRecorder).is_err());
