@@ -5,6 +5,7 @@
 //! (neighbours, predictor, PPE, corrector) → [`probes::Outputs`] → [`recorder::Recorder`]s.
 
 pub mod bench;
+pub mod capi;
 pub mod error;
 pub mod kernel;
 pub mod motion;
