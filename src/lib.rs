@@ -7,6 +7,7 @@
 pub mod bench;
 pub mod capi;
 pub mod error;
+pub mod fmi2;
 pub mod kernel;
 pub mod motion;
 pub mod neighbours;

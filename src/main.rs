@@ -39,6 +39,9 @@ enum Command {
     },
     /// List the bundled scenes.
     Scenes,
+    /// The FMI 2.0 co-simulation FMU: `fmu build`, `fmu bench`.
+    #[command(subcommand)]
+    Fmu(slosh::fmi2::package::FmuCommand),
 }
 
 #[derive(clap::Args)]
@@ -228,6 +231,7 @@ fn main() -> ExitCode {
             cholesky,
             l0,
         }) => bench(until, cholesky, l0),
+        Some(Command::Fmu(cmd)) => slosh::fmi2::package::run_cli(cmd),
         Some(Command::Scenes) => {
             for (name, text) in BUNDLED {
                 let desc = Scene::from_toml_str(text)

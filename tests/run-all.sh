@@ -15,6 +15,8 @@ fi
 .venv/bin/python -m pip install -q --disable-pip-version-check -r tests/python/requirements.txt
 
 # --- artefacts the Python tests need (FMU, rerun files) are built here ---
+echo "== FMU (target/fmu/slosh.fmu, dev profile like cargo test)"
+cargo run -q -- fmu build
 
 echo "== Python tests"
 set +e

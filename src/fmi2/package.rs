@@ -1,0 +1,414 @@
+//! `slosh fmu build`: packages the FMU (`modelDescription.xml`, `binaries/linux64/slosh.so`,
+//! `resources/scene.toml` and `resources/scenes/*.toml`), and `slosh fmu bench`: the cost of
+//! the FMU path against the Rust API on the same run.
+
+use super::exports::*;
+use super::resources::{PACKAGED_SCENE, SCENES_DIR};
+use super::types::*;
+use super::{guid_for, vars, xml, MODEL_IDENTIFIER};
+use crate::recorder::NoRecorder;
+use crate::scene::{MotionSpec, Scene, BUNDLED};
+use crate::{Kinematics, Simulation};
+use std::ffi::{c_void, CString};
+use std::io::Write;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+/// `slosh fmu ...`
+#[derive(clap::Subcommand, Debug)]
+pub enum FmuCommand {
+    /// Package the FMI 2.0 co-simulation FMU.
+    Build {
+        /// Scene packaged as the FMU's default (default: the bundled `fmu_sway`). Its motion is
+        /// replaced by the FMU inputs; its probes become the outputs `p.<name>`.
+        #[arg(long)]
+        scene: Option<PathBuf>,
+        /// Output file.
+        #[arg(short, long, default_value = "target/fmu/slosh.fmu")]
+        output: PathBuf,
+        /// The compiled `libslosh.so` to package (default: next to this executable).
+        #[arg(long)]
+        lib: Option<PathBuf>,
+    },
+    /// Time the FMU path (fmi2SetReal / fmi2DoStep / fmi2GetReal) against the Rust API
+    /// (set_kinematics / advance_to / outputs) on the same sway run, and count sub-steps.
+    Bench {
+        /// Simulated time [s].
+        #[arg(long, default_value_t = 2.0)]
+        until: f64,
+        /// Communication step [s].
+        #[arg(long, default_value_t = 0.01)]
+        step: f64,
+        /// Particle spacing [m] of the fmu_sway scene.
+        #[arg(long, default_value_t = 0.01)]
+        l0: f64,
+        /// Alternating repetitions of each path.
+        #[arg(long, default_value_t = 3)]
+        repeat: usize,
+    },
+}
+
+pub fn run_cli(cmd: FmuCommand) -> Result<(), String> {
+    match cmd {
+        FmuCommand::Build { scene, output, lib } => {
+            let path = build_fmu(scene.as_deref(), &output, lib.as_deref())?;
+            eprintln!("slosh: wrote {}", path.display());
+            Ok(())
+        }
+        FmuCommand::Bench {
+            until,
+            step,
+            l0,
+            repeat,
+        } => bench(until, step, l0, repeat),
+    }
+}
+
+/// The `libslosh.so` built with the running executable (same profile): next to it, or one
+/// folder up (test executables live in `deps/`).
+pub fn default_lib() -> Result<PathBuf, String> {
+    let exe = std::env::current_exe().map_err(|e| format!("cannot locate this executable: {e}"))?;
+    let name = format!("lib{}.so", env!("CARGO_PKG_NAME"));
+    let mut dir = exe.parent();
+    for _ in 0..2 {
+        if let Some(d) = dir {
+            let cand = d.join(&name);
+            if cand.is_file() {
+                return Ok(cand);
+            }
+            dir = d.parent();
+        }
+    }
+    Err(format!(
+        "no {name} next to {} (build it with `cargo build`, or pass --lib)",
+        exe.display()
+    ))
+}
+
+/// Writes the `.fmu` and returns its path. `scene`: the packaged scene file (default: the
+/// bundled `fmu_sway`); `lib`: the cdylib to package (default: [`default_lib`]).
+pub fn build_fmu(
+    scene: Option<&Path>,
+    output: &Path,
+    lib: Option<&Path>,
+) -> Result<PathBuf, String> {
+    let text = match scene {
+        Some(p) => {
+            std::fs::read_to_string(p).map_err(|e| format!("cannot read {}: {e}", p.display()))?
+        }
+        None => BUNDLED
+            .iter()
+            .find(|(n, _)| *n == "fmu_sway")
+            .map(|(_, t)| t.to_string())
+            .ok_or("bundled scene fmu_sway is missing")?,
+    };
+    let parsed = match scene {
+        Some(p) => Scene::from_file(p),
+        None => Scene::from_toml_str(&text),
+    }
+    .map_err(|e| format!("packaged scene: {e}"))?;
+    if let MotionSpec::Table { .. } = parsed.motion {
+        return Err("the packaged scene uses a motion table: in the FMU the motion comes from the inputs, use motion.type = \"external\"".into());
+    }
+    let mut check = parsed.clone();
+    check.motion = MotionSpec::External;
+    check
+        .validate()
+        .map_err(|e| format!("packaged scene as an FMU (external motion): {e}"))?;
+    if parsed.physics.frozen {
+        return Err(
+            "the packaged scene has frozen particles: it cannot be driven by tank motion".into(),
+        );
+    }
+    let lib = match lib {
+        Some(l) => l.to_path_buf(),
+        None => default_lib()?,
+    };
+    let so = read_stripped(&lib)?;
+    let guid = guid_for(&text);
+    let vars = vars::variables(&parsed);
+    let md = xml::model_description(&parsed, &vars, &guid);
+
+    if let Some(dir) = output.parent() {
+        if !dir.as_os_str().is_empty() {
+            std::fs::create_dir_all(dir)
+                .map_err(|e| format!("cannot create {}: {e}", dir.display()))?;
+        }
+    }
+    let tmp = output.with_extension("fmu.partial");
+    let file =
+        std::fs::File::create(&tmp).map_err(|e| format!("cannot create {}: {e}", tmp.display()))?;
+    let mut zip = zip::ZipWriter::new(file);
+    let opts = zip::write::SimpleFileOptions::default()
+        .compression_method(zip::CompressionMethod::Deflated)
+        .unix_permissions(0o644);
+    let mut add = |name: &str, data: &[u8], mode: u32| -> Result<(), String> {
+        zip.start_file(name, opts.unix_permissions(mode))
+            .and_then(|_| zip.write_all(data).map_err(Into::into))
+            .map_err(|e| format!("zip {name}: {e}"))
+    };
+    add("modelDescription.xml", md.as_bytes(), 0o644)?;
+    add(
+        &format!("binaries/linux64/{MODEL_IDENTIFIER}.so"),
+        &so,
+        0o755,
+    )?;
+    add(
+        &format!("resources/{PACKAGED_SCENE}"),
+        text.as_bytes(),
+        0o644,
+    )?;
+    for (name, body) in BUNDLED {
+        add(
+            &format!("resources/{SCENES_DIR}/{name}.toml"),
+            body.as_bytes(),
+            0o644,
+        )?;
+    }
+    zip.finish().map_err(|e| format!("zip: {e}"))?;
+    std::fs::rename(&tmp, output)
+        .map_err(|e| format!("cannot move {} to {}: {e}", tmp.display(), output.display()))?;
+    Ok(output.to_path_buf())
+}
+
+/// The library's bytes without debug information when `strip` is on the PATH (a dev build
+/// carries ~100 MB of it), else as built.
+fn read_stripped(lib: &Path) -> Result<Vec<u8>, String> {
+    let tmp = std::env::temp_dir().join(format!("slosh-fmu-{}.so", std::process::id()));
+    let stripped = std::process::Command::new("strip")
+        .arg("--strip-debug")
+        .arg("-o")
+        .arg(&tmp)
+        .arg(lib)
+        .status()
+        .map(|s| s.success())
+        .unwrap_or(false);
+    let bytes = if stripped {
+        std::fs::read(&tmp)
+    } else {
+        std::fs::read(lib)
+    };
+    let _ = std::fs::remove_file(&tmp);
+    bytes.map_err(|e| format!("cannot read {}: {e}", lib.display()))
+}
+
+// ---- benchmark -----------------------------------------------------------------------------
+
+/// A logger for in-process hosts (bench, tests). Rust cannot define a C-variadic function, so
+/// this takes the one argument the FMU always passes ("%s", message) as a fixed parameter;
+/// on the x86-64 and AArch64 Linux ABIs a variadic call passes it in the same register.
+unsafe extern "C" fn quiet_logger_fixed(
+    _env: Fmi2ComponentEnvironment,
+    _name: Fmi2String,
+    status: Fmi2Status,
+    _cat: Fmi2String,
+    _fmt: Fmi2String,
+    msg: Fmi2String,
+) {
+    if status != Fmi2Status::Ok && !msg.is_null() {
+        eprintln!("fmu: {}", std::ffi::CStr::from_ptr(msg).to_string_lossy());
+    }
+}
+
+/// [`quiet_logger_fixed`] as the FMI logger type.
+pub fn quiet_logger() -> Fmi2CallbackLogger {
+    type Fixed = unsafe extern "C" fn(
+        Fmi2ComponentEnvironment,
+        Fmi2String,
+        Fmi2Status,
+        Fmi2String,
+        Fmi2String,
+        Fmi2String,
+    );
+    // SAFETY: see quiet_logger_fixed; the FMU always calls with exactly one variadic pointer.
+    unsafe { std::mem::transmute::<Fixed, Fmi2CallbackLogger>(quiet_logger_fixed) }
+}
+
+/// The sway used by the benchmark and tests: x = A sin(ωt) ramped in over the first period.
+pub fn sway(t: f64) -> Kinematics {
+    let (a, period) = (0.05, 1.5);
+    let m = crate::motion::Motion::Sinusoidal {
+        dof: crate::scene::Dof::Sway,
+        amplitude: a,
+        period,
+        phase: 0.0,
+        ramp: period,
+    };
+    m.at(t)
+}
+
+struct Timing {
+    seconds: f64,
+    substeps: Vec<u64>,
+    probe: Vec<f64>,
+}
+
+fn run_rust(scene: &Scene, until: f64, h: f64) -> Result<Timing, String> {
+    let mut sim = Simulation::new(scene.clone()).map_err(|e| e.to_string())?;
+    let n = (until / h).round() as usize;
+    let mut substeps = Vec::with_capacity(n);
+    let mut probe = Vec::with_capacity(n);
+    let t0 = Instant::now();
+    for k in 0..n {
+        let t = k as f64 * h;
+        sim.set_kinematics(sway(t)).map_err(|e| e.to_string())?;
+        sim.advance_to(t + h, &mut NoRecorder)
+            .map_err(|e| e.to_string())?;
+        let o = sim.outputs();
+        probe.push(o.probes[0] + o.force[0] + o.force[1] + o.moment);
+        substeps.push(sim.stats().last_substeps);
+    }
+    Ok(Timing {
+        seconds: t0.elapsed().as_secs_f64(),
+        substeps,
+        probe,
+    })
+}
+
+fn run_fmu(resources: &Path, guid: &str, l0: f64, until: f64, h: f64) -> Result<Timing, String> {
+    let functions = Fmi2CallbackFunctions {
+        logger: Some(quiet_logger()),
+        allocate_memory: None,
+        free_memory: None,
+        step_finished: None,
+        component_environment: std::ptr::null_mut::<c_void>(),
+    };
+    let name = CString::new("bench").unwrap();
+    let g = CString::new(guid).unwrap();
+    let uri = CString::new(format!("file://{}", resources.display())).unwrap();
+    // SAFETY: valid NUL-terminated strings and a callback struct that outlives the instance.
+    unsafe {
+        let c = fmi2Instantiate(
+            name.as_ptr(),
+            FMI2_COSIMULATION,
+            g.as_ptr(),
+            uri.as_ptr(),
+            &functions,
+            0,
+            0,
+        );
+        if c.is_null() {
+            return Err("fmi2Instantiate failed".into());
+        }
+        let ok = |s: Fmi2Status, what: &str| {
+            if s == Fmi2Status::Ok {
+                Ok(())
+            } else {
+                Err(format!("{what}: {}", s.label()))
+            }
+        };
+        let vars = vars::variables(&resources_scene(resources)?);
+        let vr = |n: &str| vars.iter().find(|v| v.name == n).map(|v| v.vr).unwrap();
+        let l0_vr = [vr("l0")];
+        let inputs: Vec<u32> = Kinematics::NAMES
+            .iter()
+            .map(|n| vr(&format!("tank.{n}")))
+            .collect();
+        let outs = [vr("p.B"), vr("force.x"), vr("force.y"), vr("moment.z")];
+        let sub_vr = [vr("solver.substeps")];
+        let res = (|| -> Result<Timing, String> {
+            ok(fmi2SetupExperiment(c, 0, 0.0, 0.0, 0, 0.0), "setup")?;
+            ok(fmi2EnterInitializationMode(c), "enter")?;
+            ok(fmi2SetReal(c, l0_vr.as_ptr(), 1, &l0), "l0")?;
+            ok(fmi2ExitInitializationMode(c), "exit")?;
+            let n = (until / h).round() as usize;
+            let mut substeps = Vec::with_capacity(n);
+            let mut probe = Vec::with_capacity(n);
+            let mut y = [0.0; 4];
+            let mut s = [0i32];
+            let t0 = Instant::now();
+            for k in 0..n {
+                let t = k as f64 * h;
+                let kin = sway(t).to_array();
+                ok(fmi2SetReal(c, inputs.as_ptr(), 9, kin.as_ptr()), "set")?;
+                ok(fmi2DoStep(c, t, h, 1), "step")?;
+                ok(fmi2GetReal(c, outs.as_ptr(), 4, y.as_mut_ptr()), "get")?;
+                ok(fmi2GetInteger(c, sub_vr.as_ptr(), 1, s.as_mut_ptr()), "get")?;
+                probe.push(y.iter().sum());
+                substeps.push(s[0] as u64);
+            }
+            let seconds = t0.elapsed().as_secs_f64();
+            ok(fmi2Terminate(c), "terminate")?;
+            Ok(Timing {
+                seconds,
+                substeps,
+                probe,
+            })
+        })();
+        fmi2FreeInstance(c);
+        res
+    }
+}
+
+fn resources_scene(dir: &Path) -> Result<Scene, String> {
+    super::resources::packaged_scene(dir).map(|(_, s)| s)
+}
+
+fn bench(until: f64, h: f64, l0: f64, repeat: usize) -> Result<(), String> {
+    if !(until > 0.0 && h > 0.0 && l0 > 0.0 && repeat > 0) {
+        return Err("--until, --step, --l0 and --repeat must be positive".into());
+    }
+    // Resources as the FMU ships them, in a temporary folder.
+    let dir = std::env::temp_dir().join(format!("slosh-fmu-bench-{}", std::process::id()));
+    std::fs::create_dir_all(dir.join(SCENES_DIR)).map_err(|e| e.to_string())?;
+    let text = BUNDLED
+        .iter()
+        .find(|(n, _)| *n == "fmu_sway")
+        .map(|(_, t)| *t)
+        .ok_or("no fmu_sway")?;
+    std::fs::write(dir.join(PACKAGED_SCENE), text).map_err(|e| e.to_string())?;
+    let guid = guid_for(text);
+    let mut scene = Scene::from_toml_str(text).map_err(|e| e.to_string())?;
+    scene.l0 = l0;
+    scene.validate().map_err(|e| e.to_string())?;
+    let (fluid, total) = scene.particle_counts();
+    println!(
+        "fmu_sway at l0 = {l0} m ({fluid} fluid / {total} particles), sway A = 0.05 m, T = 1.5 s, to t = {until} s, communication step {h} s, {} thread(s)",
+        scene.solver.threads
+    );
+    let mut rust = Vec::new();
+    let mut fmu = Vec::new();
+    let mut first: Option<(Timing, Timing)> = None;
+    for _ in 0..repeat {
+        let r = run_rust(&scene, until, h)?;
+        let f = run_fmu(&dir, &guid, l0, until, h)?;
+        rust.push(r.seconds);
+        fmu.push(f.seconds);
+        if first.is_none() {
+            first = Some((r, f));
+        }
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+    let (r, f) = first.unwrap();
+    let same = r
+        .probe
+        .iter()
+        .zip(&f.probe)
+        .all(|(a, b)| a.to_bits() == b.to_bits());
+    let min = |v: &[f64]| v.iter().cloned().fold(f64::INFINITY, f64::min);
+    let (rmin, fmin) = (min(&rust), min(&fmu));
+    let sub = &r.substeps;
+    let mean = sub.iter().sum::<u64>() as f64 / sub.len() as f64;
+    println!(
+        "Rust API  : best {rmin:.3} s of {repeat} ({:?})",
+        rust.iter().map(|s| format!("{s:.3}")).collect::<Vec<_>>()
+    );
+    println!(
+        "FMU path  : best {fmin:.3} s of {repeat} ({:?})",
+        fmu.iter().map(|s| format!("{s:.3}")).collect::<Vec<_>>()
+    );
+    println!(
+        "overhead  : {:+.2} % (best against best)",
+        100.0 * (fmin - rmin) / rmin
+    );
+    println!(
+        "sub-steps per communication step: mean {mean:.2}, min {}, max {}",
+        sub.iter().min().unwrap(),
+        sub.iter().max().unwrap()
+    );
+    println!(
+        "outputs of the two paths bit-identical: {}",
+        if same { "yes" } else { "NO" }
+    );
+    Ok(())
+}
