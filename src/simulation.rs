@@ -747,6 +747,25 @@ impl Simulation {
         if let Some(i) = bad_u {
             return Err(format!("velocity of fluid particle {i} is not finite"));
         }
+        // A fluid speed far beyond anything gravity, the forcing and the tank size can produce
+        // is a blow-up, even while it is still finite.
+        let (imax, u2) = self.particles.vel[..nf]
+            .iter()
+            .enumerate()
+            .map(|(i, u)| (i, u.norm_squared()))
+            .fold((0, 0.0), |a, b| if b.1 > a.1 { b } else { a });
+        let size = cfg.length.max(cfg.height);
+        let a_ref = (self.gravity.g.abs() + self.gravity.amplitude.abs()).max(9.81)
+            + kin1.ax.hypot(kin1.ay)
+            + kin1.alpha.abs() * size;
+        let v_wall = kin1.vx.hypot(kin1.vy) + kin1.omega.abs() * size;
+        let u_limit = 50.0 * ((2.0 * a_ref * size).sqrt() + v_wall);
+        if u2.sqrt() > u_limit {
+            return Err(format!(
+                "velocity blow-up: |u| = {:.3e} m/s at fluid particle {imax} (limit {u_limit:.1} m/s)",
+                u2.sqrt()
+            ));
+        }
         let bad_p = self.particles.pressure[..np]
             .iter()
             .position(|p| !p.is_finite());
