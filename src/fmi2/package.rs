@@ -239,6 +239,9 @@ pub fn sway(t: f64) -> Kinematics {
 
 struct Timing {
     seconds: f64,
+    /// FMU-layer calls of one communication step without the solver (set 9 inputs, get 4
+    /// outputs and 1 integer) [s]; 0 for the Rust path.
+    calls_per_step: f64,
     substeps: Vec<u64>,
     probe: Vec<f64>,
 }
@@ -260,6 +263,7 @@ fn run_rust(scene: &Scene, until: f64, h: f64) -> Result<Timing, String> {
     }
     Ok(Timing {
         seconds: t0.elapsed().as_secs_f64(),
+        calls_per_step: 0.0,
         substeps,
         probe,
     })
@@ -328,9 +332,20 @@ fn run_fmu(resources: &Path, guid: &str, l0: f64, until: f64, h: f64) -> Result<
                 substeps.push(s[0] as u64);
             }
             let seconds = t0.elapsed().as_secs_f64();
+            // The FMU layer alone, repeated: noise-robust where the machine is shared.
+            let reps = 20_000;
+            let kin = sway(0.5).to_array();
+            let t1 = Instant::now();
+            for _ in 0..reps {
+                ok(fmi2SetReal(c, inputs.as_ptr(), 9, kin.as_ptr()), "set")?;
+                ok(fmi2GetReal(c, outs.as_ptr(), 4, y.as_mut_ptr()), "get")?;
+                ok(fmi2GetInteger(c, sub_vr.as_ptr(), 1, s.as_mut_ptr()), "get")?;
+            }
+            let calls_per_step = t1.elapsed().as_secs_f64() / reps as f64;
             ok(fmi2Terminate(c), "terminate")?;
             Ok(Timing {
                 seconds,
+                calls_per_step,
                 substeps,
                 probe,
             })
@@ -400,6 +415,13 @@ fn bench(until: f64, h: f64, l0: f64, repeat: usize) -> Result<(), String> {
     println!(
         "overhead  : {:+.2} % (best against best)",
         100.0 * (fmin - rmin) / rmin
+    );
+    let solver_per_step = rmin / r.substeps.len() as f64;
+    println!(
+        "FMU calls per step (set 9 inputs, get 5 outputs): {:.2} µs = {:.3} % of the {:.3} ms the solver takes per step",
+        1e6 * f.calls_per_step,
+        100.0 * f.calls_per_step / solver_per_step,
+        1e3 * solver_per_step
     );
     println!(
         "sub-steps per communication step: mean {mean:.2}, min {}, max {}",

@@ -2,7 +2,7 @@
 with the C ABI and with a CLI run, FMU2Slave instances on threads, state rollback and
 restore in a fresh process, NaN inputs, and a blow-up that stops cleanly.
 
-Runs are coarse (l0 = 0.02 m, 132 fluid particles... ≤ 1 s simulated) to keep the suite fast.
+Runs are coarse (l0 = 0.02 m: 90 fluid particles) and short (≤ 1 s simulated) to keep the suite fast.
 """
 
 import ctypes
