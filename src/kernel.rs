@@ -25,6 +25,8 @@ pub struct LatticeConstants {
     pub hl_factor: f64,
     /// Smallest distance the singular kernels (HL, HS) see: [`R_FLOOR`] × l0.
     pub r_floor: f64,
+    /// Number of neighbours of a full interior lattice particle.
+    pub count: usize,
 }
 
 /// Distance floor of the 1/r³ kernels, in l0. Regular configurations (spacing ≈ l0) never reach it.
@@ -33,7 +35,7 @@ pub const R_FLOOR: f64 = 0.5;
 impl LatticeConstants {
     pub fn new(l0: f64, re: f64) -> Self {
         let m = (re / l0).ceil() as i64 + 1;
-        let (mut n0, mut r2w, mut hl) = (0.0, 0.0, 0.0);
+        let (mut n0, mut r2w, mut hl, mut count) = (0.0, 0.0, 0.0, 0);
         for i in -m..=m {
             for j in -m..=m {
                 if i == 0 && j == 0 {
@@ -45,6 +47,7 @@ impl LatticeConstants {
                     n0 += w;
                     r2w += r * r * w;
                     hl += re / (r * r * r);
+                    count += 1;
                 }
             }
         }
@@ -55,6 +58,7 @@ impl LatticeConstants {
             hl_sum: hl,
             hl_factor: 3.0,
             r_floor: R_FLOOR * l0,
+            count,
         }
     }
 

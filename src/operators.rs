@@ -41,6 +41,17 @@ pub fn number_density(i: usize, pos: &[Vec2], nl: &NeighbourList, re: f64) -> f6
         .sum()
 }
 
+/// Number of neighbours within r_e: unlike n_i it is not inflated by a close pair, so it also
+/// finds free-surface particles that have clumped.
+#[inline]
+pub fn neighbour_count(i: usize, pos: &[Vec2], nl: &NeighbourList, re: f64) -> usize {
+    let pi = pos[i];
+    nl.of(i)
+        .iter()
+        .filter(|&&j| (pos[j as usize] - pi).norm_squared() < re * re)
+        .count()
+}
+
 /// Laplacian of a scalar field at particle i over the neighbours j < `upto`.
 #[inline]
 pub fn laplacian_scalar(

@@ -175,6 +175,11 @@ pub struct Physics {
     /// with METHOD.md's 0.97 the mode-1 period came out 10 % short and the settled hydrostatic
     /// pressure scattered 17 % (sd); with 0.9, −1.5 % and 3 % (README "Accuracy").
     pub surface_beta: f64,
+    /// Second free-surface test: fewer neighbours than this share of a full lattice
+    /// particle's count within r_e (0 disables it). Default 0.8: n alone missed surface
+    /// particles that had clumped into close pairs (n inflated by the pair), which then carried
+    /// unanchored PPE unknowns; case 2 at l0 = 3 mm blew up at t = 1.58 s without it.
+    pub surface_count_beta: f64,
     /// Viscous term on/off (off: no viscous sweep at all).
     pub viscosity: bool,
     pub frame: Frame,
@@ -217,6 +222,7 @@ impl Default for Physics {
             re_gradient: 2.1,
             re_laplacian: 2.1,
             surface_beta: 0.9,
+            surface_count_beta: 0.8,
             viscosity: true,
             frame: Frame::Inertial,
             frozen: false,
@@ -626,6 +632,12 @@ impl Scene {
             return bad(
                 "physics.surface_beta",
                 format!("must lie in (0.5, 1), got {}", p.surface_beta),
+            );
+        }
+        if !(0.0..1.0).contains(&p.surface_count_beta) {
+            return bad(
+                "physics.surface_count_beta",
+                format!("must lie in [0, 1), got {}", p.surface_count_beta),
             );
         }
         if !p.collision_distance.is_finite() || !(0.0..0.95).contains(&p.collision_distance) {

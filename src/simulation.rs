@@ -91,6 +91,7 @@ pub(crate) struct Config {
     pub gradient: LatticeConstants,
     pub laplacian: Laplacian,
     pub beta: f64,
+    pub surface_count_beta: f64,
     pub viscosity: bool,
     pub frame: Frame,
     pub frozen: bool,
@@ -167,6 +168,7 @@ impl Simulation {
                 Variant::HlHv => Laplacian::Higher(lap_consts),
             },
             beta: p.surface_beta,
+            surface_count_beta: p.surface_count_beta,
             viscosity: p.viscosity && scene.fluid.viscosity > 0.0,
             frame: p.frame,
             frozen: p.frozen,
@@ -645,9 +647,11 @@ impl Simulation {
         }
         self.stats.times.predictor += t0.elapsed().as_secs_f64();
 
-        // 3. Number density and source at r*, u*; free surface n* < β n0 → p = 0.
+        // 3. Number density and source at r*, u*; free surface n* < β n0 → p = 0, or fewer
+        //    neighbours than β_count × the lattice count (n alone misses clumped surface particles).
         let t0 = Instant::now();
-        let (dens, source): (Vec<f64>, Vec<f64>) = {
+        let count_threshold = cfg.surface_count_beta * cfg.density.count as f64;
+        let rows: Vec<(f64, f64, bool)> = {
             let p = &self.particles;
             let nl = &self.neighbours;
             let re = cfg.density.re;
@@ -656,6 +660,8 @@ impl Simulation {
                 .into_par_iter()
                 .map(|i| {
                     let nd = operators::number_density(i, &p.pos, nl, re);
+                    let sparse = count_threshold > 0.0
+                        && (operators::neighbour_count(i, &p.pos, nl, re) as f64) < count_threshold;
                     // Standard source: −(ρ/Δt²)(n* − n0)/n0.
                     let density_error = -cfg.rho / (dt * dt) * (nd - n0) / n0;
                     let s = match cfg.source {
@@ -667,13 +673,16 @@ impl Simulation {
                         }
                         SourceTerm::Standard => density_error,
                     };
-                    (nd, s)
+                    (nd, s, nd < cfg.beta * n0 || sparse)
                 })
-                .unzip()
+                .collect()
         };
-        let threshold = cfg.beta * cfg.density.n0;
-        for i in 0..np {
-            self.surface[i] = dens[i] < threshold;
+        let mut dens = Vec::with_capacity(np);
+        let mut source = Vec::with_capacity(np);
+        for (i, (nd, s, surface)) in rows.into_iter().enumerate() {
+            dens.push(nd);
+            source.push(s);
+            self.surface[i] = surface;
         }
         self.number_density = dens;
         self.stats.times.density_source += t0.elapsed().as_secs_f64();
