@@ -254,9 +254,24 @@ impl Simulation {
         };
         sim.kin = sim.motion.at(0.0);
         sim.place_walls_and_fluid_at_start();
+        sim.initial_hydrostatic_pressure();
         sim.rebuild_neighbours()?;
         sim.compute_outputs();
         Ok(sim)
+    }
+
+    /// p = ρ g(0) (h(x) − y) over the initial fill (0 above it): the outputs at t = 0 are the
+    /// still-water loads rather than zero, and the first PPE solve starts from a good guess.
+    fn initial_hydrostatic_pressure(&mut self) {
+        let (width, height) = self.scene.fill_rect();
+        let depth = (height / self.cfg.l0 + 1e-9).floor() * self.cfg.l0;
+        let g = self.gravity.at(0.0);
+        let rho = self.cfg.rho;
+        for i in 0..self.particles.n_pressure() {
+            let q = self.tank_position(i);
+            let h = if q.x <= width { depth } else { 0.0 };
+            self.particles.pressure[i] = (rho * g * (h - q.y)).max(0.0);
+        }
     }
 
     /// Convenience: parse, validate and build.
@@ -365,6 +380,16 @@ impl Simulation {
             t0: self.t,
             at_t0: k,
         };
+        if self.stats.steps == 0 && self.t == 0.0 {
+            // Before the first step the host's kinematics define the initial state: walls and
+            // fluid start where, and as fast as, the tank is (a rigid start, no wall jump).
+            self.particles = Particles::from_scene(&self.scene);
+            self.kin = k;
+            self.place_walls_and_fluid_at_start();
+            self.initial_hydrostatic_pressure();
+            self.rebuild_neighbours()?;
+            self.compute_outputs();
+        }
         Ok(())
     }
 
