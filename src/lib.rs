@@ -21,6 +21,7 @@ pub mod runner;
 pub mod scene;
 pub mod simulation;
 pub mod state;
+pub mod stress;
 
 pub use error::{SceneError, SloshError};
 pub use motion::Kinematics;

@@ -73,11 +73,14 @@ pub fn build(pos: &[Vec2], rows: usize, radius: f64) -> Option<NeighbourList> {
         hi = hi.sup(p);
     }
     let cell = radius;
-    let nx = ((hi.x - lo.x) / cell).floor() as usize + 1;
-    let ny = ((hi.y - lo.y) / cell).floor() as usize + 1;
-    if nx.saturating_mul(ny) > 16 * pos.len() + 1024 {
+    // Cell counts in floating point first: a spread of 1e285 m must be refused, not cast
+    // to usize::MAX and overflow.
+    let fx = ((hi.x - lo.x) / cell).floor() + 1.0;
+    let fy = ((hi.y - lo.y) / cell).floor() + 1.0;
+    if !(fx * fy <= (16 * pos.len() + 1024) as f64) {
         return None;
     }
+    let (nx, ny) = (fx as usize, fy as usize);
     let cell_of = |p: &Vec2| -> (usize, usize) {
         (
             (((p.x - lo.x) / cell) as usize).min(nx - 1),
@@ -157,5 +160,23 @@ mod tests {
     fn non_finite_positions_are_refused() {
         let pos = vec![Vec2::new(0.0, 0.0), Vec2::new(f64::NAN, 1.0)];
         assert!(build(&pos, 2, 1.0).is_none());
+    }
+}
+
+#[cfg(test)]
+mod spread_tests {
+    use super::*;
+
+    #[test]
+    fn an_absurd_spread_is_refused_not_overflowed() {
+        // A host once moved the tank by 4e285 m: the cell count overflowed usize.
+        let pos = vec![
+            Vec2::new(0.0, 0.0),
+            Vec2::new(0.0, -4.1e285),
+            Vec2::new(1e300, 0.0),
+        ];
+        assert!(build(&pos, 3, 0.021).is_none());
+        let ok = vec![Vec2::new(0.0, 0.0), Vec2::new(0.01, 0.0)];
+        assert_eq!(build(&ok, 2, 0.021).unwrap().of(0).len(), 1);
     }
 }
