@@ -181,12 +181,24 @@ pub struct IncompleteCholesky {
     col: Vec<usize>,
     val: Vec<f64>,
     diag: Vec<f64>,
+    /// Row ranges factorised independently (block Jacobi over IC(0) blocks), so that the
+    /// triangular solves of the blocks run in parallel. One block when sequential.
+    blocks: Vec<usize>,
 }
 
 impl IncompleteCholesky {
-    /// Factorises; None if a pivot is not positive (the caller falls back to Jacobi).
-    pub fn new(a: &PpeMatrix) -> Option<IncompleteCholesky> {
+    /// Factorises in `nblocks` independent diagonal blocks (couplings between blocks are
+    /// dropped); None if a pivot is not positive (the caller falls back to Jacobi).
+    pub fn new(a: &PpeMatrix, nblocks: usize) -> Option<IncompleteCholesky> {
         let n = a.n;
+        let nb = nblocks.clamp(1, n.max(1));
+        let blocks: Vec<usize> = (0..=nb).map(|k| k * n / nb).collect();
+        let mut block_start = vec![0usize; n];
+        for k in 0..nb {
+            for b in &mut block_start[blocks[k]..blocks[k + 1]] {
+                *b = blocks[k];
+            }
+        }
         let mut row_ptr = Vec::with_capacity(n + 1);
         let mut col = Vec::new();
         let mut val = Vec::new();
@@ -197,7 +209,7 @@ impl IncompleteCholesky {
             let mut a_ii = 0.0;
             for k in a.row_ptr[i]..a.row_ptr[i + 1] {
                 let j = a.col[k];
-                if j < i {
+                if j < i && j >= block_start[i] {
                     col.push(j);
                     val.push(a.val[k]);
                 } else if j == i {
@@ -236,25 +248,45 @@ impl IncompleteCholesky {
             col,
             val,
             diag,
+            blocks,
         })
     }
 
-    /// x ← (L Lᵀ)⁻¹ x.
+    /// x ← (L Lᵀ)⁻¹ x, the blocks in parallel.
     pub fn solve_in_place(&self, x: &mut [f64]) {
-        for i in 0..self.n {
+        if self.blocks.len() <= 2 {
+            self.solve_block(0, x);
+            return;
+        }
+        let mut parts = Vec::with_capacity(self.blocks.len() - 1);
+        let mut rest = x;
+        for k in 0..self.blocks.len() - 1 {
+            let (head, tail) = rest.split_at_mut(self.blocks[k + 1] - self.blocks[k]);
+            parts.push((self.blocks[k], head));
+            rest = tail;
+        }
+        parts
+            .into_par_iter()
+            .for_each(|(lo, xs)| self.solve_block(lo, xs));
+    }
+
+    /// Forward and backward substitution on the rows lo..lo + xs.len().
+    fn solve_block(&self, lo: usize, xs: &mut [f64]) {
+        let hi = lo + xs.len();
+        for i in lo..hi {
             let r = self.row_ptr[i]..self.row_ptr[i + 1];
             let s: f64 = self.col[r.clone()]
                 .iter()
                 .zip(&self.val[r])
-                .map(|(&j, &v)| v * x[j])
+                .map(|(&j, &v)| v * xs[j - lo])
                 .sum();
-            x[i] = (x[i] - s) / self.diag[i];
+            xs[i - lo] = (xs[i - lo] - s) / self.diag[i];
         }
-        for i in (0..self.n).rev() {
-            x[i] /= self.diag[i];
-            let xi = x[i];
+        for i in (lo..hi).rev() {
+            xs[i - lo] /= self.diag[i];
+            let xi = xs[i - lo];
             for k in self.row_ptr[i]..self.row_ptr[i + 1] {
-                x[self.col[k]] -= self.val[k] * xi;
+                xs[self.col[k] - lo] -= self.val[k] * xi;
             }
         }
     }
@@ -418,7 +450,7 @@ impl PressureSolver for CgSolver {
             return Err(format!("PPE row {i} has a non-positive diagonal"));
         }
         if self.preconditioner == Preconditioner::Ic0 {
-            if let Some(ic) = IncompleteCholesky::new(a) {
+            if let Some(ic) = IncompleteCholesky::new(a, a.threads) {
                 return run_cg(&ic, a, b, x, self.tolerance, self.max_iterations);
             }
         }
@@ -536,6 +568,38 @@ mod tests {
                 "{}: residual {}",
                 solver.name(),
                 info.residual
+            );
+        }
+    }
+
+    #[test]
+    fn block_ic0_for_several_threads_reaches_the_same_solution() {
+        let mut a = laplace_1d(301);
+        let want: Vec<f64> = (0..301).map(|i| (i as f64 * 0.05).cos()).collect();
+        let mut b = vec![0.0; 301];
+        a.mul(&want, &mut b);
+        for threads in [1, 2, 3] {
+            a.threads = threads;
+            let mut cg = CgSolver {
+                tolerance: 1e-12,
+                max_iterations: 10_000,
+                preconditioner: Preconditioner::Ic0,
+            };
+            let mut x = vec![0.0; 301];
+            let pool = rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .unwrap();
+            let info = pool.install(|| cg.solve(&a, &b, &mut x)).unwrap();
+            let err = x
+                .iter()
+                .zip(&want)
+                .map(|(p, q)| (p - q).abs())
+                .fold(0.0, f64::max);
+            assert!(
+                err < 1e-7,
+                "{threads} blocks: max error {err} after {} iterations",
+                info.iterations
             );
         }
     }
