@@ -22,6 +22,7 @@ pub mod scene;
 pub mod simulation;
 pub mod state;
 pub mod stress;
+pub mod study;
 
 pub use error::{SceneError, SloshError};
 pub use motion::Kinematics;

@@ -42,6 +42,10 @@ enum Command {
     /// The FMI 2.0 co-simulation FMU: `fmu build`, `fmu bench`.
     #[command(subcommand)]
     Fmu(slosh::fmi2::package::FmuCommand),
+    /// Extreme but legal scenes, full length, with a health check; writes docs/STRESS.md.
+    Stress(slosh::stress::StressArgs),
+    /// Speed against accuracy: sweep l0, variant, PPE tolerance, Courant (docs/ACCURACY.md).
+    Study(slosh::study::StudyArgs),
 }
 
 #[derive(clap::Args)]
@@ -232,6 +236,8 @@ fn main() -> ExitCode {
             l0,
         }) => bench(until, cholesky, l0),
         Some(Command::Fmu(cmd)) => slosh::fmi2::package::run_cli(cmd),
+        Some(Command::Stress(a)) => slosh::stress::run_cli(a),
+        Some(Command::Study(a)) => slosh::study::run_cli(a),
         Some(Command::Scenes) => {
             for (name, text) in BUNDLED {
                 let desc = Scene::from_toml_str(text)
