@@ -138,7 +138,7 @@ pub struct Simulation {
     number_density: Vec<f64>,
 }
 
-/// Fixed scratch of one step that depends only on the previous state.
+/// The state before a step, restored when the step fails.
 struct Backup {
     pos: Vec<Vec2>,
     vel: Vec<Vec2>,
@@ -588,7 +588,6 @@ impl Simulation {
         let kin1 = self.motion.at(t1);
         let nf = self.particles.n_fluid;
         let np = self.particles.n_pressure();
-        let n = self.particles.len();
         let moving_walls =
             cfg.frame == Frame::Inertial && !(self.motion.is_still() && self.kin.is_still());
 
@@ -807,7 +806,6 @@ impl Simulation {
             return Err(format!("pressure of particle {i} is not finite"));
         }
         self.t = t1;
-        let _ = n;
         Ok(())
     }
 
