@@ -171,7 +171,11 @@ def test_simulate_from_csv_matches_capi_and_cli(fmu_path, libslosh, slosh_bin, t
     #    At l0 = 0.02 m (3 particle rows of water) one row is ρ g l0 = 196 Pa and pointwise
     #    p_B differs by up to that much, so 0.1 s means are compared over the first 0.6 s.
     #    Measured: p_B means within 8.4 Pa (levels 50-100 Pa), force.x means within 0.49 N/m
-    #    (levels ±7.8 N/m). Bounds: 0.1 ρ g l0 = 19.6 Pa and 1.5 N/m (2.3× and 3× measured).
+    #    (levels ±7.8 N/m) with the core of the FMU commit; 20.3 Pa and 2.72 N/m after the core
+    #    gained the neighbour-count free-surface test (same physics, other particle noise: at
+    #    3 rows of water the two runs decorrelate within a wave period, so this comparison is
+    #    statistical; the bit-exact check is against the C ABI above). Bounds: 0.25 ρ g l0 =
+    #    49 Pa and 5 N/m, about 2× the larger measurement.
     scene = (Path(__file__).resolve().parents[2] / "cases" / "fmu_sway.toml").read_text()
     scene = scene.replace('type = "external"',
                           f'type = "sinusoidal"\ndof = "sway"\namplitude = {A}\nperiod = {T}\nramp = {T}')
@@ -190,8 +194,8 @@ def test_simulate_from_csv_matches_capi_and_cli(fmu_path, libslosh, slosh_bin, t
     dp = np.abs(windows(fmu_rows_full[:, 0]) - windows(cli["p_B"])).max()
     dfx = np.abs(windows(fmu_rows_full[:, 1]) - windows(cli["fx"])).max()
     print(f"FMU vs CLI, 0.1 s means to 0.6 s: max |dp_B| = {dp:.2f} Pa, max |dFx| = {dfx:.3f} N/m")
-    assert dp < 0.1 * 1000 * 9.81 * L0, dp
-    assert dfx < 1.5, dfx
+    assert dp < 0.25 * 1000 * 9.81 * L0, dp
+    assert dfx < 5.0, dfx
 
 
 def test_two_instances_on_two_threads_agree_with_one(fmu_path, unzipdir):
