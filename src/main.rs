@@ -39,6 +39,11 @@ enum Command {
     },
     /// List the bundled scenes.
     Scenes,
+    /// Open a Rerun recording (.rrd) in the Rerun viewer (see docs/RERUN.md).
+    Replay {
+        /// The .rrd file written by `slosh run … --rrd`.
+        file: PathBuf,
+    },
     /// The FMI 2.0 co-simulation FMU: `fmu build`, `fmu bench`.
     #[command(subcommand)]
     Fmu(slosh::fmi2::package::FmuCommand),
@@ -72,6 +77,8 @@ struct RunArgs {
     /// No progress bar.
     #[arg(long, short)]
     quiet: bool,
+    #[command(flatten)]
+    rerun: slosh::rerun_rec::cli::RerunArgs,
 }
 
 fn load_scene(arg: &str) -> Result<Scene, String> {
@@ -145,6 +152,7 @@ fn run_scene(a: RunArgs) -> Result<Summary, String> {
     let mut recorders = Recorders(vec![
         Box::new(CsvRecorder::create(&out.join("probes.csv"))?) as Box<dyn Recorder>,
     ]);
+    recorders.0.extend(a.rerun.recorders(&sim)?);
     let bar = if a.quiet {
         ProgressBar::hidden()
     } else {
@@ -217,6 +225,7 @@ fn main() -> ExitCode {
             threads: None,
             solver: None,
             quiet: false,
+            rerun: Default::default(),
         })
         .and_then(|s| {
             if s.status == "ok" {
@@ -236,6 +245,7 @@ fn main() -> ExitCode {
             l0,
         }) => bench(until, cholesky, l0),
         Some(Command::Fmu(cmd)) => slosh::fmi2::package::run_cli(cmd),
+        Some(Command::Replay { file }) => slosh::rerun_rec::cli::replay(&file),
         Some(Command::Stress(a)) => slosh::stress::run_cli(a),
         Some(Command::Study(a)) => slosh::study::run_cli(a),
         Some(Command::Scenes) => {

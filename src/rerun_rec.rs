@@ -1,20 +1,597 @@
 //! Streams a run to Rerun (<https://rerun.io>): an `.rrd` file or a live viewer.
 //!
-//! The recorder itself needs the cargo feature `rerun`; [`open_recorder`] is always compiled so
-//! that hosts (CLI, FMU) can call it and get a clear error when the feature is missing.
+//! The recorder itself needs the cargo feature `rerun` (the `rerun` crate pinned to `=0.36.3`);
+//! [`open_recorder`] is always compiled so that hosts (CLI, FMU) can call it and get a clear
+//! error when the feature is missing. Users' notes: docs/RERUN.md.
+//!
+//! # What is logged
+//!
+//! Two timelines on every row: `step` (sequence: solver steps since the start) and `sim_time`
+//! (duration: simulated seconds). Wall-clock `log_time` is off, so two identical runs write
+//! the same data.
+//!
+//! | entity | what | when |
+//! |---|---|---|
+//! | `tank` | `Transform3D` scale (1, −1, 1): y up in the 2D view | static |
+//! | `tank/outline` | `LineStrips2D` of the tank walls, tank coordinates | static |
+//! | `tank/outline`, `tank/walls` | `Transform3D`: tank motion (tank → inertial) | every cloud frame |
+//! | `tank/walls` | `Points2D` of wall (darker) and dummy particles, tank coordinates | static |
+//! | `tank/fluid` | `Points2D` of the fluid, inertial coordinates, radius l0/2, coloured by pressure; raw pressure [Pa] as the `pressure` component (f64) | every cloud frame |
+//! | `probes/<name>` | `Scalars`: probe pressure [Pa] | every solver step |
+//! | `force/x`, `force/y`, `moment/z` | `Scalars`: wall load [N/m], moment [N] | every solver step |
+//! | `solver/dt`, `solver/ppe_iterations`, `solver/residual` | `Scalars` | every solver step |
+//!
+//! Colour scale ([`PressureScale`]): Turbo, from p = 0 (dark blue) to p = ρ g H (dark red),
+//! H the tank height, clamped at both ends (suction shows as the lowest colour).
 
 use crate::simulation::Simulation;
 
-/// The feature a build needs for Rerun output.
+/// The error of a build without Rerun support.
 pub const FEATURE_HINT: &str =
-    "this build of slosh has no Rerun support: rebuild with `--features rerun`";
+    "this build of slosh has no Rerun support: rebuild with `--features rerun` (cargo feature `rerun`)";
 
-/// Opens a Rerun recorder on `target`: a path ending in `.rrd`, or a `rerun+http://…` URL of a
-/// running viewer. Without the `rerun` feature this returns an error naming the feature.
+/// Default interval between particle clouds [s of simulated time]: 30 frames per simulated
+/// second, which replays smoothly at real-time speed.
+pub const DEFAULT_CLOUD_INTERVAL: f64 = 1.0 / 30.0;
+
+/// Options of a Rerun recorder.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RerunOptions {
+    /// Simulated time between particle clouds [s]; 0 logs a cloud after every step.
+    pub cloud_interval: f64,
+    /// Upper end of the colour scale [Pa]; None: ρ g H of the scene.
+    pub pressure_max: Option<f64>,
+}
+
+impl Default for RerunOptions {
+    fn default() -> Self {
+        RerunOptions {
+            cloud_interval: DEFAULT_CLOUD_INTERVAL,
+            pressure_max: None,
+        }
+    }
+}
+
+impl RerunOptions {
+    pub fn check(&self) -> Result<(), String> {
+        if !(self.cloud_interval.is_finite() && self.cloud_interval >= 0.0) {
+            return Err(format!(
+                "cloud interval must be a time ≥ 0 s, got {}",
+                self.cloud_interval
+            ));
+        }
+        if let Some(p) = self.pressure_max {
+            if !(p.is_finite() && p > 0.0) {
+                return Err(format!("pressure_max must be > 0 Pa, got {p}"));
+            }
+        }
+        Ok(())
+    }
+}
+
+/// Where a recording goes, parsed from a target string.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum Target {
+    /// An `.rrd` file.
+    File(std::path::PathBuf),
+    /// A live viewer's gRPC proxy, `rerun+http://host:port/proxy`.
+    Viewer(String),
+}
+
+impl Target {
+    /// `rerun+http://…` / `rerun+https://…` is a viewer; a path ending in `.rrd` is a file.
+    pub fn parse(target: &str) -> Result<Target, String> {
+        let t = target.trim();
+        if t.starts_with("rerun+http://") || t.starts_with("rerun+https://") {
+            Ok(Target::Viewer(t.to_string()))
+        } else if t.to_ascii_lowercase().ends_with(".rrd") {
+            Ok(Target::File(t.into()))
+        } else {
+            Err(format!(
+                "Rerun target `{target}` is neither an .rrd path nor a rerun+http:// URL"
+            ))
+        }
+    }
+}
+
+/// Opens a Rerun recorder with default options on `target`: a path ending in `.rrd`, or the
+/// `rerun+http://…/proxy` URL of a running viewer. Nothing is logged until `on_start`.
+/// Without the `rerun` feature this returns an error naming the feature.
 pub fn open_recorder(
     target: &str,
     sim: &Simulation,
 ) -> Result<Box<dyn crate::Recorder + Send>, String> {
-    let _ = (target, sim);
-    Err(FEATURE_HINT.to_string())
+    open_recorder_with(target, sim, &RerunOptions::default())
+}
+
+/// [`open_recorder`] with options.
+pub fn open_recorder_with(
+    target: &str,
+    sim: &Simulation,
+    options: &RerunOptions,
+) -> Result<Box<dyn crate::Recorder + Send>, String> {
+    let target = Target::parse(target)?;
+    options.check()?;
+    #[cfg(feature = "rerun")]
+    {
+        Ok(Box::new(imp::RerunRecorder::open(&target, sim, options)?))
+    }
+    #[cfg(not(feature = "rerun"))]
+    {
+        let _ = (target, sim);
+        Err(FEATURE_HINT.to_string())
+    }
+}
+
+/// Whether this build can write Rerun output.
+pub const fn enabled() -> bool {
+    cfg!(feature = "rerun")
+}
+
+/// The fixed colour scale of the fluid particles: Turbo over [p_min, p_max], clamped.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PressureScale {
+    pub p_min: f64,
+    pub p_max: f64,
+}
+
+impl PressureScale {
+    /// 0 to ρ g H (H the tank height), or to `pressure_max` when given.
+    pub fn of(sim: &Simulation, pressure_max: Option<f64>) -> PressureScale {
+        let s = sim.scene();
+        let p_max = pressure_max.unwrap_or(s.fluid.density * s.gravity.g.abs() * s.tank.height);
+        PressureScale {
+            p_min: 0.0,
+            p_max: if p_max.is_finite() && p_max > 0.0 {
+                p_max
+            } else {
+                1.0
+            },
+        }
+    }
+    /// Position of p on the scale, in [0, 1] (NaN maps to 0).
+    pub fn unit(&self, p: f64) -> f64 {
+        let u = (p - self.p_min) / (self.p_max - self.p_min);
+        if u.is_nan() {
+            0.0
+        } else {
+            u.clamp(0.0, 1.0)
+        }
+    }
+    /// RGB of pressure p.
+    #[cfg(feature = "rerun")]
+    pub fn rgb(&self, p: f64) -> [u8; 3] {
+        let c = colorous::TURBO.eval_continuous(self.unit(p));
+        [c.r, c.g, c.b]
+    }
+}
+
+/// Command-line pieces shared by the `slosh` binary: `run … --rrd/--connect/--cloud-interval`
+/// and `slosh replay`.
+pub mod cli {
+    use super::{open_recorder_with, RerunOptions, DEFAULT_CLOUD_INTERVAL};
+    use crate::recorder::Recorder;
+    use crate::simulation::Simulation;
+    use std::path::{Path, PathBuf};
+    use std::process::Command;
+
+    /// The viewer version that reads files of this build (`pip install rerun-sdk==…`).
+    pub const VIEWER_VERSION: &str = "0.36.3";
+
+    #[derive(clap::Args, Debug, Clone, Default)]
+    pub struct RerunArgs {
+        /// Record the run to this Rerun file (.rrd); needs the `rerun` feature.
+        #[arg(long, value_name = "PATH")]
+        pub rrd: Option<PathBuf>,
+        /// Stream the run to a live Rerun viewer, e.g. rerun+http://127.0.0.1:9876/proxy.
+        #[arg(long, value_name = "URL")]
+        pub connect: Option<String>,
+        /// Simulated time between Rerun particle clouds [s] (default 1/30 s; 0 = every step).
+        /// Scalars are logged every step regardless.
+        #[arg(long, value_name = "S")]
+        pub cloud_interval: Option<f64>,
+    }
+
+    impl RerunArgs {
+        pub fn options(&self) -> RerunOptions {
+            RerunOptions {
+                cloud_interval: self.cloud_interval.unwrap_or(DEFAULT_CLOUD_INTERVAL),
+                ..RerunOptions::default()
+            }
+        }
+        /// The recorders these flags ask for (none, file, viewer or both).
+        pub fn recorders(&self, sim: &Simulation) -> Result<Vec<Box<dyn Recorder>>, String> {
+            let opts = self.options();
+            opts.check().map_err(|e| format!("--cloud-interval: {e}"))?;
+            let mut out: Vec<Box<dyn Recorder>> = Vec::new();
+            if let Some(path) = &self.rrd {
+                let s = path.to_string_lossy();
+                if !s.to_ascii_lowercase().ends_with(".rrd") {
+                    return Err(format!("--rrd: `{s}` must end in .rrd"));
+                }
+                out.push(open_recorder_with(&s, sim, &opts).map_err(|e| format!("--rrd: {e}"))?);
+                eprintln!("slosh: recording to {s} (replay: slosh replay {s})");
+            }
+            if let Some(url) = &self.connect {
+                out.push(
+                    open_recorder_with(url, sim, &opts).map_err(|e| format!("--connect: {e}"))?,
+                );
+                eprintln!("slosh: streaming to the Rerun viewer at {url}");
+            }
+            if out.is_empty() && self.cloud_interval.is_some() {
+                return Err("--cloud-interval needs --rrd or --connect".into());
+            }
+            Ok(out)
+        }
+    }
+
+    /// A `rerun` executable: `$RERUN` if set, else on PATH, else in ./.venv/bin.
+    pub fn find_viewer() -> Option<PathBuf> {
+        if let Some(p) = std::env::var_os("RERUN").map(PathBuf::from) {
+            return Some(p);
+        }
+        let exe = if cfg!(windows) { "rerun.exe" } else { "rerun" };
+        let mut dirs: Vec<PathBuf> = std::env::var_os("PATH")
+            .map(|p| std::env::split_paths(&p).collect())
+            .unwrap_or_default();
+        dirs.push(PathBuf::from(".venv").join(if cfg!(windows) { "Scripts" } else { "bin" }));
+        dirs.into_iter().map(|d| d.join(exe)).find(|p| p.is_file())
+    }
+
+    /// `slosh replay FILE.rrd`: opens the viewer on the file, or prints how to.
+    pub fn replay(file: &Path) -> Result<(), String> {
+        if !file.is_file() {
+            return Err(format!("{}: no such file", file.display()));
+        }
+        let install = format!("pip install rerun-sdk=={VIEWER_VERSION}");
+        let Some(viewer) = find_viewer() else {
+            println!(
+                "No Rerun viewer found (looked for $RERUN, `rerun` on PATH and .venv/bin/rerun).\n\
+                 Install the matching viewer and open the file with:\n\n    {install}\n    rerun {}",
+                shell_quote(&file.to_string_lossy())
+            );
+            return Ok(());
+        };
+        if let Ok(out) = Command::new(&viewer).arg("--version").output() {
+            let v = String::from_utf8_lossy(&out.stdout);
+            let minor = |s: &str| s.split('.').take(2).collect::<Vec<_>>().join(".");
+            if !v.contains(&minor(VIEWER_VERSION)) {
+                eprintln!(
+                    "slosh: warning: {} reports `{}`; files of this build need viewer {VIEWER_VERSION} ({install})",
+                    viewer.display(),
+                    v.trim()
+                );
+            }
+        }
+        eprintln!("slosh: {} {}", viewer.display(), file.display());
+        let status = Command::new(&viewer)
+            .arg(file)
+            .status()
+            .map_err(|e| format!("cannot start {}: {e}", viewer.display()))?;
+        if status.success() {
+            Ok(())
+        } else {
+            Err(format!("{} exited with {status}", viewer.display()))
+        }
+    }
+
+    fn shell_quote(s: &str) -> String {
+        if s.chars()
+            .all(|c| c.is_ascii_alphanumeric() || "/._-+:=".contains(c))
+        {
+            s.to_string()
+        } else {
+            format!("'{}'", s.replace('\'', "'\\''"))
+        }
+    }
+}
+
+#[cfg(feature = "rerun")]
+pub use imp::RerunRecorder;
+
+#[cfg(feature = "rerun")]
+mod imp {
+    use super::{PressureScale, RerunOptions, Target};
+    use crate::recorder::{RecResult, Recorder};
+    use crate::simulation::Simulation;
+    use rerun::blueprint::{
+        Blueprint, Horizontal, Spatial2DView, TimePanel, TimeSeriesView, Vertical,
+    };
+    use rerun::{AsComponents, RecordingStream};
+
+    /// Application id of slosh recordings (the viewer keys blueprints by it).
+    pub const APP_ID: &str = "slosh";
+
+    /// Logs a run to a Rerun recording stream (see the module docs for the entities).
+    pub struct RerunRecorder {
+        rec: RecordingStream,
+        options: RerunOptions,
+        scale: PressureScale,
+        probe_paths: Vec<String>,
+        /// Simulated time of the last cloud (None before the first).
+        last_cloud: Option<f64>,
+        /// Step of the last cloud.
+        last_cloud_step: Option<u64>,
+        positions: Vec<[f32; 2]>,
+        colors: Vec<rerun::Color>,
+        pressures: Vec<f64>,
+        clouds: u64,
+    }
+
+    fn err(e: impl std::fmt::Display) -> String {
+        format!("rerun: {e}")
+    }
+
+    /// The default layout: the tank view above the probe and force plots.
+    pub fn default_blueprint() -> Blueprint {
+        Blueprint::new(
+            Vertical::new([
+                Spatial2DView::new("Tank")
+                    .with_origin("/")
+                    .with_contents(["/tank/**"])
+                    .into(),
+                Horizontal::new([
+                    TimeSeriesView::new("Probe pressure [Pa]")
+                        .with_origin("/probes")
+                        .into(),
+                    TimeSeriesView::new("Wall load [N/m, N]")
+                        .with_contents(["/force/**", "/moment/**"])
+                        .into(),
+                    TimeSeriesView::new("Solver")
+                        .with_origin("/solver")
+                        .with_visible(false)
+                        .into(),
+                ])
+                .into(),
+            ])
+            .with_row_shares([3.0, 2.0]),
+        )
+        .with_time_panel(TimePanel::new().with_timeline("sim_time"))
+    }
+
+    impl RerunRecorder {
+        /// A recorder on a file or a live viewer, with the default blueprint.
+        pub fn open(
+            target: &Target,
+            sim: &Simulation,
+            options: &RerunOptions,
+        ) -> Result<RerunRecorder, String> {
+            options.check()?;
+            let builder = rerun::RecordingStreamBuilder::new(APP_ID)
+                .recording_name(sim.scene().name.clone())
+                .with_default_blueprint(default_blueprint());
+            let rec = match target {
+                Target::File(path) => {
+                    if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
+                        std::fs::create_dir_all(dir)
+                            .map_err(|e| format!("cannot create {}: {e}", dir.display()))?;
+                    }
+                    builder
+                        .save(path)
+                        .map_err(|e| format!("cannot write {}: {e}", path.display()))?
+                }
+                Target::Viewer(url) => builder
+                    .connect_grpc_opts(url.clone())
+                    .map_err(|e| format!("cannot connect to the Rerun viewer at {url}: {e}"))?,
+            };
+            Ok(Self::with_stream(rec, sim, options))
+        }
+
+        /// A recorder on an existing stream (e.g. `RecordingStreamBuilder::memory()` in tests).
+        pub fn with_stream(
+            rec: RecordingStream,
+            sim: &Simulation,
+            options: &RerunOptions,
+        ) -> RerunRecorder {
+            rec.set_log_time_enabled(false);
+            rec.set_log_tick_enabled(false);
+            RerunRecorder {
+                rec,
+                options: options.clone(),
+                scale: PressureScale::of(sim, options.pressure_max),
+                probe_paths: sim
+                    .probe_names()
+                    .iter()
+                    .map(|n| format!("probes/{n}"))
+                    .collect(),
+                last_cloud: None,
+                last_cloud_step: None,
+                positions: Vec::new(),
+                colors: Vec::new(),
+                pressures: Vec::new(),
+                clouds: 0,
+            }
+        }
+
+        /// The stream (for hosts that log more, or flush).
+        pub fn stream(&self) -> &RecordingStream {
+            &self.rec
+        }
+
+        /// Particle clouds logged so far.
+        pub fn clouds(&self) -> u64 {
+            self.clouds
+        }
+
+        fn set_time(&self, sim: &Simulation) {
+            self.rec.set_time_sequence("step", sim.stats().steps as i64);
+            self.rec.set_duration_secs("sim_time", sim.time());
+        }
+
+        fn log_static(&self, sim: &Simulation) -> RecResult {
+            let r = &self.rec;
+            let scene = sim.scene();
+            // y up: flip the view, not the data.
+            r.log_static("tank", &rerun::Transform3D::from_scale((1.0, -1.0, 1.0)))
+                .map_err(err)?;
+            let (l, h) = (scene.tank.length as f32, scene.tank.height as f32);
+            let strip: Vec<[f32; 2]> = if scene.tank.closed {
+                vec![[0.0, 0.0], [l, 0.0], [l, h], [0.0, h], [0.0, 0.0]]
+            } else {
+                vec![[0.0, h], [0.0, 0.0], [l, 0.0], [l, h]]
+            };
+            r.log_static(
+                "tank/outline",
+                &rerun::LineStrips2D::new([strip])
+                    .with_colors([rerun::Color::from_rgb(40, 40, 40)])
+                    .with_radii([rerun::Radius::new_ui_points(1.5)]),
+            )
+            .map_err(err)?;
+            let p = sim.particles();
+            let walls: Vec<[f32; 2]> = p.rest.iter().map(|q| [q.x as f32, q.y as f32]).collect();
+            let colors: Vec<rerun::Color> = (0..p.rest.len())
+                .map(|k| {
+                    if k < p.n_wall {
+                        rerun::Color::from_rgb(110, 110, 110)
+                    } else {
+                        rerun::Color::from_rgb(185, 185, 185)
+                    }
+                })
+                .collect();
+            r.log_static(
+                "tank/walls",
+                &rerun::Points2D::new(walls)
+                    .with_colors(colors)
+                    .with_radii([(0.5 * sim.l0()) as f32]),
+            )
+            .map_err(err)?;
+            r.log_static(
+                "tank/fluid",
+                &rerun::AnyValues::default()
+                    .with_component::<rerun::components::Scalar>(
+                        "pressure_scale_min",
+                        [self.scale.p_min],
+                    )
+                    .with_component::<rerun::components::Scalar>(
+                        "pressure_scale_max",
+                        [self.scale.p_max],
+                    )
+                    .with_component::<rerun::components::Text>(
+                        "colour_scale",
+                        [format!(
+                            "Turbo: p = {} Pa (dark blue) to {:.1} Pa (dark red), clamped",
+                            self.scale.p_min, self.scale.p_max
+                        )],
+                    ),
+            )
+            .map_err(err)?;
+            for path in &self.probe_paths {
+                r.log_static(path.as_str(), &rerun::SeriesLines::new().with_widths([1.5]))
+                    .map_err(err)?;
+            }
+            Ok(())
+        }
+
+        fn log_scalars(&self, sim: &Simulation) -> RecResult {
+            let r = &self.rec;
+            let o = sim.outputs();
+            for (path, p) in self.probe_paths.iter().zip(&o.probes) {
+                r.log(path.as_str(), &rerun::Scalars::single(*p))
+                    .map_err(err)?;
+            }
+            r.log("force/x", &rerun::Scalars::single(o.force[0]))
+                .map_err(err)?;
+            r.log("force/y", &rerun::Scalars::single(o.force[1]))
+                .map_err(err)?;
+            r.log("moment/z", &rerun::Scalars::single(o.moment))
+                .map_err(err)?;
+            let s = sim.stats();
+            if s.steps > 0 {
+                r.log("solver/dt", &rerun::Scalars::single(s.last_dt))
+                    .map_err(err)?;
+                r.log(
+                    "solver/ppe_iterations",
+                    &rerun::Scalars::single(s.last_ppe_iterations as f64),
+                )
+                .map_err(err)?;
+                r.log("solver/residual", &rerun::Scalars::single(s.last_residual))
+                    .map_err(err)?;
+            }
+            Ok(())
+        }
+
+        fn cloud_due(&self, sim: &Simulation) -> bool {
+            match self.last_cloud {
+                None => true,
+                Some(t) => {
+                    let eps = 1e-9 * sim.time().abs().max(1.0);
+                    sim.time() >= t + self.options.cloud_interval - eps
+                }
+            }
+        }
+
+        fn log_cloud(&mut self, sim: &Simulation) -> RecResult {
+            let p = sim.particles();
+            let n = p.n_fluid;
+            self.positions.clear();
+            self.colors.clear();
+            self.pressures.clear();
+            for i in 0..n {
+                let x = sim.inertial_position(i);
+                self.positions.push([x.x as f32, x.y as f32]);
+                let pi = p.pressure[i];
+                let [r, g, b] = self.scale.rgb(pi);
+                self.colors.push(rerun::Color::from_rgb(r, g, b));
+                self.pressures.push(pi);
+            }
+            let points = rerun::Points2D::new(self.positions.iter().copied())
+                .with_colors(self.colors.iter().copied())
+                .with_radii([(0.5 * sim.l0()) as f32]);
+            let pressure = rerun::AnyValues::default().with_component::<rerun::components::Scalar>(
+                "pressure",
+                self.pressures.iter().copied(),
+            );
+            self.rec
+                .log("tank/fluid", &[&points as &dyn AsComponents, &pressure])
+                .map_err(err)?;
+            // Tank motion: tank point q ↦ X + c + R(θ)(q − c).
+            let k = sim.kinematics();
+            let c = sim
+                .scene()
+                .tank
+                .roll_axis
+                .unwrap_or([0.5 * sim.scene().tank.length, 0.0]);
+            let (co, si) = k.rotation();
+            let tx = k.x + c[0] - (co * c[0] - si * c[1]);
+            let ty = k.y + c[1] - (si * c[0] + co * c[1]);
+            let motion = rerun::Transform3D::from_translation_rotation(
+                [tx as f32, ty as f32, 0.0],
+                rerun::RotationAxisAngle::new(
+                    [0.0, 0.0, 1.0],
+                    rerun::Angle::from_radians(k.theta as f32),
+                ),
+            );
+            self.rec.log("tank/walls", &motion).map_err(err)?;
+            self.rec.log("tank/outline", &motion).map_err(err)?;
+            self.last_cloud = Some(sim.time());
+            self.last_cloud_step = Some(sim.stats().steps);
+            self.clouds += 1;
+            Ok(())
+        }
+    }
+
+    impl Recorder for RerunRecorder {
+        fn on_start(&mut self, sim: &Simulation) -> RecResult {
+            self.log_static(sim)?;
+            self.set_time(sim);
+            self.log_scalars(sim)?;
+            self.log_cloud(sim)
+        }
+        fn on_step(&mut self, sim: &Simulation) -> RecResult {
+            self.set_time(sim);
+            self.log_scalars(sim)?;
+            if self.cloud_due(sim) {
+                self.log_cloud(sim)?;
+            }
+            Ok(())
+        }
+        fn on_finish(&mut self, sim: &Simulation) -> RecResult {
+            // The final state is always a frame.
+            if self.last_cloud_step != Some(sim.stats().steps) {
+                self.set_time(sim);
+                self.log_cloud(sim)?;
+            }
+            self.rec.flush_blocking().map_err(err)
+        }
+    }
 }

@@ -5,8 +5,13 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
-echo "== Rust tests"
-cargo test --all-targets
+echo "== Rust tests (with the rerun feature: tests/rerun_memory.rs needs it)"
+cargo test --all-targets --features rerun
+
+echo "== Rerun: a short .rrd run for tests/python/test_rerun.py (the dev-profile binary just built)"
+rm -rf target/rerun-test
+"${CARGO_TARGET_DIR:-target}/debug/slosh" run cases/dambreak_2d.toml --l0 0.02 --until 0.1 --quiet \
+  --out target/rerun-test --rrd target/rerun-test/run.rrd
 
 echo "== Python environment (.venv, pinned)"
 if [ ! -x .venv/bin/python ]; then

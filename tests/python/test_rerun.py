@@ -1,0 +1,95 @@
+"""A short run's .rrd file: `rerun rrd verify` passes, and the probe series read back through
+rr.experimental.RrdReader equals probes.csv at the output times.
+
+The run is made by tests/run-all.sh with the dev-profile binary:
+    cargo run --features rerun -- run cases/dambreak_2d.toml --l0 0.02 --until 0.1 \
+        --out target/rerun-test --rrd target/rerun-test/run.rrd
+SLOSH_RERUN_RUN (default target/rerun-test) points at that output directory.
+"""
+
+from __future__ import annotations
+
+import csv
+import os
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+ROOT = Path(__file__).resolve().parents[2]
+RUN_DIR = Path(os.environ.get("SLOSH_RERUN_RUN", ROOT / "target" / "rerun-test"))
+RRD = RUN_DIR / "run.rrd"
+CSV = RUN_DIR / "probes.csv"
+
+rr = pytest.importorskip("rerun", reason="rerun-sdk is not installed (tests/python/requirements.txt)")
+
+pytestmark = pytest.mark.skipif(
+    not RRD.is_file(),
+    reason=f"{RRD} not found: tests/run-all.sh makes it (cargo run --features rerun -- run … --rrd)",
+)
+
+
+def rerun_cli() -> list[str]:
+    """The `rerun` CLI of this interpreter's rerun-sdk wheel."""
+    exe = Path(sys.executable).parent / "rerun"
+    if exe.is_file():
+        return [str(exe)]
+    found = shutil.which("rerun")
+    if found:
+        return [found]
+    return [sys.executable, "-m", "rerun"]
+
+
+def test_version_matches_the_crate():
+    assert rr.__version__.startswith("0.36."), rr.__version__
+
+
+def test_rrd_verify_passes():
+    out = subprocess.run(rerun_cli() + ["rrd", "verify", str(RRD)], capture_output=True, text=True)
+    assert out.returncode == 0, f"rerun rrd verify failed:\n{out.stdout}\n{out.stderr}"
+
+
+def read_csv() -> dict[str, np.ndarray]:
+    with CSV.open() as f:
+        rows = list(csv.reader(f))
+    header, data = rows[0], np.array(rows[1:], dtype=float)
+    return {name: data[:, k] for k, name in enumerate(header)}
+
+
+def read_series(entity: str) -> tuple[np.ndarray, np.ndarray]:
+    """(sim_time [s], value) of a Scalars entity, one per solver step, in time order."""
+    store = rr.experimental.RrdReader(RRD).stream().collect()
+    table = store.reader(index="sim_time", contents=entity).to_arrow_table()
+    col = f"{entity}:Scalars:scalars"
+    assert col in table.column_names, table.column_names
+    t = table.column("sim_time").to_pylist()
+    t = np.array([x.total_seconds() if hasattr(x, "total_seconds") else x / 1e9 for x in t])
+    v = np.array([x[0] if x is not None else np.nan for x in table.column(col).to_pylist()])
+    order = np.argsort(t)
+    return t[order], v[order]
+
+
+@pytest.mark.parametrize("column,entity", [("p_impact", "/probes/impact"), ("fx", "/force/x"), ("mz", "/moment/z")])
+def test_series_equal_probes_csv_at_output_times(column, entity):
+    csv_data = read_csv()
+    t, v = read_series(entity)
+    assert len(t) > len(csv_data["t"]), "scalars are logged every step, more often than the output"
+    assert np.all(np.diff(t) > 0), "one value per step, strictly increasing sim_time"
+    # Every output time is a solver step (the runner lands on it exactly).
+    idx = np.searchsorted(t, csv_data["t"] - 1e-9)
+    assert np.all(idx < len(t))
+    assert np.allclose(t[idx], csv_data["t"], atol=1e-8, rtol=0), "each output time is logged"
+    # probes.csv keeps 6 decimals.
+    np.testing.assert_allclose(v[idx], csv_data[column], rtol=0, atol=1e-6 + 1e-9 * np.abs(v[idx]).max())
+
+
+def test_entities_and_clouds():
+    store = rr.experimental.RrdReader(RRD).stream().collect()
+    table = store.reader(index="step", contents="/tank/fluid").to_arrow_table()
+    col = "/tank/fluid:Points2D:positions"
+    assert col in table.column_names, table.column_names
+    counts = {len(x) for x in table.column(col).to_pylist() if x is not None}
+    assert len(counts) == 1 and counts.pop() > 0, "every cloud has all fluid particles"
