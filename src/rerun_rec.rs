@@ -21,6 +21,13 @@
 //! | `force/x`, `force/y`, `moment/z` | `Scalars`: wall load [N/m], moment [N] | every solver step |
 //! | `solver/dt`, `solver/ppe_iterations`, `solver/residual` | `Scalars` | every solver step |
 //!
+//! Scalars are buffered and sent as columns (`send_columns`, one chunk per entity) with every
+//! cloud, every 256 steps and at the end: every step is in the file, at a fraction of the cost
+//! of one `log` call per value.
+//!
+//! Clouds: at the start, at the first step at or after every multiple of the cloud interval,
+//! and at the end.
+//!
 //! Colour scale ([`PressureScale`]): Turbo, from p = 0 (dark blue) to p = ρ g H (dark red),
 //! H the tank height, clamped at both ends (suction shows as the lowest colour).
 
@@ -316,7 +323,66 @@ mod imp {
         colors: Vec<rerun::Color>,
         pressures: Vec<f64>,
         clouds: u64,
+        /// Scalars of the steps since the last flush, sent as columns (one chunk per entity).
+        scalars: ScalarBuffer,
+        solver: ScalarBuffer,
     }
+
+    /// Per-step scalar rows waiting to be sent with `send_columns`.
+    #[derive(Default)]
+    struct ScalarBuffer {
+        steps: Vec<i64>,
+        times: Vec<f64>,
+        /// (entity path, values), one value per buffered step.
+        series: Vec<(String, Vec<f64>)>,
+    }
+
+    impl ScalarBuffer {
+        fn new(paths: impl IntoIterator<Item = String>) -> Self {
+            ScalarBuffer {
+                series: paths.into_iter().map(|p| (p, Vec::new())).collect(),
+                ..Default::default()
+            }
+        }
+        fn push(&mut self, step: u64, t: f64, values: impl IntoIterator<Item = f64>) {
+            self.steps.push(step as i64);
+            self.times.push(t);
+            for ((_, v), x) in self.series.iter_mut().zip(values) {
+                v.push(x);
+            }
+        }
+        fn len(&self) -> usize {
+            self.steps.len()
+        }
+        fn flush(&mut self, rec: &RecordingStream) -> RecResult {
+            if self.steps.is_empty() {
+                return Ok(());
+            }
+            for (path, values) in &mut self.series {
+                let columns = rerun::Scalars::new(values.drain(..))
+                    .columns_of_unit_batches()
+                    .map_err(err)?;
+                rec.send_columns(
+                    path.as_str(),
+                    [
+                        rerun::TimeColumn::new_sequence("step", self.steps.iter().copied()),
+                        rerun::TimeColumn::new_duration_secs(
+                            "sim_time",
+                            self.times.iter().copied(),
+                        ),
+                    ],
+                    columns,
+                )
+                .map_err(err)?;
+            }
+            self.steps.clear();
+            self.times.clear();
+            Ok(())
+        }
+    }
+
+    /// Scalar rows are sent at least this often (and with every cloud, and at the end).
+    const MAX_BUFFERED_STEPS: usize = 256;
 
     fn err(e: impl std::fmt::Display) -> String {
         format!("rerun: {e}")
@@ -385,15 +451,22 @@ mod imp {
         ) -> RerunRecorder {
             rec.set_log_time_enabled(false);
             rec.set_log_tick_enabled(false);
+            let probe_paths: Vec<String> = sim
+                .probe_names()
+                .iter()
+                .map(|n| format!("probes/{n}"))
+                .collect();
+            let mut paths = probe_paths.clone();
+            paths.extend(["force/x", "force/y", "moment/z"].map(String::from));
             RerunRecorder {
+                scalars: ScalarBuffer::new(paths),
+                solver: ScalarBuffer::new(
+                    ["solver/dt", "solver/ppe_iterations", "solver/residual"].map(String::from),
+                ),
                 rec,
                 options: options.clone(),
                 scale: PressureScale::of(sim, options.pressure_max),
-                probe_paths: sim
-                    .probe_names()
-                    .iter()
-                    .map(|n| format!("probes/{n}"))
-                    .collect(),
+                probe_paths,
                 last_cloud: None,
                 last_cloud_step: None,
                 positions: Vec::new(),
@@ -482,42 +555,47 @@ mod imp {
             Ok(())
         }
 
-        fn log_scalars(&self, sim: &Simulation) -> RecResult {
-            let r = &self.rec;
+        /// Buffers this step's scalars; sends them when the buffer is full.
+        fn log_scalars(&mut self, sim: &Simulation) -> RecResult {
             let o = sim.outputs();
-            for (path, p) in self.probe_paths.iter().zip(&o.probes) {
-                r.log(path.as_str(), &rerun::Scalars::single(*p))
-                    .map_err(err)?;
+            let st = sim.stats();
+            let values = o
+                .probes
+                .iter()
+                .copied()
+                .chain([o.force[0], o.force[1], o.moment]);
+            self.scalars.push(st.steps, sim.time(), values);
+            if st.steps > 0 {
+                self.solver.push(
+                    st.steps,
+                    sim.time(),
+                    [st.last_dt, st.last_ppe_iterations as f64, st.last_residual],
+                );
             }
-            r.log("force/x", &rerun::Scalars::single(o.force[0]))
-                .map_err(err)?;
-            r.log("force/y", &rerun::Scalars::single(o.force[1]))
-                .map_err(err)?;
-            r.log("moment/z", &rerun::Scalars::single(o.moment))
-                .map_err(err)?;
-            let s = sim.stats();
-            if s.steps > 0 {
-                r.log("solver/dt", &rerun::Scalars::single(s.last_dt))
-                    .map_err(err)?;
-                r.log(
-                    "solver/ppe_iterations",
-                    &rerun::Scalars::single(s.last_ppe_iterations as f64),
-                )
-                .map_err(err)?;
-                r.log("solver/residual", &rerun::Scalars::single(s.last_residual))
-                    .map_err(err)?;
+            if self.scalars.len() >= MAX_BUFFERED_STEPS {
+                self.flush_scalars()?;
             }
             Ok(())
         }
 
+        fn flush_scalars(&mut self) -> RecResult {
+            self.scalars.flush(&self.rec)?;
+            self.solver.flush(&self.rec)
+        }
+
+        /// Clouds fall on the grid k·interval of simulated time (the first step at or after
+        /// each grid time), so frames do not drift with the step size.
         fn cloud_due(&self, sim: &Simulation) -> bool {
-            match self.last_cloud {
-                None => true,
-                Some(t) => {
-                    let eps = 1e-9 * sim.time().abs().max(1.0);
-                    sim.time() >= t + self.options.cloud_interval - eps
-                }
+            let Some(last) = self.last_cloud else {
+                return true;
+            };
+            let dt = self.options.cloud_interval;
+            if dt <= 0.0 {
+                return true;
             }
+            let eps = 1e-9 * sim.time().abs().max(1.0);
+            let next = ((last + eps) / dt).floor() * dt + dt;
+            sim.time() >= next - eps
         }
 
         fn log_cloud(&mut self, sim: &Simulation) -> RecResult {
@@ -566,7 +644,8 @@ mod imp {
             self.last_cloud = Some(sim.time());
             self.last_cloud_step = Some(sim.stats().steps);
             self.clouds += 1;
-            Ok(())
+            // A live viewer sees the plots advance with the clouds.
+            self.flush_scalars()
         }
     }
 
@@ -591,6 +670,7 @@ mod imp {
                 self.set_time(sim);
                 self.log_cloud(sim)?;
             }
+            self.flush_scalars()?;
             self.rec.flush_blocking().map_err(err)
         }
     }
