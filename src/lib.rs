@@ -19,6 +19,7 @@ pub mod recorder;
 pub mod rerun_rec;
 pub mod runner;
 pub mod scene;
+pub mod signal;
 pub mod simulation;
 pub mod state;
 pub mod stress;

@@ -5,6 +5,7 @@
 use slosh::recorder::{NoRecorder, SeriesRecorder};
 use slosh::runner::run;
 use slosh::scene::{Frame, HlNormalisation, Scene, Variant};
+use slosh::signal::{dominant_period, mean, period_from_crossings, smooth};
 use slosh::Simulation;
 
 fn bundled(name: &str) -> Scene {
@@ -21,10 +22,6 @@ fn series(scene: Scene, until: Option<f64>) -> (Simulation, SeriesRecorder) {
         summary.status
     );
     (sim, rec)
-}
-
-fn mean(v: &[f64]) -> f64 {
-    v.iter().sum::<f64>() / v.len() as f64
 }
 
 /// Case 1 error figures: RMS and maximum of (p_A − ρ g_d h) / (2ρgh) over t ∈ [2T, 10.5T].
@@ -140,54 +137,6 @@ fn centre_of_mass_series(mut sim: Simulation, until: f64, every: f64) -> (Vec<f6
     (t, cx)
 }
 
-/// Moving average over `w` samples (centred, shortened at the ends).
-fn smooth(v: &[f64], w: usize) -> Vec<f64> {
-    (0..v.len())
-        .map(|i| {
-            let lo = i.saturating_sub(w / 2);
-            let hi = (i + w / 2 + 1).min(v.len());
-            mean(&v[lo..hi])
-        })
-        .collect()
-}
-
-/// Period of the dominant oscillation after `after`: the peak of |Σ (y − ȳ) e^{−iωt}| over a
-/// fine grid of ω in [ω_lo, ω_hi]. Unlike zero-crossing counts, a missed or doubled crossing
-/// (particle-scale jitter, a beat with higher modes) does not bias it.
-fn dominant_period(t: &[f64], y: &[f64], after: f64, omega_lo: f64, omega_hi: f64) -> f64 {
-    let idx: Vec<usize> = (0..t.len()).filter(|&k| t[k] >= after).collect();
-    let m = mean(&idx.iter().map(|&k| y[k]).collect::<Vec<_>>());
-    let power = |w: f64| {
-        let (mut c, mut s) = (0.0, 0.0);
-        for &k in &idx {
-            c += (y[k] - m) * (w * t[k]).cos();
-            s += (y[k] - m) * (w * t[k]).sin();
-        }
-        c * c + s * s
-    };
-    let n = 4000;
-    let best = (0..=n)
-        .map(|k| omega_lo + (omega_hi - omega_lo) * k as f64 / n as f64)
-        .max_by(|a, b| power(*a).total_cmp(&power(*b)))
-        .unwrap();
-    2.0 * std::f64::consts::PI / best
-}
-
-/// Period from the mean spacing of upward zero crossings (linear interpolation).
-fn period_from_crossings(t: &[f64], y: &[f64], after: f64) -> (f64, usize) {
-    let idx: Vec<usize> = (0..t.len()).filter(|&k| t[k] >= after).collect();
-    let m = mean(&idx.iter().map(|&k| y[k]).collect::<Vec<_>>());
-    let mut crossings = Vec::new();
-    for w in idx.windows(2) {
-        let (a, b) = (y[w[0]] - m, y[w[1]] - m);
-        if a < 0.0 && b >= 0.0 {
-            crossings.push(t[w[0]] + (t[w[1]] - t[w[0]]) * (-a) / (b - a));
-        }
-    }
-    let n = crossings.len();
-    ((crossings[n - 1] - crossings[0]) / (n - 1) as f64, n)
-}
-
 #[test]
 fn linear_sloshing_mode_one_period_matches_dispersion_relation() {
     let dir = std::env::temp_dir().join(format!("slosh-linear-{}", std::process::id()));
@@ -217,11 +166,11 @@ output_interval = 0.005
     // particle-scale pressure noise that wall loads carry.
     let (t, cx) = centre_of_mass_series(Simulation::new(scene).unwrap(), 4.5, 0.005);
     // A 0.05 s moving average keeps particle-scale jitter from adding spurious crossings.
-    let (by_crossings, crossings) = period_from_crossings(&t, &smooth(&cx, 10), 0.6);
+    let (by_crossings, crossings) = period_from_crossings(&t, &smooth(&cx, 10), 0.6).unwrap();
     let k = std::f64::consts::PI / length;
     let theory = 2.0 * std::f64::consts::PI / (9.81 * k * (k * depth).tanh()).sqrt();
     let w = 2.0 * std::f64::consts::PI / theory;
-    let measured = dominant_period(&t, &cx, 0.6, 0.5 * w, 1.5 * w);
+    let measured = dominant_period(&t, &cx, 0.6, 0.5 * w, 1.5 * w).unwrap();
     eprintln!("linear sloshing: spectral peak {measured:.4} s, zero crossings {by_crossings:.4} s");
     let err = measured / theory - 1.0;
     eprintln!("linear sloshing: T = {measured:.4} s over {crossings} crossings, theory {theory:.4} s, error {:.2} %", 100.0 * err);
