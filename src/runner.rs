@@ -107,7 +107,11 @@ pub fn run(
         }
         progress(sim.time(), end);
     }
-    let _ = recorder.on_finish(sim);
+    // Finishing flushes buffered data (a viewer connection, the last scalar batch): its
+    // failure is a failed run too, not a silent loss.
+    if let Err(e) = recorder.on_finish(sim) {
+        rec_error.get_or_insert(e);
+    }
     let mut summary = Summary::of(sim, started.elapsed().as_secs_f64());
     if let Some(e) = rec_error {
         summary.status = format!("recorder failed: {e}");

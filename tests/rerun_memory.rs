@@ -245,3 +245,23 @@ fn open_recorder_rejects_bad_targets() {
     assert!(len > 1000, "an .rrd with the static scene, {len} bytes");
     std::fs::remove_dir_all(&dir).ok();
 }
+
+/// A live target with no viewer behind it: the run must not report `ok` (data would be lost
+/// without a word). Port 9 (discard) on the loopback has no gRPC server.
+#[test]
+fn a_viewer_that_is_not_there_fails_the_run_with_a_clear_status() {
+    let mut sim = Simulation::new(scene()).unwrap();
+    let mut rec = slosh::rerun_rec::open_recorder("rerun+http://127.0.0.1:9/proxy", &sim).unwrap();
+    let started = std::time::Instant::now();
+    let summary = slosh::runner::run(&mut sim, Some(0.02), &mut *rec, |_, _| {});
+    assert!(
+        summary.status.starts_with("recorder failed"),
+        "status: {}",
+        summary.status
+    );
+    eprintln!(
+        "no viewer: `{}` after {:.1} s",
+        summary.status,
+        started.elapsed().as_secs_f64()
+    );
+}
