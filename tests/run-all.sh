@@ -20,8 +20,8 @@ fi
 .venv/bin/python -m pip install -q --disable-pip-version-check -r tests/python/requirements.txt
 
 # --- artefacts the Python tests need (FMU, rerun files) are built here ---
-echo "== FMU (target/fmu/slosh.fmu, dev profile like cargo test)"
-cargo run -q -- fmu build
+echo "== FMU (target/fmu/slosh.fmu, dev profile and rerun feature like cargo test: no rebuild)"
+cargo run -q --features rerun -- fmu build
 
 echo "== Python tests"
 set +e

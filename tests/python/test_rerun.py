@@ -59,9 +59,9 @@ def read_csv() -> dict[str, np.ndarray]:
     return {name: data[:, k] for k, name in enumerate(header)}
 
 
-def read_series(entity: str) -> tuple[np.ndarray, np.ndarray]:
+def read_series(entity: str, rrd: Path = RRD) -> tuple[np.ndarray, np.ndarray]:
     """(sim_time [s], value) of a Scalars entity, one per solver step, in time order."""
-    store = rr.experimental.RrdReader(RRD).stream().collect()
+    store = rr.experimental.RrdReader(rrd).stream().collect()
     table = store.reader(index="sim_time", contents=entity).to_arrow_table()
     col = f"{entity}:Scalars:scalars"
     assert col in table.column_names, table.column_names

@@ -1,0 +1,54 @@
+"""The FMU's `rerun` parameter through fmpy: a run writes an .rrd that `rerun rrd verify`
+accepts, whose probe series holds one value per solver step and, at every communication
+point, exactly the value the FMU returned to fmpy.
+
+tests/run-all.sh packages the FMU from the build with the rerun feature
+(`cargo run --features rerun -- fmu build`).
+"""
+
+from __future__ import annotations
+
+import subprocess
+
+import numpy as np
+import pytest
+from fmpy import simulate_fmu
+
+from test_fmu import H, INPUTS, L0, kinematics
+from test_rerun import read_series, rerun_cli
+
+pytest.importorskip("rerun", reason="rerun-sdk is not installed (tests/python/requirements.txt)")
+
+
+def sway_input(stop: float) -> np.ndarray:
+    t = np.round(np.arange(0.0, stop + H / 2, H), 12)
+    rows = [tuple([float(ti)] + kinematics(float(ti))) for ti in t]
+    return np.array(rows, dtype=[("time", np.float64)] + [(n, np.float64) for n in INPUTS])
+
+
+def test_fmu_run_with_rerun_parameter_writes_a_valid_rrd(fmu_path, tmp_path):
+    rrd = tmp_path / "fmu.rrd"
+    stop = 0.3
+    try:
+        res = simulate_fmu(str(fmu_path), stop_time=stop, output_interval=H, step_size=H,
+                           input=sway_input(stop), output=["p.B", "force.x"],
+                           start_values={"l0": L0, "rerun": str(rrd)})
+    except Exception as e:  # fmpy raises on fmi2Error; say why, the FMU's log names the cause
+        pytest.fail(f"fmpy run with rerun = {rrd} failed: {e} "
+                    "(an FMU packaged without the rerun feature refuses the parameter; "
+                    "package it with `cargo run --features rerun -- fmu build`)")
+    assert rrd.is_file() and rrd.stat().st_size > 0
+    out = subprocess.run(rerun_cli() + ["rrd", "verify", str(rrd)], capture_output=True, text=True)
+    assert out.returncode == 0, f"rerun rrd verify failed:\n{out.stdout}\n{out.stderr}"
+
+    t, p = read_series("/probes/B", rrd)
+    assert np.all(np.diff(t) > 0), "one value per solver step, strictly increasing sim_time"
+    comm = res["time"][1:]
+    assert len(t) >= len(comm), "at least one solver step per communication step"
+    # Each communication point ends a solver step: the recorded value there is the output.
+    idx = np.searchsorted(t, comm - 1e-9)
+    assert np.all(idx < len(t))
+    np.testing.assert_allclose(t[idx], comm, atol=1e-9, rtol=0)
+    np.testing.assert_array_equal(p[idx], res["p.B"][1:])
+    _, fx = read_series("/force/x", rrd)
+    np.testing.assert_array_equal(fx[idx], res["force.x"][1:])
