@@ -10,6 +10,7 @@
 use crate::recorder::{NoRecorder, SeriesRecorder};
 use crate::runner::run;
 use crate::scene::{Dof, MotionSpec, Scene, Variant};
+use crate::signal::{dominant_period, mean, period_from_crossings, smooth};
 use crate::simulation::Simulation;
 use serde::{Deserialize, Serialize};
 use std::f64::consts::PI;
@@ -335,36 +336,6 @@ output_interval = 0.005
 
 // ---- error measures --------------------------------------------------------------------
 
-fn mean(v: &[f64]) -> f64 {
-    v.iter().sum::<f64>() / v.len().max(1) as f64
-}
-
-/// Moving average over `w` samples (centred, shortened at the ends).
-pub fn smooth(v: &[f64], w: usize) -> Vec<f64> {
-    (0..v.len())
-        .map(|i| {
-            let lo = i.saturating_sub(w / 2);
-            let hi = (i + w / 2 + 1).min(v.len());
-            mean(&v[lo..hi])
-        })
-        .collect()
-}
-
-/// Period from the mean spacing of upward zero crossings after `after` (linear interpolation).
-pub fn period_from_crossings(t: &[f64], y: &[f64], after: f64) -> Option<(f64, usize)> {
-    let idx: Vec<usize> = (0..t.len()).filter(|&k| t[k] >= after).collect();
-    let m = mean(&idx.iter().map(|&k| y[k]).collect::<Vec<_>>());
-    let mut c = Vec::new();
-    for w in idx.windows(2) {
-        let (a, b) = (y[w[0]] - m, y[w[1]] - m);
-        if a < 0.0 && b >= 0.0 {
-            c.push(t[w[0]] + (t[w[1]] - t[w[0]]) * (-a) / (b - a));
-        }
-    }
-    let n = c.len();
-    (n >= 2).then(|| ((c[n - 1] - c[0]) / (n - 1) as f64, n))
-}
-
 /// Mode-n natural frequency of a rectangular tank, ω_n² = g k_n tanh(k_n h), k_n = nπ/L.
 pub fn omega_n(n: usize, length: f64, depth: f64) -> f64 {
     let k = n as f64 * PI / length;
@@ -533,9 +504,13 @@ fn measure(s: &RunSpec) -> Result<Measured, String> {
             }
             let len = sim.scene().tank.length;
             let theory = 2.0 * PI / omega_n(1, len, sim.fill_depth());
-            match period_from_crossings(&t, &smooth(&cx, 10), 0.6) {
-                Some((p, n)) => (p / theory - 1.0, n as f64, status),
-                None => (f64::NAN, 0.0, status),
+            // The spectral peak, not zero crossings: at coarse resolution particle-scale
+            // jitter adds or removes crossings (tests/physics.rs measured both).
+            let w = 2.0 * PI / theory;
+            let crossings = period_from_crossings(&t, &smooth(&cx, 10), 0.6).map_or(0, |c| c.1);
+            match dominant_period(&t, &cx, 0.6, 0.5 * w, 1.5 * w) {
+                Some(p) => (p / theory - 1.0, crossings as f64, status),
+                None => (f64::NAN, crossings as f64, status),
             }
         }
         RefScene::Dambreak => {
@@ -599,7 +574,25 @@ fn measure(s: &RunSpec) -> Result<Measured, String> {
 }
 
 /// Runs the specs in parallel on `jobs` local workers, costliest first; results in spec order.
-pub fn run_local(specs: &[RunSpec], jobs: usize, progress: bool) -> Vec<RunResult> {
+/// With `log`, every result is appended to that file as one JSON line the moment its run
+/// ends, so an interrupted sweep keeps what it computed (`--from-results` reads the file).
+pub fn run_local(
+    specs: &[RunSpec],
+    jobs: usize,
+    progress: bool,
+    log: Option<&Path>,
+) -> Result<Vec<RunResult>, String> {
+    let log = match log {
+        Some(path) => {
+            if let Some(dir) = path.parent() {
+                std::fs::create_dir_all(dir).map_err(|e| format!("{}: {e}", dir.display()))?;
+            }
+            let f = std::fs::File::create(path).map_err(|e| format!("{}: {e}", path.display()))?;
+            Some((path, std::sync::Mutex::new(f)))
+        }
+        None => None,
+    };
+    let log_error = std::sync::Mutex::new(None::<String>);
     use rayon::prelude::*;
     let mut order: Vec<usize> = (0..specs.len()).collect();
     let cost = |s: &RunSpec| {
@@ -621,6 +614,18 @@ pub fn run_local(specs: &[RunSpec], jobs: usize, progress: bool) -> Vec<RunResul
             .par_iter()
             .map(|&i| {
                 let r = run_one(&specs[i]);
+                if let Some((path, file)) = &log {
+                    use std::io::Write as _;
+                    let line = serde_json::to_string(&r).map_err(|e| e.to_string());
+                    let mut f = file.lock().unwrap_or_else(|e| e.into_inner());
+                    if let Err(e) = line.and_then(|l| writeln!(f, "{l}").map_err(|e| e.to_string()))
+                    {
+                        log_error
+                            .lock()
+                            .unwrap_or_else(|e| e.into_inner())
+                            .get_or_insert(format!("{}: {e}", path.display()));
+                    }
+                }
                 let k = done.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1;
                 if progress {
                     eprintln!(
@@ -642,7 +647,28 @@ pub fn run_local(specs: &[RunSpec], jobs: usize, progress: bool) -> Vec<RunResul
             .collect()
     });
     out.sort_by_key(|(i, _)| *i);
-    out.into_iter().map(|(_, r)| r).collect()
+    let results = out.into_iter().map(|(_, r)| r).collect();
+    match log_error.into_inner().unwrap_or_else(|e| e.into_inner()) {
+        // The sweep itself finished: report the results, and that the log is incomplete.
+        Some(e) => {
+            eprintln!("study: warning: the results log is incomplete: {e}");
+            Ok(results)
+        }
+        None => Ok(results),
+    }
+}
+
+/// Results from `--from-results`: a JSON array (study.json, the Dask driver) or JSON lines
+/// (results.jsonl of an interrupted local sweep).
+pub fn parse_results(text: &str) -> Result<Vec<RunResult>, String> {
+    if text.trim_start().starts_with('[') {
+        return serde_json::from_str(text).map_err(|e| e.to_string());
+    }
+    text.lines()
+        .enumerate()
+        .filter(|(_, l)| !l.trim().is_empty())
+        .map(|(k, l)| serde_json::from_str(l).map_err(|e| format!("line {}: {e}", k + 1)))
+        .collect()
 }
 
 // ---- reports ---------------------------------------------------------------------------
@@ -1196,7 +1222,12 @@ mod tests {
     #[test]
     fn smoke_sweep_runs_and_writes_csv_markdown_and_png() {
         let specs = sweep(Sweep::Smoke, &[]);
-        let results = run_local(&specs, 2, false);
+        let dir = std::env::temp_dir().join(format!("slosh-study-{}", std::process::id()));
+        let log = dir.join("results.jsonl");
+        let results = run_local(&specs, 2, false, Some(&log)).unwrap();
+        // The log holds every run, in completion order.
+        let logged = parse_results(&std::fs::read_to_string(&log).unwrap()).unwrap();
+        assert_eq!(logged.len(), results.len());
         assert_eq!(results.len(), 3);
         for r in &results {
             assert_eq!(r.status, "ok", "{r:?}");
@@ -1208,7 +1239,6 @@ mod tests {
             results[0].error < 0.05 && results[1].error < 0.05,
             "{results:?}"
         );
-        let dir = std::env::temp_dir().join(format!("slosh-study-{}", std::process::id()));
         write_reports(&results, &dir).unwrap();
         let csv = std::fs::read_to_string(dir.join("study.csv")).unwrap();
         assert_eq!(csv.lines().count(), 4);
@@ -1349,7 +1379,7 @@ pub fn run_cli(a: StudyArgs) -> Result<(), String> {
     }
     let results = if let Some(file) = &a.from_results {
         let text = std::fs::read_to_string(file).map_err(|e| format!("{}: {e}", file.display()))?;
-        serde_json::from_str(&text).map_err(|e| format!("{}: {e}", file.display()))?
+        parse_results(&text).map_err(|e| format!("{}: {e}", file.display()))?
     } else {
         let scenes: Vec<RefScene> = a
             .scenes
@@ -1382,7 +1412,14 @@ pub fn run_cli(a: StudyArgs) -> Result<(), String> {
                 let py = a.python.clone().unwrap_or_else(default_python);
                 run_dask(&specs, addr, &py, &a.out)?
             }
-            None => run_local(&specs, jobs, true),
+            None => {
+                let log = a.out.join("results.jsonl");
+                eprintln!(
+                    "study: each result is appended to {} as it ends",
+                    log.display()
+                );
+                run_local(&specs, jobs, true, Some(&log))?
+            }
         }
     };
     let md = write_reports(&results, &a.out)?;
