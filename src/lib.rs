@@ -24,6 +24,7 @@ pub mod simulation;
 pub mod state;
 pub mod stress;
 pub mod study;
+pub mod workers;
 
 pub use error::{SceneError, SloshError};
 pub use motion::Kinematics;

@@ -395,28 +395,19 @@ pub fn case(name: &str, mode: Mode) -> StressCase {
 /// Runs the cases (in parallel over `jobs` workers, each run single-threaded), prints a
 /// table and returns the markdown report.
 pub fn run_all(mode: Mode, jobs: usize, only: Option<&str>) -> Result<String, String> {
-    use rayon::prelude::*;
     let list: Vec<StressCase> = cases(mode)
         .into_iter()
         .filter(|c| only.is_none_or(|o| o.split(',').any(|n| n == c.name)))
         .collect();
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(jobs.max(1))
-        .build()
-        .map_err(|e| e.to_string())?;
-    let results: Vec<Result<StressResult, String>> = pool.install(|| {
-        list.par_iter()
-            .map(|c| {
-                let r = run_case(c);
-                if let Ok(r) = &r {
-                    eprintln!(
-                        "stress: {} done: {} ({:.1} s wall)",
-                        r.name, r.summary.status, r.summary.wall_seconds
-                    );
-                }
-                r
-            })
-            .collect()
+    let results: Vec<Result<StressResult, String>> = crate::workers::run_all(&list, jobs, |c| {
+        let r = run_case(c);
+        if let Ok(r) = &r {
+            eprintln!(
+                "stress: {} done: {} ({:.1} s wall)",
+                r.name, r.summary.status, r.summary.wall_seconds
+            );
+        }
+        r
     });
     let mut md = String::new();
     let _ = writeln!(

@@ -593,7 +593,6 @@ pub fn run_local(
         None => None,
     };
     let log_error = std::sync::Mutex::new(None::<String>);
-    use rayon::prelude::*;
     let mut order: Vec<usize> = (0..specs.len()).collect();
     let cost = |s: &RunSpec| {
         let steps = if s.scene.fixed_dt() {
@@ -604,50 +603,42 @@ pub fn run_local(
         s.l0.powi(-3) * steps
     };
     order.sort_by(|&a, &b| cost(&specs[b]).total_cmp(&cost(&specs[a])));
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(jobs.max(1))
-        .build()
-        .expect("study thread pool");
     let done = std::sync::atomic::AtomicUsize::new(0);
-    let mut out: Vec<(usize, RunResult)> = pool.install(|| {
-        order
-            .par_iter()
-            .map(|&i| {
-                let r = run_one(&specs[i]);
-                if let Some((path, file)) = &log {
-                    use std::io::Write as _;
-                    let line = serde_json::to_string(&r).map_err(|e| e.to_string());
-                    let mut f = file.lock().unwrap_or_else(|e| e.into_inner());
-                    if let Err(e) = line.and_then(|l| writeln!(f, "{l}").map_err(|e| e.to_string()))
-                    {
-                        log_error
-                            .lock()
-                            .unwrap_or_else(|e| e.into_inner())
-                            .get_or_insert(format!("{}: {e}", path.display()));
-                    }
-                }
-                let k = done.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1;
-                if progress {
-                    eprintln!(
-                        "study [{k}/{}] {} l0={} {} tol={:e} C={}: {} = {:.4}, {:.1} s, {}",
-                        specs.len(),
-                        r.spec.scene.as_str(),
-                        r.spec.l0,
-                        r.spec.variant.as_str(),
-                        r.spec.tolerance,
-                        r.spec.courant,
-                        r.metric,
-                        r.error,
-                        r.wall_s,
-                        r.status
-                    );
-                }
-                (i, r)
-            })
-            .collect()
+    let out = crate::workers::run_in_order(specs.len(), &order, jobs, |i| {
+        let r = run_one(&specs[i]);
+        if let Some((path, file)) = &log {
+            use std::io::Write as _;
+            let line = serde_json::to_string(&r).map_err(|e| e.to_string());
+            let mut f = file.lock().unwrap_or_else(|e| e.into_inner());
+            if let Err(e) = line.and_then(|l| writeln!(f, "{l}").map_err(|e| e.to_string())) {
+                log_error
+                    .lock()
+                    .unwrap_or_else(|e| e.into_inner())
+                    .get_or_insert(format!("{}: {e}", path.display()));
+            }
+        }
+        let k = done.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1;
+        if progress {
+            eprintln!(
+                "study [{k}/{}] {} l0={} {} tol={:e} C={}: {} = {:.4}, {:.1} s, {}",
+                specs.len(),
+                r.spec.scene.as_str(),
+                r.spec.l0,
+                r.spec.variant.as_str(),
+                r.spec.tolerance,
+                r.spec.courant,
+                r.metric,
+                r.error,
+                r.wall_s,
+                r.status
+            );
+        }
+        r
     });
-    out.sort_by_key(|(i, _)| *i);
-    let results = out.into_iter().map(|(_, r)| r).collect();
+    let results = out
+        .into_iter()
+        .map(|r| r.expect("every spec ran"))
+        .collect();
     match log_error.into_inner().unwrap_or_else(|e| e.into_inner()) {
         // The sweep itself finished: report the results, and that the log is incomplete.
         Some(e) => {
@@ -1035,50 +1026,42 @@ pub fn write_reports(results: &[RunResult], out: &Path) -> Result<String, String
 /// The paper's Figures 2 and 3: case 1 p_A against theory and case 2 p_B, both variants.
 /// `case2_l0` and `case2_end` let a reader trade the 3 mm, 10 s run for a cheaper one.
 pub fn write_figures(out: &Path, case2_l0: f64, case2_end: f64, jobs: usize) -> Result<(), String> {
-    use rayon::prelude::*;
     std::fs::create_dir_all(out).map_err(|e| format!("{}: {e}", out.display()))?;
     let variants = [Variant::SlSv, Variant::HlHv];
     let jobs_list: Vec<(u8, Variant)> = [1u8, 2]
         .iter()
         .flat_map(|&c| variants.iter().map(move |&v| (c, v)))
         .collect();
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(jobs.max(1))
-        .build()
-        .map_err(|e| e.to_string())?;
-    let runs: Vec<Result<(u8, Variant, Simulation, SeriesRecorder, String), String>> = pool
-        .install(|| {
-            jobs_list
-                .par_iter()
-                .rev()
-                .map(|&(c, v)| {
-                    let mut scene = if c == 1 {
-                        Scene::bundled("case1_oscillating_gravity")
-                    } else {
-                        Scene::bundled("case2_kishev_sway")
-                    }
-                    .map_err(|e| e.to_string())?;
-                    scene.physics.variant = v;
-                    scene.solver.threads = 1;
-                    let until = if c == 2 {
-                        scene.l0 = case2_l0;
-                        scene.time.end = case2_end;
-                        Some(case2_end)
-                    } else {
-                        None
-                    };
-                    let mut sim = Simulation::new(scene).map_err(|e| e.to_string())?;
-                    let mut rec = SeriesRecorder::default();
-                    let s = run(&mut sim, until, &mut rec, |_, _| {});
-                    eprintln!(
-                        "figures: case {c} {}: {} in {:.1} s",
-                        v.as_str(),
-                        s.status,
-                        s.wall_seconds
-                    );
-                    Ok((c, v, sim, rec, s.status))
-                })
-                .collect()
+    // Case 2 (the long run) first.
+    let jobs_list: Vec<(u8, Variant)> = jobs_list.into_iter().rev().collect();
+    type FigureRun = (u8, Variant, Simulation, SeriesRecorder, String);
+    let runs: Vec<Result<FigureRun, String>> =
+        crate::workers::run_all(&jobs_list, jobs, |&(c, v)| {
+            let mut scene = if c == 1 {
+                Scene::bundled("case1_oscillating_gravity")
+            } else {
+                Scene::bundled("case2_kishev_sway")
+            }
+            .map_err(|e| e.to_string())?;
+            scene.physics.variant = v;
+            scene.solver.threads = 1;
+            let until = if c == 2 {
+                scene.l0 = case2_l0;
+                scene.time.end = case2_end;
+                Some(case2_end)
+            } else {
+                None
+            };
+            let mut sim = Simulation::new(scene).map_err(|e| e.to_string())?;
+            let mut rec = SeriesRecorder::default();
+            let s = run(&mut sim, until, &mut rec, |_, _| {});
+            eprintln!(
+                "figures: case {c} {}: {} in {:.1} s",
+                v.as_str(),
+                s.status,
+                s.wall_seconds
+            );
+            Ok((c, v, sim, rec, s.status))
         });
     let runs: Vec<_> = runs.into_iter().collect::<Result<_, _>>()?;
     let black = plotters::style::RGBColor(0, 0, 0);
