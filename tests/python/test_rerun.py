@@ -93,3 +93,41 @@ def test_entities_and_clouds():
     assert col in table.column_names, table.column_names
     counts = {len(x) for x in table.column(col).to_pylist() if x is not None}
     assert len(counts) == 1 and counts.pop() > 0, "every cloud has all fluid particles"
+
+
+def blueprint_rows() -> dict[str, dict]:
+    """The file's blueprint store: entity path -> {component: last value}."""
+    reader = rr.experimental.RrdReader(RRD)
+    stores = reader.blueprints()
+    assert len(stores) == 1, f"expected one default blueprint, found {stores}"
+    rows: dict[str, dict] = {}
+    for chunk in reader.stream(store=stores[0]).to_chunks():
+        batch = chunk.to_record_batch()
+        for k, field in enumerate(batch.schema):
+            values = batch.column(k).to_pylist()
+            if ":" in field.name and values:
+                rows.setdefault(str(chunk.entity_path), {})[field.name.split(":", 1)[1]] = values[-1]
+    return rows
+
+
+def test_default_blueprint_puts_the_tank_view_above_the_plots():
+    """What the viewer shows on opening the file, read back without a display: a vertical
+    root container holding the 2D tank view first and, below it, a row of time-series views
+    (probes, wall load; the solver view present but hidden). Each value is a list of the
+    component's instances: [x] for a single value."""
+    rows = blueprint_rows()
+    root_id = bytes(rows["/viewport"]["root_container"][0]).hex()
+    root = rows[f"/container/{root_id[:8]}-{root_id[8:12]}-{root_id[12:16]}-{root_id[16:20]}-{root_id[20:]}"]
+    assert root["container_kind"] == [3], "root container is Vertical (rerun ContainerKind 3)"
+    top, below = root["contents"]
+    assert rows[top]["class_identifier"] == ["2D"] and rows[top]["display_name"] == ["Tank"]
+    assert rows[f"{top}/ViewContents"]["query"] == ["/tank/**"]
+    assert root["row_shares"][0] > root["row_shares"][1], "the tank view gets the larger share"
+    plots = rows[below]
+    assert plots["container_kind"] == [2], "the plots sit side by side (Horizontal)"
+    views = {rows[v]["display_name"][0]: rows[v] for v in plots["contents"]}
+    assert set(views) == {"Probe pressure [Pa]", "Wall load [N/m, N]", "Solver"}, views.keys()
+    assert all(v["class_identifier"] == ["TimeSeries"] for v in views.values())
+    assert views["Probe pressure [Pa]"]["space_origin"] == ["/probes"]
+    assert views["Solver"].get("visible") == [False]
+    assert rows["/time_panel"]["timeline"] == ["sim_time"]
