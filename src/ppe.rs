@@ -13,6 +13,36 @@ use faer::sparse::{SparseColMatRef, SymbolicSparseColMatRef};
 use faer::{Conj, MatMut, MatRef, Par, Side};
 use rayon::prelude::*;
 
+/// Orders the PPE unknowns (`rows`: particle indices) in stripes of `cell` width across the
+/// longer side of their bounding box, and along each stripe: the natural ordering of a grid.
+/// Particles keep their creation index for life and mix as the fluid moves, so index order
+/// is spatially random after a while; IC(0) converges in fewer iterations on a spatially
+/// coherent ordering, and the row blocks that threads factorise independently become
+/// slabs with one short cut between them instead of interleaved particles.
+pub fn order_unknowns_spatially(rows: &mut [usize], pos: &[crate::particles::Vec2], cell: f64) {
+    if rows.len() < 2 || !(cell > 0.0) {
+        return;
+    }
+    let (mut lo, mut hi) = (pos[rows[0]], pos[rows[0]]);
+    for &i in rows.iter() {
+        lo = lo.inf(&pos[i]);
+        hi = hi.sup(&pos[i]);
+    }
+    let (slow, fast) = if hi.x - lo.x >= hi.y - lo.y {
+        (0, 1)
+    } else {
+        (1, 0)
+    };
+    let n_fast = (((hi[fast] - lo[fast]) / cell).floor() as u64) + 1;
+    // Positions are finite here (checked after every step), so the keys are well defined.
+    rows.sort_by_key(|&i| {
+        let p = pos[i];
+        let a = ((p[slow] - lo[slow]) / cell).floor() as u64;
+        let b = ((p[fast] - lo[fast]) / cell).floor() as u64;
+        a * n_fast + b
+    });
+}
+
 /// Compressed-row SPD matrix with sorted columns; symmetric, so it is its own CSC form.
 #[derive(Debug, Clone, Default)]
 pub struct PpeMatrix {

@@ -8,7 +8,7 @@ use crate::motion::{Kinematics, Motion};
 use crate::neighbours::{self, build_rows, NeighbourList};
 use crate::operators::{self, Laplacian};
 use crate::particles::{Particles, Vec2};
-use crate::ppe::{make_solver, PpeMatrix, PressureSolver, SolveInfo};
+use crate::ppe::{make_solver, order_unknowns_spatially, PpeMatrix, PressureSolver, SolveInfo};
 use crate::probes::{wall_load, Outputs, Probe};
 use crate::recorder::Recorder;
 use crate::scene::{
@@ -396,7 +396,8 @@ impl Simulation {
     // ---- time stepping ---------------------------------------------------------------
 
     /// The largest Δt allowed now: Courant limit on fluid and wall speeds, the user cap,
-    /// ≥ 100 steps per forcing period and an acceleration limit C·sqrt(l0/|a|).
+    /// ≥ 100 steps per forcing period, an acceleration limit C·sqrt(l0/|a|) and a pressure
+    /// limit 2C·l0/sqrt(p_max/ρ).
     pub fn dt_limit(&self) -> f64 {
         if let Some(dt) = self.cfg.dt_fixed {
             return dt;
@@ -430,6 +431,20 @@ impl Simulation {
             + k.alpha.abs() * size;
         if amax > 0.0 {
             dt = dt.min(self.cfg.courant * (l0 / amax).sqrt());
+        }
+        // Pressure limit. A particle displaced by δ from its lattice place meets a pressure
+        // change of about p_max δ/l0, so particle-scale disturbances oscillate with a speed
+        // of about sqrt(p_max/ρ) (sqrt(g h) in still water of depth h) whatever the flow
+        // speed. Measured with the cap lifted (`slosh study`, 0.2 m fill): runs diverge
+        // above Δt ≈ 0.7–0.95 l0/sqrt(g h) (l0 = 10, 5, 2.5 mm); 2C = 0.3 at the default
+        // C keeps a margin above 2 and leaves the default cap binding at l0 ≥ 5 mm in a
+        // 0.1 m fill, where the physics tests were calibrated.
+        let nf = self.particles.n_fluid;
+        let pmax = self.particles.pressure[..nf]
+            .iter()
+            .fold(0.0_f64, |m, &p| m.max(p));
+        if pmax > 0.0 {
+            dt = dt.min(2.0 * self.cfg.courant * l0 / (pmax / self.cfg.rho).sqrt());
         }
         dt
     }
@@ -815,10 +830,13 @@ impl Simulation {
         let (mut a, mut b, mut unknown_of) = self.assemble(source);
         self.stats.times.assembly += t0.elapsed().as_secs_f64();
         let t0 = Instant::now();
-        let mut x: Vec<f64> = (0..np)
-            .filter(|&i| unknown_of[i] != u32::MAX)
-            .map(|i| self.particles.pressure[i])
-            .collect();
+        // Warm start from the last pressures, in the unknowns' order.
+        let mut x = vec![0.0; a.n];
+        for (i, &u) in unknown_of.iter().enumerate() {
+            if u != u32::MAX {
+                x[u as usize] = self.particles.pressure[i];
+            }
+        }
         let mut result = self.solver.solve(&a, &b, &mut x);
         if result.is_err() {
             // A cluster of unknowns with no free-surface neighbour makes A singular: pin one
@@ -854,16 +872,14 @@ impl Simulation {
     fn assemble(&self, source: &[f64]) -> (PpeMatrix, Vec<f64>, Vec<u32>) {
         let np = self.particles.n_pressure();
         let mut unknown_of = vec![u32::MAX; np];
-        let mut rows = Vec::with_capacity(np);
-        for i in 0..np {
-            if !self.surface[i] {
-                unknown_of[i] = rows.len() as u32;
-                rows.push(i);
-            }
-        }
         let pos = &self.particles.pos;
         let nl = &self.neighbours;
         let lap = self.cfg.laplacian;
+        let mut rows: Vec<usize> = (0..np).filter(|&i| !self.surface[i]).collect();
+        order_unknowns_spatially(&mut rows, pos, lap.re());
+        for (k, &i) in rows.iter().enumerate() {
+            unknown_of[i] = k as u32;
+        }
         let re2 = lap.re() * lap.re();
         let (row_ptr, entries) = build_rows(rows.len(), |k, out: &mut Vec<(usize, f64)>| {
             let i = rows[k];
