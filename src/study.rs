@@ -979,8 +979,11 @@ pub fn plot_series(
             .map_err(e)?;
         for s in lines {
             let c = s.color;
+            // Thick polylines get mitre spikes at the sharp turns of a dense, noisy series
+            // (plotters draws them as polygons): 1 px for long series.
+            let width = if s.points.len() > 500 { 1 } else { 2 };
             chart
-                .draw_series(LineSeries::new(s.points.iter().copied(), c.stroke_width(2)))
+                .draw_series(LineSeries::new(s.points.iter().copied(), c.stroke_width(width)))
                 .map_err(e)?
                 .label(s.label.as_str())
                 .legend(move |(x, y)| {
