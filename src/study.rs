@@ -983,7 +983,10 @@ pub fn plot_series(
             // (plotters draws them as polygons): 1 px for long series.
             let width = if s.points.len() > 500 { 1 } else { 2 };
             chart
-                .draw_series(LineSeries::new(s.points.iter().copied(), c.stroke_width(width)))
+                .draw_series(LineSeries::new(
+                    s.points.iter().copied(),
+                    c.stroke_width(width),
+                ))
                 .map_err(e)?
                 .label(s.label.as_str())
                 .legend(move |(x, y)| {

@@ -72,7 +72,9 @@ fn case1_oscillating_gravity_both_variants_follow_theory() {
 fn hydrostatic_pressure_settles_to_rho_g_h() {
     // Time average over the second half of 1 s, probes at the physical wall.
     // Measured (l0 = 5 mm, depth 0.1 m, β = 0.9, count test 0.8): HL-HV bottom −0.05 %,
-    // side +1.1 %, fy +1.7 %; SL-SV bottom +1.5 %, side +2.7 %, fy +4.3 %.
+    // side +1.1 %, fy +1.7 %; SL-SV bottom +1.5 %, side +2.7 %, fy +4.3 %. After the PPE
+    // unknowns were ordered spatially (same physics, other round-off, other particle noise):
+    // HL-HV +0.63 / +1.35 / +2.2 %, SL-SV +0.90 / +1.65 / +3.3 %.
     for (variant, tol_bottom, tol_side, tol_force) in [
         (Variant::HlHv, 0.02, 0.025, 0.03),
         (Variant::SlSv, 0.08, 0.06, 0.09),
@@ -215,7 +217,8 @@ fn inertial_and_tank_frames_give_the_same_wall_pressure() {
     let swing = rms(&com[0], &vec![0.3; com[0].len()]);
     let dc = rms(&com[0], &com[1]) / swing;
     eprintln!("frames: 0.1 s-averaged probe differs {:.2} % RMS; centre of mass differs {:.1} % of its swing", 100.0 * dp, 100.0 * dc);
-    // Measured: probe 6.3 %, centre of mass 14.8 %.
+    // Measured: probe 6.3 %, centre of mass 14.8 %; after the spatial PPE ordering 5.3 % and
+    // 13.2 %.
     assert!(dp < 0.10, "probe pressure differs by {dp} of its mean");
     assert!(dc < 0.2, "centre of mass differs by {dc} of its swing");
 }
