@@ -33,6 +33,7 @@ pub struct Params {
     pub frame: String,
     pub threads: i32,
     pub rerun: String,
+    pub rerun_cloud_interval: f64,
 }
 
 pub struct Instance {
@@ -88,6 +89,7 @@ impl Instance {
                 frame: String::new(),
                 threads: 1,
                 rerun: String::new(),
+                rerun_cloud_interval: crate::rerun_rec::DEFAULT_CLOUD_INTERVAL,
             },
             inputs: [0.0; 9],
             sim: None,
@@ -115,6 +117,9 @@ impl Instance {
                 (Slot::Variant, Some(Start::String(s))) => self.params.variant = s.clone(),
                 (Slot::Frame, Some(Start::String(s))) => self.params.frame = s.clone(),
                 (Slot::Rerun, Some(Start::String(s))) => self.params.rerun = s.clone(),
+                (Slot::RerunCloudInterval, Some(Start::Real(x))) => {
+                    self.params.rerun_cloud_interval = *x
+                }
                 _ => {}
             }
         }
@@ -264,13 +269,17 @@ impl Instance {
             .map_err(|e| (Fmi2Status::Error, e.to_string()))?;
         if !self.params.rerun.is_empty() {
             let sim = self.sim.as_ref().expect("built");
-            let mut rec =
-                crate::rerun_rec::open_recorder(&self.params.rerun, sim).map_err(|e| {
-                    (
-                        Fmi2Status::Error,
-                        format!("parameter `rerun` = `{}`: {e}", self.params.rerun),
-                    )
-                })?;
+            let options = crate::rerun_rec::RerunOptions {
+                cloud_interval: self.params.rerun_cloud_interval,
+                ..Default::default()
+            };
+            let mut rec = crate::rerun_rec::open_recorder_with(&self.params.rerun, sim, &options)
+                .map_err(|e| {
+                (
+                    Fmi2Status::Error,
+                    format!("parameter `rerun` = `{}`: {e}", self.params.rerun),
+                )
+            })?;
             rec.on_start(sim)
                 .and_then(|_| rec.on_output(sim))
                 .map_err(|e| (Fmi2Status::Error, format!("rerun recorder: {e}")))?;
@@ -287,6 +296,7 @@ impl Instance {
             Slot::Input(k) => self.inputs[*k],
             Slot::L0 => self.params.l0,
             Slot::Breadth => self.params.breadth,
+            Slot::RerunCloudInterval => self.params.rerun_cloud_interval,
             slot => {
                 self.ensure_sim()?;
                 let o = self.sim.as_ref().expect("built above").outputs();
@@ -330,6 +340,19 @@ impl Instance {
                     self.params.breadth = x;
                 }
                 self.dirty = true;
+            }
+            Slot::RerunCloudInterval => {
+                self.check(
+                    Op::SetParameter,
+                    &format!("fmi2SetReal of the fixed parameter `{}`", v.name),
+                )?;
+                if x < 0.0 {
+                    return error(format!(
+                        "`{}` must be a time ≥ 0 s (0 = a cloud every step), got {x}",
+                        v.name
+                    ));
+                }
+                self.params.rerun_cloud_interval = x;
             }
             _ => {
                 return error(format!(

@@ -64,6 +64,7 @@ pub enum Slot {
     Variant,
     Frame,
     Rerun,
+    RerunCloudInterval,
 }
 
 /// A start value as written to the XML and used by the binary after instantiation/reset.
@@ -91,6 +92,7 @@ pub struct Var {
 /// Units used by the table, with their SI base-unit exponents (kg, m, s, rad).
 pub const UNITS: &[(&str, [i32; 4])] = &[
     ("m", [0, 1, 0, 0]),
+    ("s", [0, 0, 1, 0]),
     ("rad", [0, 0, 0, 1]),
     ("m/s", [0, 1, -1, 0]),
     ("rad/s", [0, 0, -1, 1]),
@@ -303,6 +305,16 @@ pub fn variables(scene: &Scene) -> Vec<Var> {
         None,
         "Rerun target (an .rrd path or a viewer address); empty = off".into(),
         Slot::Rerun,
+    );
+    push(
+        "rerun.cloudInterval".into(),
+        VarType::Real,
+        Parameter,
+        Fixed,
+        Some(Start::Real(crate::rerun_rec::DEFAULT_CLOUD_INTERVAL)),
+        Some("s"),
+        "Simulated time between particle clouds in the Rerun recording (0 = every step)".into(),
+        Slot::RerunCloudInterval,
     );
     v
 }

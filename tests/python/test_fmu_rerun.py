@@ -17,7 +17,7 @@ from fmpy import simulate_fmu
 from test_fmu import H, INPUTS, L0, kinematics
 from test_rerun import read_series, rerun_cli
 
-pytest.importorskip("rerun", reason="rerun-sdk is not installed (tests/python/requirements.txt)")
+rr = pytest.importorskip("rerun", reason="rerun-sdk is not installed (tests/python/requirements.txt)")
 
 
 def sway_input(stop: float) -> np.ndarray:
@@ -32,7 +32,7 @@ def test_fmu_run_with_rerun_parameter_writes_a_valid_rrd(fmu_path, tmp_path):
     try:
         res = simulate_fmu(str(fmu_path), stop_time=stop, output_interval=H, step_size=H,
                            input=sway_input(stop), output=["p.B", "force.x"],
-                           start_values={"l0": L0, "rerun": str(rrd)})
+                           start_values={"l0": L0, "rerun": str(rrd), "rerun.cloudInterval": 0.1})
     except Exception as e:  # fmpy raises on fmi2Error; say why, the FMU's log names the cause
         pytest.fail(f"fmpy run with rerun = {rrd} failed: {e} "
                     "(an FMU packaged without the rerun feature refuses the parameter; "
@@ -52,3 +52,19 @@ def test_fmu_run_with_rerun_parameter_writes_a_valid_rrd(fmu_path, tmp_path):
     np.testing.assert_array_equal(p[idx], res["p.B"][1:])
     _, fx = read_series("/force/x", rrd)
     np.testing.assert_array_equal(fx[idx], res["force.x"][1:])
+
+    # Particle clouds: the initial state, the first step at or after 0.1 s and 0.2 s, and the
+    # final state at 0.3 s (rerun.cloudInterval = 0.1 s).
+    store = rr.experimental.RrdReader(rrd).stream().collect()
+    table = store.reader(index="step", contents="/tank/fluid").to_arrow_table()
+    clouds = [x for x in table.column("/tank/fluid:Points2D:positions").to_pylist() if x is not None]
+    assert len(clouds) == 4, len(clouds)
+
+
+def test_a_negative_cloud_interval_is_refused(fmu_path, tmp_path):
+    with pytest.raises(Exception):
+        simulate_fmu(str(fmu_path), stop_time=0.02, output_interval=H, step_size=H,
+                     input=sway_input(0.02), output=["p.B"],
+                     start_values={"l0": L0, "rerun": str(tmp_path / "x.rrd"),
+                                   "rerun.cloudInterval": -1.0})
+    assert not (tmp_path / "x.rrd").exists(), "nothing is recorded when the parameter is refused"
