@@ -20,8 +20,10 @@ fi
 .venv/bin/python -m pip install -q --disable-pip-version-check -r tests/python/requirements.txt
 
 # --- artefacts the Python tests need (FMU, rerun files) are built here ---
-echo "== FMU (target/fmu/slosh.fmu, dev profile and rerun feature like cargo test: no rebuild)"
-cargo run -q --features rerun -- fmu build
+# The binary and libslosh.so that `cargo test --all-targets --features rerun` built: `cargo run`
+# would rebuild much of the rerun stack (without dev-dependencies, shared crates get other features).
+echo "== FMU (target/fmu/slosh.fmu from the test build: dev profile, rerun feature)"
+"${CARGO_TARGET_DIR:-target}/debug/slosh" fmu build
 
 echo "== Python tests"
 set +e
