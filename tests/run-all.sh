@@ -5,7 +5,13 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
-echo "== Rust tests (with the rerun feature: tests/rerun_memory.rs needs it)"
+echo "== Build (dev profile, rerun feature: tests/rerun_memory.rs and the FMU's rerun parameter need it)"
+# `cargo build --all-targets` compiles with the same features as `cargo test --all-targets`
+# (dev-dependencies included), so the test step below reuses it, and it puts the slosh binary
+# and libslosh.so in target/debug (cargo test alone leaves the cdylib in target/debug/deps).
+cargo build --all-targets --features rerun
+
+echo "== Rust tests"
 cargo test --all-targets --features rerun
 
 echo "== Rerun: a short .rrd run for tests/python/test_rerun.py (the dev-profile binary just built)"
@@ -20,9 +26,9 @@ fi
 .venv/bin/python -m pip install -q --disable-pip-version-check -r tests/python/requirements.txt
 
 # --- artefacts the Python tests need (FMU, rerun files) are built here ---
-# The binary and libslosh.so that `cargo test --all-targets --features rerun` built: `cargo run`
-# would rebuild much of the rerun stack (without dev-dependencies, shared crates get other features).
-echo "== FMU (target/fmu/slosh.fmu from the test build: dev profile, rerun feature)"
+# The binary and libslosh.so of the build above: `cargo run` would rebuild much of the rerun
+# stack (without dev-dependencies, shared crates get other features).
+echo "== FMU (target/fmu/slosh.fmu from the build above: dev profile, rerun feature)"
 "${CARGO_TARGET_DIR:-target}/debug/slosh" fmu build
 
 echo "== Python tests"
