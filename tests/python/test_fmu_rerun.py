@@ -2,8 +2,8 @@
 accepts, whose probe series holds one value per solver step and, at every communication
 point, exactly the value the FMU returned to fmpy.
 
-tests/run-all.sh packages the FMU from the build with the rerun feature
-(`cargo run --features rerun -- fmu build`).
+tests/run-all.sh packages the FMU with the slosh binary of its rerun-feature build
+(`target/debug/slosh fmu build`; by hand: `cargo run --features rerun -- fmu build`).
 """
 
 from __future__ import annotations
