@@ -639,14 +639,11 @@ pub fn run_local(
         .into_iter()
         .map(|r| r.expect("every spec ran"))
         .collect();
-    match log_error.into_inner().unwrap_or_else(|e| e.into_inner()) {
-        // The sweep itself finished: report the results, and that the log is incomplete.
-        Some(e) => {
-            eprintln!("study: warning: the results log is incomplete: {e}");
-            Ok(results)
-        }
-        None => Ok(results),
+    // The sweep itself finished: report the results, and that the log is incomplete.
+    if let Some(e) = log_error.into_inner().unwrap_or_else(|e| e.into_inner()) {
+        eprintln!("study: warning: the results log is incomplete: {e}");
     }
+    Ok(results)
 }
 
 /// Results from `--from-results`: a JSON array (study.json, the Dask driver) or JSON lines
@@ -1348,7 +1345,7 @@ pub fn run_dask(
     }
     let text = std::fs::read_to_string(&result_file)
         .map_err(|e| format!("{}: {e}", result_file.display()))?;
-    serde_json::from_str(&text).map_err(|e| format!("{}: {e}", result_file.display()))
+    parse_results(&text).map_err(|e| format!("{}: {e}", result_file.display()))
 }
 
 pub fn run_cli(a: StudyArgs) -> Result<(), String> {
