@@ -436,7 +436,8 @@ impl Simulation {
         // change of about p_max δ/l0, so particle-scale disturbances oscillate with a speed
         // of about sqrt(p_max/ρ) (sqrt(g h) in still water of depth h) whatever the flow
         // speed. Measured with the cap lifted (`slosh study`, 0.2 m fill): runs diverge
-        // above Δt ≈ 0.7–0.95 l0/sqrt(g h) (l0 = 10, 5, 2.5 mm); 2C = 0.3 at the default
+        // above Δt ≈ 0.7–0.95 l0/sqrt(g h) (l0 = 10 and 5 mm; at 2.5 mm the deep fill
+        // diverges at any Δt, docs/ACCURACY.md); 2C = 0.3 at the default
         // C keeps a margin above 2 and leaves the default cap binding at l0 ≥ 5 mm in a
         // 0.1 m fill, where the physics tests were calibrated.
         let nf = self.particles.n_fluid;
