@@ -622,18 +622,11 @@ mod imp {
             self.rec
                 .log("tank/fluid", &[&points as &dyn AsComponents, &pressure])
                 .map_err(err)?;
-            // Tank motion: tank point q ↦ X + c + R(θ)(q − c).
+            // Tank motion: the image of the tank origin, and the roll angle.
             let k = sim.kinematics();
-            let c = sim
-                .scene()
-                .tank
-                .roll_axis
-                .unwrap_or([0.5 * sim.scene().tank.length, 0.0]);
-            let (co, si) = k.rotation();
-            let tx = k.x + c[0] - (co * c[0] - si * c[1]);
-            let ty = k.y + c[1] - (si * c[0] + co * c[1]);
+            let origin = k.to_inertial(crate::particles::Vec2::zeros(), sim.roll_axis());
             let motion = rerun::Transform3D::from_translation_rotation(
-                [tx as f32, ty as f32, 0.0],
+                [origin.x as f32, origin.y as f32, 0.0],
                 rerun::RotationAxisAngle::new(
                     [0.0, 0.0, 1.0],
                     rerun::Angle::from_radians(k.theta as f32),

@@ -319,6 +319,10 @@ impl Simulation {
     pub fn kinematics(&self) -> &Kinematics {
         &self.kin
     }
+    /// The roll axis in tank coordinates (the scene's, or the floor centre by default).
+    pub fn roll_axis(&self) -> Vec2 {
+        self.cfg.roll_axis
+    }
     pub fn frame(&self) -> Frame {
         self.cfg.frame
     }
