@@ -1,5 +1,6 @@
 //! Error types. Every rejection names what was wrong (a scene key, a flag, a call).
 
+use crate::sim::Divergence;
 use thiserror::Error;
 
 /// A scene that cannot be simulated: a parse error, an unknown key, or an impossible value.
@@ -10,13 +11,24 @@ pub enum SceneError {
     Parse(String),
     /// A value that parses but cannot be simulated.
     #[error("scene key `{key}`: {reason}")]
-    Invalid { key: String, reason: String },
+    Invalid {
+        /// The scene key at fault, e.g. `fluid.depth`.
+        key: String,
+        /// Why the value was rejected.
+        reason: String,
+    },
     /// A file the scene refers to (or the scene itself) could not be read.
     #[error("cannot read `{path}`: {reason}")]
-    Io { path: String, reason: String },
+    Io {
+        /// Path of the file that could not be read.
+        path: String,
+        /// The operating system's reason.
+        reason: String,
+    },
 }
 
 impl SceneError {
+    /// A [`SceneError::Invalid`] naming `key` and `reason`.
     pub fn invalid(key: impl Into<String>, reason: impl Into<String>) -> Self {
         SceneError::Invalid {
             key: key.into(),
@@ -28,6 +40,7 @@ impl SceneError {
 /// Errors of a running simulation or of a call into it.
 #[derive(Debug, Error, Clone, PartialEq)]
 pub enum SloshError {
+    /// The scene (or an override of it) was rejected.
     #[error(transparent)]
     Scene(#[from] SceneError),
     /// A call that is not legal in the simulation's current state.
@@ -35,18 +48,25 @@ pub enum SloshError {
     InvalidCall(String),
     /// A value given through the API (kinematics, step size, ...) that is NaN, infinite or out of range.
     #[error("invalid input `{name}`: {reason}")]
-    InvalidInput { name: String, reason: String },
+    InvalidInput {
+        /// The input at fault, e.g. `tank.theta`.
+        name: String,
+        /// Why the value was rejected.
+        reason: String,
+    },
     /// The solver stopped; the state is the last good one at `t_last_good`.
-    #[error("solver stopped at t = {t_last_good} s: {reason}")]
-    Diverged { reason: String, t_last_good: f64 },
+    #[error("solver stopped at t = {t} s: {d}", t = .0.t_last_good, d = .0)]
+    Diverged(Divergence),
     /// Saved state that does not belong to this simulation or is corrupt.
     #[error("state cannot be restored: {0}")]
     BadState(String),
+    /// An I/O failure, e.g. a recorder that could not write.
     #[error("i/o error: {0}")]
     Io(String),
 }
 
 impl SloshError {
+    /// A [`SloshError::InvalidInput`] naming `name` and `reason`.
     pub fn input(name: impl Into<String>, reason: impl Into<String>) -> Self {
         SloshError::InvalidInput {
             name: name.into(),

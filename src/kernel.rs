@@ -19,8 +19,6 @@ pub struct LatticeConstants {
     pub n0: f64,
     /// λ = Σ r² w / Σ w (METHOD.md, reconstructed eq. 2).
     pub lambda: f64,
-    /// Σ r_e/r³ of a full interior particle: the normalisation the HL operator (eq. 15) implies.
-    pub hl_sum: f64,
     /// Numerator of the HL pair coefficient: 3 as printed (eq. 15, 2D), 2 when made consistent.
     pub hl_factor: f64,
     /// Smallest distance the singular kernels (HL, HS) see: [`R_FLOOR`] × l0.
@@ -35,7 +33,7 @@ pub const R_FLOOR: f64 = 0.5;
 impl LatticeConstants {
     pub fn new(l0: f64, re: f64) -> Self {
         let m = (re / l0).ceil() as i64 + 1;
-        let (mut n0, mut r2w, mut hl, mut count) = (0.0, 0.0, 0.0, 0);
+        let (mut n0, mut r2w, mut count) = (0.0, 0.0, 0);
         for i in -m..=m {
             for j in -m..=m {
                 if i == 0 && j == 0 {
@@ -46,7 +44,6 @@ impl LatticeConstants {
                 if w > 0.0 {
                     n0 += w;
                     r2w += r * r * w;
-                    hl += re / (r * r * r);
                     count += 1;
                 }
             }
@@ -55,7 +52,6 @@ impl LatticeConstants {
             re,
             n0,
             lambda: r2w / n0,
-            hl_sum: hl,
             hl_factor: 3.0,
             r_floor: R_FLOOR * l0,
             count,

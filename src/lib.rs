@@ -1,34 +1,31 @@
 //! slosh: a 2D MPS particle solver (CMPS-HS with SL-SV or HL-HV) for violent sloshing in
-//! tanks, driven step by step by a host. See README.md and METHOD.md for the equations.
+//! tanks, driven step by step by a host. docs/METHOD.md gives the equations; code comments
+//! cite its names (HS, HL, CMPS).
 //!
-//! Data flows one way: [`scene::Scene`] → [`particles::Particles`] → [`Simulation`] steps
-//! (neighbours, predictor, PPE, corrector) → [`probes::Outputs`] → [`recorder::Recorder`]s.
+//! Data flows one way: a [`Scene`] builds the [`Particles`](particles::Particles) of a
+//! [`Simulation`]; each step runs the stages of [`sim`] (neighbours, predictor, number
+//! density and HS source, PPE, corrector, collisions, checks) and computes the
+//! [`Outputs`]; [`Recorder`]s observe a [`StepView`] of the result. The C ABI, the FMU, the
+//! CLI and the Rerun recorder are separate crates over this one.
 
-pub mod bench;
-pub mod capi;
+#![warn(missing_docs)]
+
 pub mod error;
-pub mod fmi2;
-pub mod kernel;
+mod kernel;
 pub mod motion;
-pub mod neighbours;
-pub mod operators;
+mod neighbours;
+mod operators;
 pub mod particles;
-pub mod ppe;
-pub mod probes;
+mod ppe;
+mod probes;
 pub mod recorder;
-pub mod rerun_rec;
 pub mod runner;
 pub mod scene;
-pub mod signal;
-pub mod simulation;
-pub mod state;
-pub mod stress;
-pub mod study;
-pub mod workers;
+pub mod sim;
 
 pub use error::{SceneError, SloshError};
 pub use motion::Kinematics;
 pub use probes::Outputs;
 pub use recorder::Recorder;
-pub use scene::{Scene, Variant};
-pub use simulation::{Simulation, Stats, Status};
+pub use scene::{Overrides, Scene, Variant};
+pub use sim::{Divergence, Simulation, StageTimes, Stats, Status, StepFailure, StepView};

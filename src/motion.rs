@@ -10,26 +10,38 @@ use std::f64::consts::PI;
 /// axis, and their first and second time derivatives. SI units, θ counter-clockwise.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct Kinematics {
+    /// Displacement of the tank origin along x [m].
     pub x: f64,
+    /// Displacement of the tank origin along y [m].
     pub y: f64,
+    /// Roll angle about the roll axis, counter-clockwise [rad].
     pub theta: f64,
+    /// Velocity along x [m/s].
     pub vx: f64,
+    /// Velocity along y [m/s].
     pub vy: f64,
+    /// Roll rate [rad/s].
     pub omega: f64,
+    /// Acceleration along x [m/s²].
     pub ax: f64,
+    /// Acceleration along y [m/s²].
     pub ay: f64,
+    /// Roll acceleration [rad/s²].
     pub alpha: f64,
 }
 
 impl Kinematics {
+    /// Field names, in the order of [`Kinematics::to_array`].
     pub const NAMES: [&'static str; 9] =
         ["x", "y", "theta", "vx", "vy", "omega", "ax", "ay", "alpha"];
 
+    /// The nine values in the order of [`Kinematics::NAMES`].
     pub fn to_array(&self) -> [f64; 9] {
         [
             self.x, self.y, self.theta, self.vx, self.vy, self.omega, self.ax, self.ay, self.alpha,
         ]
     }
+    /// Kinematics from nine values in the order of [`Kinematics::NAMES`].
     pub fn from_array(a: [f64; 9]) -> Self {
         Kinematics {
             x: a[0],
@@ -43,7 +55,8 @@ impl Kinematics {
             alpha: a[8],
         }
     }
-    /// Rejects NaN, infinities and accelerations beyond 1000 g, naming the offending value.
+    /// Rejects NaN and infinities, linear accelerations beyond 1000 g and roll angles beyond
+    /// ±π/2, naming the offending value.
     pub fn check(&self) -> Result<(), SloshError> {
         for (name, v) in Self::NAMES.iter().zip(self.to_array()) {
             if !v.is_finite() {
@@ -77,6 +90,7 @@ impl Kinematics {
             ..*self
         }
     }
+    /// (cos θ, sin θ) of the roll angle.
     pub fn rotation(&self) -> (f64, f64) {
         (self.theta.cos(), self.theta.sin())
     }
@@ -115,6 +129,7 @@ impl Kinematics {
         let r = self.rotate(q - c);
         Vec2::new(self.vx - self.omega * r.y, self.vy + self.omega * r.x)
     }
+    /// Every value is exactly zero: the tank at rest at its origin.
     pub fn is_still(&self) -> bool {
         self.to_array().iter().all(|v| *v == 0.0)
     }
@@ -183,18 +198,28 @@ impl Spline {
 /// A tank motion law.
 #[derive(Debug, Clone)]
 pub enum Motion {
+    /// No motion: the tank stays at rest.
     Still,
+    /// A sinusoid on one degree of freedom, ramped in (see [`MotionSpec::Sinusoidal`]).
     Sinusoidal {
+        /// Degree of freedom that moves.
         dof: Dof,
+        /// Amplitude [m] for sway/heave, [rad] for roll.
         amplitude: f64,
+        /// Period [s].
         period: f64,
+        /// Phase [rad].
         phase: f64,
+        /// Ramp-in time [s] (0: no ramp).
         ramp: f64,
     },
+    /// A time table: natural cubic splines of x, y and θ.
     Table([Spline; 3]),
     /// Host-supplied: kinematics given at `t0`, extrapolated with constant acceleration.
     External {
+        /// Time at which `at_t0` was given [s].
         t0: f64,
+        /// Kinematics at `t0`.
         at_t0: Kinematics,
     },
 }
@@ -216,6 +241,7 @@ fn ramp(t: f64, tr: f64) -> (f64, f64, f64) {
 }
 
 impl Motion {
+    /// The motion law of a scene, reading and parsing its motion table if it has one.
     pub fn from_scene(scene: &Scene) -> Result<Motion, SceneError> {
         Ok(match &scene.motion {
             MotionSpec::None => Motion::Still,
@@ -252,6 +278,7 @@ impl Motion {
         })
     }
 
+    /// The tank is at rest: no motion, or external kinematics that are all zero.
     pub fn is_still(&self) -> bool {
         match self {
             Motion::Still => true,
@@ -268,6 +295,7 @@ impl Motion {
         }
     }
 
+    /// Kinematics at time t [s].
     pub fn at(&self, t: f64) -> Kinematics {
         match self {
             Motion::Still => Kinematics::default(),

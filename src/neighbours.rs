@@ -9,17 +9,12 @@ use rayon::prelude::*;
 pub struct NeighbourList {
     pub start: Vec<usize>,
     pub idx: Vec<u32>,
-    /// Radius the lists were built with (influence radius plus skin).
-    pub radius: f64,
 }
 
 impl NeighbourList {
     #[inline(always)]
     pub fn of(&self, i: usize) -> &[u32] {
         &self.idx[self.start[i]..self.start[i + 1]]
-    }
-    pub fn rows(&self) -> usize {
-        self.start.len().saturating_sub(1)
     }
 }
 
@@ -123,7 +118,7 @@ pub fn build(pos: &[Vec2], rows: usize, radius: f64) -> Option<NeighbourList> {
             }
         }
     });
-    Some(NeighbourList { start, idx, radius })
+    Some(NeighbourList { start, idx })
 }
 
 #[cfg(test)]

@@ -52,8 +52,9 @@ pub fn neighbour_count(i: usize, pos: &[Vec2], nl: &NeighbourList, re: f64) -> u
         .count()
 }
 
-/// Laplacian of a scalar field at particle i over the neighbours j < `upto`.
-#[inline]
+/// Laplacian of a scalar field at particle i over the neighbours j < `upto` (the operator the
+/// PPE assembles row by row; kept as a function for the lattice tests).
+#[cfg(test)]
 pub fn laplacian_scalar(
     i: usize,
     pos: &[Vec2],

@@ -4,26 +4,24 @@
 use crate::scene::{Scene, Wall};
 use nalgebra::Vector2;
 
+/// A 2D vector (position, velocity, force) [SI units].
 pub type Vec2 = Vector2<f64>;
 
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Kind {
-    Fluid,
-    /// First wall layer: carries a pressure unknown and the tank's loads.
-    Wall,
-    /// Further wall layers: count in n and in the HS sum, no pressure unknown.
-    Dummy,
-}
-
-/// Struct of arrays. Indices `0..n_fluid` are fluid, `n_fluid..n_fluid+n_wall` the wall layer,
-/// the rest dummies. Positions and velocities are in the frame of computation
+/// Struct of arrays. Indices `0..n_fluid` are fluid, `n_fluid..n_fluid+n_wall` the wall layer
+/// (first wall row: carries a pressure unknown and the tank's loads), the rest dummies
+/// (further wall rows: count in n and in the HS sum, no pressure unknown). Positions and velocities are in the frame of computation
 /// (inertial or tank, see [`crate::scene::Frame`]).
 #[derive(Debug, Clone)]
 pub struct Particles {
+    /// Positions [m].
     pub pos: Vec<Vec2>,
+    /// Velocities [m/s].
     pub vel: Vec<Vec2>,
+    /// Pressures [Pa] (0 for dummies).
     pub pressure: Vec<f64>,
+    /// Fluid particles (the first indices).
     pub n_fluid: usize,
+    /// Wall-layer particles (after the fluid).
     pub n_wall: usize,
     /// Wall and dummy positions in tank coordinates (index − n_fluid).
     pub rest: Vec<Vec2>,
@@ -36,24 +34,17 @@ pub struct Particles {
 }
 
 impl Particles {
+    /// All particles: fluid, wall layer and dummies.
     pub fn len(&self) -> usize {
         self.pos.len()
     }
+    /// No particles at all.
     pub fn is_empty(&self) -> bool {
         self.pos.is_empty()
     }
     /// Particles that carry pressure (fluid and wall layer).
     pub fn n_pressure(&self) -> usize {
         self.n_fluid + self.n_wall
-    }
-    pub fn kind(&self, i: usize) -> Kind {
-        if i < self.n_fluid {
-            Kind::Fluid
-        } else if i < self.n_fluid + self.n_wall {
-            Kind::Wall
-        } else {
-            Kind::Dummy
-        }
     }
 
     /// Lays out the particles of a validated scene, in tank coordinates.

@@ -44,14 +44,15 @@ pub fn order_unknowns_spatially(rows: &mut [usize], pos: &[crate::particles::Vec
 }
 
 /// Compressed-row SPD matrix with sorted columns; symmetric, so it is its own CSC form.
-#[derive(Debug, Clone, Default)]
+#[derive(Debug, Clone)]
 pub struct PpeMatrix {
     pub n: usize,
     pub row_ptr: Vec<usize>,
     pub col: Vec<usize>,
     pub val: Vec<f64>,
-    /// Threads for the matrix-vector product (1 = sequential).
-    pub threads: usize,
+    /// Parallelism of the matrix-vector product (each row is one dot product, so the result
+    /// is the same for any thread count).
+    pub par: Par,
 }
 
 impl PpeMatrix {
@@ -79,7 +80,7 @@ impl PpeMatrix {
     }
 
     pub fn mul(&self, x: &[f64], y: &mut [f64]) {
-        if self.threads > 1 {
+        if matches!(self.par, Par::Rayon(_)) {
             y.par_chunks_mut(1024).enumerate().for_each(|(c, ys)| {
                 for (k, yk) in ys.iter_mut().enumerate() {
                     *yk = self.row_dot(c * 1024 + k, x);
@@ -402,6 +403,11 @@ pub fn make_solver(spec: &SolverSpec) -> Box<dyn PressureSolver> {
             tolerance: spec.tolerance,
             max_iterations: spec.max_iterations,
             preconditioner: spec.preconditioner,
+            ic0_blocks: spec.ic0_blocks,
+            ran: match spec.preconditioner {
+                Preconditioner::Ic0 => "cg-ic0",
+                Preconditioner::Jacobi => "cg-jacobi",
+            },
         }),
         PpeMethod::Cholesky => Box::new(CholeskySolver::default()),
     }
@@ -430,6 +436,11 @@ pub struct CgSolver {
     pub tolerance: f64,
     pub max_iterations: usize,
     pub preconditioner: Preconditioner,
+    /// IC(0) diagonal blocks (fixed by the scene, never by the thread count).
+    pub ic0_blocks: usize,
+    /// The preconditioner of the last solve: IC(0), or Jacobi when asked for or when IC(0)
+    /// broke down.
+    ran: &'static str,
 }
 
 fn run_cg(
@@ -480,20 +491,20 @@ impl PressureSolver for CgSolver {
             return Err(format!("PPE row {i} has a non-positive diagonal"));
         }
         if self.preconditioner == Preconditioner::Ic0 {
-            if let Some(ic) = IncompleteCholesky::new(a, a.threads) {
+            if let Some(ic) = IncompleteCholesky::new(a, self.ic0_blocks) {
+                self.ran = "cg-ic0";
                 return run_cg(&ic, a, b, x, self.tolerance, self.max_iterations);
             }
         }
+        // Jacobi was asked for, or IC(0) broke down (a pivot that is not positive).
+        self.ran = "cg-jacobi";
         let jacobi = Jacobi {
             inv_diag: diag.iter().map(|d| 1.0 / d).collect(),
         };
         run_cg(&jacobi, a, b, x, self.tolerance, self.max_iterations)
     }
     fn name(&self) -> &'static str {
-        match self.preconditioner {
-            Preconditioner::Jacobi => "cg-jacobi",
-            Preconditioner::Ic0 => "cg-ic0",
-        }
+        self.ran
     }
 }
 
@@ -547,8 +558,10 @@ mod tests {
     fn laplace_1d(n: usize) -> PpeMatrix {
         let mut m = PpeMatrix {
             n,
-            threads: 1,
-            ..Default::default()
+            row_ptr: Vec::new(),
+            col: Vec::new(),
+            val: Vec::new(),
+            par: Par::Seq,
         };
         m.row_ptr.push(0);
         for i in 0..n {
@@ -578,7 +591,7 @@ mod tests {
             preconditioner,
             tolerance: 1e-12,
             max_iterations: 10_000,
-            threads: 1,
+            ..SolverSpec::default()
         };
         for mut solver in [
             make_solver(&spec(PpeMethod::Cg, Preconditioner::Jacobi)),
@@ -603,24 +616,15 @@ mod tests {
     }
 
     #[test]
-    fn block_ic0_for_several_threads_reaches_the_same_solution() {
-        let mut a = laplace_1d(301);
+    fn block_ic0_reaches_the_solution_for_any_block_count() {
+        let a = laplace_1d(301);
         let want: Vec<f64> = (0..301).map(|i| (i as f64 * 0.05).cos()).collect();
         let mut b = vec![0.0; 301];
         a.mul(&want, &mut b);
-        for threads in [1, 2, 3] {
-            a.threads = threads;
-            let mut cg = CgSolver {
-                tolerance: 1e-12,
-                max_iterations: 10_000,
-                preconditioner: Preconditioner::Ic0,
-            };
+        for blocks in [1, 2, 3] {
+            let mut cg = make_cg(blocks);
             let mut x = vec![0.0; 301];
-            let pool = rayon::ThreadPoolBuilder::new()
-                .num_threads(threads)
-                .build()
-                .unwrap();
-            let info = pool.install(|| cg.solve(&a, &b, &mut x)).unwrap();
+            let info = cg.solve(&a, &b, &mut x).unwrap();
             let err = x
                 .iter()
                 .zip(&want)
@@ -628,10 +632,67 @@ mod tests {
                 .fold(0.0, f64::max);
             assert!(
                 err < 1e-7,
-                "{threads} blocks: max error {err} after {} iterations",
+                "{blocks} blocks: max error {err} after {} iterations",
                 info.iterations
             );
         }
+    }
+
+    fn make_cg(blocks: usize) -> Box<dyn PressureSolver> {
+        make_solver(&SolverSpec {
+            tolerance: 1e-12,
+            max_iterations: 10_000,
+            ic0_blocks: blocks,
+            ..SolverSpec::default()
+        })
+    }
+
+    #[test]
+    fn the_thread_count_does_not_change_the_bits() {
+        // Same matrix and blocks, sequential or parallel product on 1, 2 or 3 threads.
+        let mut a = laplace_1d(3001);
+        let want: Vec<f64> = (0..3001).map(|i| (i as f64 * 0.01).sin()).collect();
+        let mut b = vec![0.0; 3001];
+        a.mul(&want, &mut b);
+        let mut reference: Option<Vec<u64>> = None;
+        for threads in [1, 2, 3] {
+            a.par = if threads > 1 {
+                Par::rayon(threads)
+            } else {
+                Par::Seq
+            };
+            let pool = rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .unwrap();
+            let mut x = vec![0.0; 3001];
+            pool.install(|| make_cg(2).solve(&a, &b, &mut x)).unwrap();
+            let bits: Vec<u64> = x.iter().map(|v| v.to_bits()).collect();
+            match &reference {
+                None => reference = Some(bits),
+                Some(r) => assert!(r == &bits, "{threads} threads changed the solution"),
+            }
+        }
+    }
+
+    #[test]
+    fn the_name_says_which_preconditioner_ran() {
+        // An indefinite matrix: IC(0) breaks down (negative pivot) and Jacobi runs instead;
+        // the diagonal stays positive so CG is attempted.
+        let a = PpeMatrix {
+            n: 2,
+            row_ptr: vec![0, 2, 4],
+            col: vec![0, 1, 0, 1],
+            val: vec![1.0, 2.0, 2.0, 1.0],
+            par: Par::Seq,
+        };
+        let mut cg = make_cg(1);
+        assert_eq!(cg.name(), "cg-ic0");
+        let _ = cg.solve(&a, &[1.0, 1.0], &mut [0.0, 0.0]);
+        assert_eq!(cg.name(), "cg-jacobi");
+        let mut x = vec![0.0; 10];
+        cg.solve(&laplace_1d(10), &[1.0; 10], &mut x).unwrap();
+        assert_eq!(cg.name(), "cg-ic0");
     }
 
     #[test]

@@ -1,29 +1,31 @@
 //! Recorders observe a run: after every solver step, at every output time, and at the end.
-//! The CSV writer is one; the Rerun recorder (feature `rerun`) is another.
+//! They see a [`StepView`] of the state, never the solver itself. The CSV writer is one; the
+//! Rerun recorder (crate `slosh-rerun`) is another.
 
-use crate::simulation::Simulation;
+use crate::sim::StepView;
 use std::fs::File;
 use std::io::{BufWriter, Write};
 use std::path::Path;
 
+/// Result of a recorder call; the error is a message saying what failed.
 pub type RecResult = Result<(), String>;
 
 /// An observer of a run. All methods default to doing nothing.
 pub trait Recorder {
     /// Once, before the first step (the initial state).
-    fn on_start(&mut self, _sim: &Simulation) -> RecResult {
+    fn on_start(&mut self, _view: &StepView) -> RecResult {
         Ok(())
     }
     /// After every solver step.
-    fn on_step(&mut self, _sim: &Simulation) -> RecResult {
+    fn on_step(&mut self, _view: &StepView) -> RecResult {
         Ok(())
     }
     /// At every output time (and at the start).
-    fn on_output(&mut self, _sim: &Simulation) -> RecResult {
+    fn on_output(&mut self, _view: &StepView) -> RecResult {
         Ok(())
     }
     /// Once, when the run ends (normally or not).
-    fn on_finish(&mut self, _sim: &Simulation) -> RecResult {
+    fn on_finish(&mut self, _view: &StepView) -> RecResult {
         Ok(())
     }
 }
@@ -37,22 +39,22 @@ impl Recorder for NoRecorder {}
 pub struct Recorders(pub Vec<Box<dyn Recorder>>);
 
 impl Recorder for Recorders {
-    fn on_start(&mut self, sim: &Simulation) -> RecResult {
+    fn on_start(&mut self, sim: &StepView) -> RecResult {
         self.0.iter_mut().try_for_each(|r| r.on_start(sim))
     }
-    fn on_step(&mut self, sim: &Simulation) -> RecResult {
+    fn on_step(&mut self, sim: &StepView) -> RecResult {
         self.0.iter_mut().try_for_each(|r| r.on_step(sim))
     }
-    fn on_output(&mut self, sim: &Simulation) -> RecResult {
+    fn on_output(&mut self, sim: &StepView) -> RecResult {
         self.0.iter_mut().try_for_each(|r| r.on_output(sim))
     }
-    fn on_finish(&mut self, sim: &Simulation) -> RecResult {
+    fn on_finish(&mut self, sim: &StepView) -> RecResult {
         self.0.iter_mut().try_for_each(|r| r.on_finish(sim))
     }
 }
 
 /// Header of probes.csv for a simulation: `t, p_<probe>..., fx, fy, mz`.
-pub fn csv_header(sim: &Simulation) -> Vec<String> {
+pub fn csv_header(sim: &StepView) -> Vec<String> {
     let mut h = vec!["t".to_string()];
     h.extend(sim.probe_names().iter().map(|n| format!("p_{n}")));
     h.extend(["fx", "fy", "mz"].map(String::from));
@@ -66,6 +68,7 @@ pub struct CsvRecorder {
 }
 
 impl CsvRecorder {
+    /// Creates (or truncates) the CSV file at `path`.
     pub fn create(path: &Path) -> Result<CsvRecorder, String> {
         let f = File::create(path).map_err(|e| format!("cannot create {}: {e}", path.display()))?;
         Ok(CsvRecorder {
@@ -75,10 +78,10 @@ impl CsvRecorder {
 }
 
 impl Recorder for CsvRecorder {
-    fn on_start(&mut self, sim: &Simulation) -> RecResult {
+    fn on_start(&mut self, sim: &StepView) -> RecResult {
         writeln!(self.out, "{}", csv_header(sim).join(",")).map_err(|e| e.to_string())
     }
-    fn on_output(&mut self, sim: &Simulation) -> RecResult {
+    fn on_output(&mut self, sim: &StepView) -> RecResult {
         let o = sim.outputs();
         let mut row = format!("{:.9}", sim.time());
         for p in &o.probes {
@@ -88,7 +91,7 @@ impl Recorder for CsvRecorder {
         writeln!(self.out, "{row}").map_err(|e| e.to_string())?;
         self.out.flush().map_err(|e| e.to_string())
     }
-    fn on_finish(&mut self, _sim: &Simulation) -> RecResult {
+    fn on_finish(&mut self, _view: &StepView) -> RecResult {
         self.out.flush().map_err(|e| e.to_string())
     }
 }
@@ -96,22 +99,27 @@ impl Recorder for CsvRecorder {
 /// Keeps the output-time series in memory (for tests, studies and hosts).
 #[derive(Default, Debug, Clone)]
 pub struct SeriesRecorder {
+    /// Times of the records [s].
     pub t: Vec<f64>,
+    /// Probe pressures of each record, in scene order [Pa].
     pub probes: Vec<Vec<f64>>,
+    /// Force (fx, fy) of the fluid on the tank, inertial axes [N/m; N with `tank.breadth`].
     pub force: Vec<[f64; 2]>,
+    /// Moment mz of the fluid on the tank [N·m/m; N·m with `tank.breadth`].
     pub moment: Vec<f64>,
     /// Record after every solver step instead of at output times.
     pub every_step: bool,
 }
 
 impl SeriesRecorder {
+    /// A recorder that records after every solver step.
     pub fn every_step() -> Self {
         SeriesRecorder {
             every_step: true,
             ..Default::default()
         }
     }
-    fn push(&mut self, sim: &Simulation) {
+    fn push(&mut self, sim: &StepView) {
         let o = sim.outputs();
         self.t.push(sim.time());
         self.probes.push(o.probes.clone());
@@ -125,13 +133,13 @@ impl SeriesRecorder {
 }
 
 impl Recorder for SeriesRecorder {
-    fn on_step(&mut self, sim: &Simulation) -> RecResult {
+    fn on_step(&mut self, sim: &StepView) -> RecResult {
         if self.every_step {
             self.push(sim);
         }
         Ok(())
     }
-    fn on_output(&mut self, sim: &Simulation) -> RecResult {
+    fn on_output(&mut self, sim: &StepView) -> RecResult {
         if !self.every_step {
             self.push(sim);
         }

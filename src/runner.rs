@@ -1,39 +1,57 @@
 //! Runs a simulation to its end time with output at the scene's interval, and summarises it.
 
 use crate::recorder::Recorder;
-use crate::simulation::Simulation;
+use crate::sim::Simulation;
 use serde::Serialize;
 use std::time::Instant;
 
 /// `summary.json`: what a run did and how it ended.
 #[derive(Debug, Clone, Serialize)]
 pub struct Summary {
+    /// Scene name.
     pub scene: String,
     /// `ok`, or the reason the run stopped.
     pub status: String,
+    /// Simulated time reached [s].
     pub t_end: f64,
+    /// Accepted solver steps.
     pub steps: u64,
+    /// Fluid particles.
     pub particles_fluid: usize,
+    /// All particles: fluid, wall layer and dummies.
     pub particles_total: usize,
+    /// Wall-clock time of the run [s].
     pub wall_seconds: f64,
+    /// Mean accepted step length [s] (0 when no step was taken).
     pub mean_dt: f64,
+    /// Mean PPE iterations per accepted step.
     pub ppe_iterations_mean: f64,
+    /// PPE solver that ran last (`cg-ic0`, `cg-jacobi` or `cholesky`).
     pub ppe_solver: String,
+    /// Method variant (`sl-sv` or `hl-hv`).
     pub variant: String,
+    /// Frame of computation (`inertial` or `tank`).
     pub frame: String,
+    /// Particle spacing [m].
     pub l0: f64,
+    /// Worker threads the step ran on.
     pub threads: usize,
+    /// Fluid particles put back inside the tank after crossing a wall.
     pub wall_clamps: u64,
+    /// Steps rolled back and retried with a smaller Δt.
     pub rejected_steps: u64,
+    /// Neighbour-list builds.
     pub neighbour_builds: u64,
     /// Microseconds of wall time per particle-step, counting all particles.
     pub us_per_particle_step: f64,
     /// The same, counting fluid particles only.
     pub us_per_fluid_particle_step: f64,
-    pub stage_seconds: crate::simulation::StageTimes,
+    /// Wall-clock time of each stage of the step [s].
+    pub stage_seconds: crate::sim::StageTimes,
 }
 
 impl Summary {
+    /// The summary of a simulation's run so far, given its wall-clock time [s].
     pub fn of(sim: &Simulation, wall_seconds: f64) -> Summary {
         let s = sim.stats();
         let p = sim.particles();
@@ -80,7 +98,10 @@ pub fn run(
     let interval = sim.scene().time.output_interval;
     let started = Instant::now();
     let mut rec_error = None;
-    if let Err(e) = recorder.on_start(sim).and_then(|_| recorder.on_output(sim)) {
+    if let Err(e) = recorder
+        .on_start(&sim.view())
+        .and_then(|_| recorder.on_output(&sim.view()))
+    {
         rec_error = Some(e);
     }
     let mut k = 1u64;
@@ -92,7 +113,7 @@ pub fn run(
         }
         match sim.advance_to(target, recorder) {
             Ok(()) => {
-                if let Err(e) = recorder.on_output(sim) {
+                if let Err(e) = recorder.on_output(&sim.view()) {
                     rec_error = Some(e);
                 }
             }
@@ -101,7 +122,7 @@ pub fn run(
             }
             Err(_) => {
                 // The last good state is an output too: nothing computed is lost.
-                let _ = recorder.on_output(sim);
+                let _ = recorder.on_output(&sim.view());
                 break;
             }
         }
@@ -109,7 +130,7 @@ pub fn run(
     }
     // Finishing flushes buffered data (a viewer connection, the last scalar batch): its
     // failure is a failed run too, not a silent loss.
-    if let Err(e) = recorder.on_finish(sim) {
+    if let Err(e) = recorder.on_finish(&sim.view()) {
         rec_error.get_or_insert(e);
     }
     let mut summary = Summary::of(sim, started.elapsed().as_secs_f64());

@@ -9,29 +9,40 @@ use std::path::{Path, PathBuf};
 /// Upper bound on the number of particles a scene may request, checked before any allocation.
 pub const MAX_PARTICLES: usize = 4_000_000;
 
+/// A scene: tank, fluid, method, gravity, motion, time, solver, probes and outputs.
 #[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct Scene {
     /// Short name used in outputs.
     #[serde(default = "default_name")]
     pub name: String,
+    /// Free-text description (default empty).
     #[serde(default)]
     pub description: String,
+    /// Tank geometry, `[tank]` (required).
     pub tank: Tank,
+    /// Fill and fluid properties, `[fluid]` (required).
     pub fluid: Fluid,
     /// Initial particle spacing l0 [m].
     pub l0: f64,
+    /// Method options, `[physics]` (every key has a default).
     #[serde(default)]
     pub physics: Physics,
+    /// Gravity, `[gravity]` (default constant 9.81 m/s²).
     #[serde(default)]
     pub gravity: Gravity,
+    /// Tank motion, `[motion]` (default none).
     #[serde(default)]
     pub motion: MotionSpec,
+    /// End time, output interval and time-step control, `[time]` (`end` required).
     pub time: TimeSpec,
+    /// PPE solver settings, `[solver]`.
     #[serde(default)]
     pub solver: SolverSpec,
+    /// Wall pressure probes, `[[probes]]` (default none).
     #[serde(default)]
     pub probes: Vec<ProbeSpec>,
+    /// Output options, `[output]`.
     #[serde(default)]
     pub output: OutputSpec,
     /// Directory that relative paths in the scene (motion tables) are resolved against.
@@ -44,6 +55,7 @@ fn default_name() -> String {
     "scene".into()
 }
 
+/// `[tank]`: inner size, roof, breadth and roll axis of the rectangular tank.
 #[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct Tank {
@@ -62,6 +74,7 @@ pub struct Tank {
     pub roll_axis: Option<[f64; 2]>,
 }
 
+/// `[fluid]`: the initial fill (`depth` or `column`) and the fluid's properties.
 #[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct Fluid {
@@ -86,10 +99,13 @@ fn default_nu() -> f64 {
     1.0e-6
 }
 
+/// A fluid column against the left wall (dam break).
 #[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct Column {
+    /// Column width from the left wall [m] (required).
     pub width: f64,
+    /// Column height above the floor [m] (required).
     pub height: f64,
 }
 
@@ -106,12 +122,14 @@ pub enum Variant {
 }
 
 impl Variant {
+    /// Scene-file name of the variant (`sl-sv` or `hl-hv`).
     pub fn as_str(self) -> &'static str {
         match self {
             Variant::SlSv => "sl-sv",
             Variant::HlHv => "hl-hv",
         }
     }
+    /// The variant of a scene-file name; `None` if unknown.
     pub fn parse(s: &str) -> Option<Self> {
         match s {
             "sl-sv" => Some(Variant::SlSv),
@@ -159,11 +177,15 @@ pub enum Frame {
     Tank,
 }
 
+/// `[physics]`: the method's options; every key has a default.
 #[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields, default)]
 pub struct Physics {
+    /// Laplacian of PPE and viscosity: `sl-sv` or `hl-hv` (default `hl-hv`).
     pub variant: Variant,
+    /// PPE source term: `hs` or `standard` (default `hs`).
     pub source: SourceTerm,
+    /// Pressure-gradient form (default `symmetric-minus-min`).
     pub gradient: GradientForm,
     /// Influence radius of the number density and the HS source, in units of l0.
     pub re_density: f64,
@@ -182,6 +204,7 @@ pub struct Physics {
     pub surface_count_beta: f64,
     /// Viscous term on/off (off: no viscous sweep at all).
     pub viscosity: bool,
+    /// Frame of computation: `inertial` or `tank` (default `inertial`).
     pub frame: Frame,
     /// Positions frozen (case 1): no particle moves, no neighbour rebuild.
     pub frozen: bool,
@@ -240,9 +263,13 @@ impl Default for Physics {
 #[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields, default)]
 pub struct Gravity {
+    /// Mean downward gravity g [m/s²] (default 9.81).
     pub g: f64,
+    /// Oscillation amplitude A [m/s²] (default 0: constant gravity).
     pub amplitude: f64,
+    /// Exponential growth rate of the oscillation [1/s] (default 0).
     pub growth: f64,
+    /// Oscillation period [s] (default 0; required when the amplitude is not 0).
     pub period: f64,
 }
 
@@ -258,6 +285,7 @@ impl Default for Gravity {
 }
 
 impl Gravity {
+    /// Gravity does not vary in time (amplitude 0).
     pub fn is_constant(&self) -> bool {
         self.amplitude == 0.0
     }
@@ -278,8 +306,11 @@ impl Gravity {
 #[derive(Debug, Clone, Copy, Serialize, Deserialize, PartialEq, Eq)]
 #[serde(rename_all = "kebab-case")]
 pub enum Dof {
+    /// Horizontal translation along x.
     Sway,
+    /// Vertical translation along y.
     Heave,
+    /// Rotation about the roll axis.
     Roll,
 }
 
@@ -292,21 +323,29 @@ pub enum MotionSpec {
     None,
     /// x(t) = A sin(2πt/T + phase) on one degree of freedom, optionally ramped in over `ramp` s.
     Sinusoidal {
+        /// Degree of freedom: `sway`, `heave` or `roll` (required).
         dof: Dof,
         /// [m] for sway/heave, [rad] for roll.
         amplitude: f64,
+        /// Period T [s] (required).
         period: f64,
+        /// Phase [rad] (default 0).
         #[serde(default)]
         phase: f64,
+        /// Ramp-in time [s]: amplitude × ½(1 − cos(πt/ramp)) until t = ramp (default 0: none).
         #[serde(default)]
         ramp: f64,
     },
     /// A CSV time table with header `t,x,y,theta`, interpolated with cubic splines.
-    Table { file: String },
+    Table {
+        /// Path of the CSV table, relative to the scene file's folder (required).
+        file: String,
+    },
     /// Kinematics supplied step by step by a host (FMU, C ABI, Rust API).
     External,
 }
 
+/// `[time]`: end time, output interval and time-step control.
 #[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct TimeSpec {
@@ -351,22 +390,33 @@ pub enum PpeMethod {
 #[derive(Debug, Clone, Copy, Serialize, Deserialize, PartialEq, Eq, Default)]
 #[serde(rename_all = "kebab-case")]
 pub enum Preconditioner {
+    /// Diagonal (Jacobi) scaling.
     Jacobi,
     /// Incomplete Cholesky with the matrix's own pattern.
     #[default]
     Ic0,
 }
 
+/// `[solver]`: PPE solver settings; every key has a default.
 #[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields, default)]
 pub struct SolverSpec {
+    /// PPE solver: `cg` or `cholesky` (default `cg`).
     pub method: PpeMethod,
+    /// CG preconditioner: `ic0` or `jacobi` (default `ic0`).
     pub preconditioner: Preconditioner,
     /// Relative residual tolerance of CG.
     pub tolerance: f64,
+    /// Iteration limit of CG (default 5000).
     pub max_iterations: usize,
-    /// Worker threads (0: all cores).
+    /// Worker threads: N ≥ 1 a pool of the simulation's own, 0 the caller's pool (all cores
+    /// by default). Never changes the numbers.
     pub threads: usize,
+    /// Diagonal blocks of the IC(0) preconditioner (couplings between blocks are dropped, so
+    /// the blocks' triangular solves can run in parallel). Changes the iterations slightly,
+    /// not the solution beyond the tolerance; a scene key so that results never depend on
+    /// the machine.
+    pub ic0_blocks: usize,
 }
 
 impl Default for SolverSpec {
@@ -377,6 +427,7 @@ impl Default for SolverSpec {
             tolerance: 1.0e-8,
             max_iterations: 5000,
             threads: 1,
+            ic0_blocks: 1,
         }
     }
 }
@@ -385,16 +436,23 @@ impl Default for SolverSpec {
 #[derive(Debug, Clone, Copy, Serialize, Deserialize, PartialEq, Eq)]
 #[serde(rename_all = "kebab-case")]
 pub enum Wall {
+    /// Wall at x = 0.
     Left,
+    /// Wall at x = length.
     Right,
+    /// Floor at y = 0.
     Bottom,
+    /// Roof at y = height (closed tanks only).
     Roof,
 }
 
+/// `[[probes]]`: a wall pressure sensor.
 #[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct ProbeSpec {
+    /// Probe name: unique, ASCII letters, digits or `_`; its CSV column is `p_<name>` (required).
     pub name: String,
+    /// Wall the probe sits on: `left`, `right`, `bottom` or `roof` (required).
     pub wall: Wall,
     /// Position along the wall [m]: y for side walls, x for bottom and roof (tank coordinates).
     pub position: f64,
@@ -403,10 +461,11 @@ pub struct ProbeSpec {
     pub size: Option<f64>,
 }
 
+/// `[output]`: output options.
 #[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields, default)]
 pub struct OutputSpec {
-    /// Reference point of the moment mz, in tank coordinates [m]; default: bottom centre.
+    /// Reference point of the moment mz, in tank coordinates [m]; default: the roll axis.
     pub moment_reference: Option<[f64; 2]>,
 }
 
@@ -433,6 +492,50 @@ pub const BUNDLED: &[(&str, &str)] = &[
     ("default", include_str!("../cases/default.toml")),
     ("fmu_sway", include_str!("../cases/fmu_sway.toml")),
 ];
+
+/// Changes a host makes to a scene before building a simulation: CLI flags, C ABI overrides,
+/// FMU parameters and the benchmarks all go through this one type. `None` keeps the scene's
+/// value; [`Overrides::apply`] validates the result, so a bad override is named like a bad key.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Overrides {
+    /// Particle spacing l0 [m].
+    pub l0: Option<f64>,
+    /// Tank breadth [m] (forces per breadth otherwise).
+    pub breadth: Option<f64>,
+    /// SL-SV or HL-HV.
+    pub variant: Option<Variant>,
+    /// Inertial or tank frame.
+    pub frame: Option<Frame>,
+    /// Worker threads (0 = all cores).
+    pub threads: Option<usize>,
+    /// PPE solver.
+    pub method: Option<PpeMethod>,
+}
+
+impl Overrides {
+    /// Applies the overrides and validates the scene.
+    pub fn apply(&self, scene: &mut Scene) -> Result<(), SceneError> {
+        if let Some(l0) = self.l0 {
+            scene.l0 = l0;
+        }
+        if let Some(b) = self.breadth {
+            scene.tank.breadth = Some(b);
+        }
+        if let Some(v) = self.variant {
+            scene.physics.variant = v;
+        }
+        if let Some(f) = self.frame {
+            scene.physics.frame = f;
+        }
+        if let Some(t) = self.threads {
+            scene.solver.threads = t;
+        }
+        if let Some(m) = self.method {
+            scene.solver.method = m;
+        }
+        scene.validate()
+    }
+}
 
 impl Scene {
     /// Parses and validates a scene from TOML text.
@@ -482,6 +585,7 @@ impl Scene {
         (re - 1e-9).ceil().max(2.0) as usize
     }
 
+    /// Largest of the three influence radii [l0].
     pub fn max_re(&self) -> f64 {
         let p = &self.physics;
         p.re_density.max(p.re_gradient).max(p.re_laplacian)
@@ -748,6 +852,12 @@ impl Scene {
         }
         if s.threads > 1024 {
             return bad("solver.threads", format!("{} threads is absurd", s.threads));
+        }
+        if !(1..=1024).contains(&s.ic0_blocks) {
+            return bad(
+                "solver.ic0_blocks",
+                format!("must lie in 1..=1024, got {}", s.ic0_blocks),
+            );
         }
         let mut names = std::collections::HashSet::new();
         for (i, pr) in self.probes.iter().enumerate() {

@@ -150,7 +150,11 @@ fn exercise(scene: Scene) {
         let t = sim.time() + sim.dt_limit().min(1e-3);
         match sim.advance_to(t, &mut slosh::recorder::NoRecorder) {
             Ok(()) => {}
-            Err(SloshError::Diverged { reason, .. }) => assert!(!reason.is_empty()),
+            // A stop is typed, at a finite last good time, and is what the status says.
+            Err(SloshError::Diverged(d)) => {
+                assert!(d.t_last_good.is_finite(), "{d}");
+                assert_eq!(sim.status(), &slosh::Status::Diverged(d));
+            }
             Err(e) => panic!("unexpected error kind: {e}"),
         }
     }
@@ -319,7 +323,10 @@ proptest! {
                     Ok(()) => {
                         prop_assert!(sim.particles().pos.iter().all(|p| p.x.is_finite() && p.y.is_finite()));
                     }
-                    Err(SloshError::Diverged { reason, .. }) => prop_assert!(!reason.is_empty()),
+                    Err(SloshError::Diverged(d)) => {
+                        prop_assert!(d.t_last_good.is_finite(), "{d}");
+                        prop_assert_eq!(sim.status(), &slosh::Status::Diverged(d));
+                    }
                     Err(e) => prop_assert!(false, "unexpected error kind: {e}"),
                 }
             }

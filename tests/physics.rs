@@ -5,8 +5,8 @@
 use slosh::recorder::{NoRecorder, SeriesRecorder};
 use slosh::runner::run;
 use slosh::scene::{Frame, HlNormalisation, Scene, Variant};
-use slosh::signal::{dominant_period, mean, period_from_crossings, smooth};
 use slosh::Simulation;
+use slosh_lab::signal::{dominant_period, mean, period_from_crossings, smooth};
 
 fn bundled(name: &str) -> Scene {
     Scene::bundled(name).unwrap()
@@ -284,7 +284,7 @@ fn a_diverging_run_stops_at_the_last_good_state_and_keeps_its_output() {
         summary.status
     );
     let t_good = match sim.status() {
-        slosh::Status::Diverged { t_last_good, .. } => *t_last_good,
+        slosh::Status::Diverged(d) => d.t_last_good,
         s => panic!("{s:?}"),
     };
     assert!(t_good > 0.05 && t_good < 0.2, "stopped at {t_good}");

@@ -1,6 +1,6 @@
 """Shared fixtures of the Python tests: where the built artefacts are.
 
-tests/run-all.sh builds them first (cargo test builds libslosh.so and the slosh binary;
+tests/run-all.sh builds them first (cargo test builds libslosh_ffi.so and the slosh binary;
 `cargo run -- fmu build` packages target/fmu/slosh.fmu). SLOSH_FMU and CARGO_TARGET_DIR
 point elsewhere when set.
 """
@@ -31,7 +31,7 @@ def fmu_path() -> Path:
 
 @pytest.fixture(scope="session")
 def libslosh() -> Path:
-    return _need(_target() / "libslosh.so", "build it with `cargo build`")
+    return _need(_target() / "libslosh_ffi.so", "build it with `cargo build`")
 
 
 @pytest.fixture(scope="session")

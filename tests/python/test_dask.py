@@ -11,7 +11,7 @@ from pathlib import Path
 import pytest
 
 ROOT = Path(__file__).resolve().parents[2]
-sys.path.insert(0, str(ROOT / "tools"))
+sys.path.insert(0, str(ROOT / "crates" / "slosh-lab" / "tools"))
 
 
 def slosh_bin() -> Path:
@@ -24,7 +24,9 @@ def slosh_bin() -> Path:
 
 @pytest.fixture(scope="module")
 def cluster():
-    distributed = pytest.importorskip("dask.distributed")
+    # Pinned in requirements.txt: a missing package is a broken environment, not a skip.
+    import dask.distributed as distributed
+
     with distributed.LocalCluster(
         n_workers=2,
         threads_per_worker=1,

@@ -3,7 +3,7 @@ accepts, whose probe series holds one value per solver step and, at every commun
 point, exactly the value the FMU returned to fmpy.
 
 tests/run-all.sh packages the FMU with the slosh binary of its rerun-feature build
-(`target/debug/slosh fmu build`; by hand: `cargo run --features rerun -- fmu build`).
+(`target/debug/slosh fmu build`; by hand: `cargo run -p slosh-cli --features rerun -- fmu build`).
 """
 
 from __future__ import annotations
@@ -17,7 +17,7 @@ from fmpy import simulate_fmu
 from test_fmu import H, INPUTS, L0, kinematics
 from test_rerun import read_series, rerun_cli
 
-rr = pytest.importorskip("rerun", reason="rerun-sdk is not installed (tests/python/requirements.txt)")
+import rerun as rr  # pinned in requirements.txt: missing is a failure, not a skip
 
 
 def sway_input(stop: float) -> np.ndarray:
@@ -36,7 +36,7 @@ def test_fmu_run_with_rerun_parameter_writes_a_valid_rrd(fmu_path, tmp_path):
     except Exception as e:  # fmpy raises on fmi2Error; say why, the FMU's log names the cause
         pytest.fail(f"fmpy run with rerun = {rrd} failed: {e} "
                     "(an FMU packaged without the rerun feature refuses the parameter; "
-                    "package it with `cargo run --features rerun -- fmu build`)")
+                    "package it with `cargo run -p slosh-cli --features rerun -- fmu build`)")
     assert rrd.is_file() and rrd.stat().st_size > 0
     out = subprocess.run(rerun_cli() + ["rrd", "verify", str(rrd)], capture_output=True, text=True)
     assert out.returncode == 0, f"rerun rrd verify failed:\n{out.stdout}\n{out.stderr}"

@@ -2,7 +2,7 @@
 rr.experimental.RrdReader equals probes.csv at the output times.
 
 The run is made by tests/run-all.sh with the dev-profile binary:
-    cargo run --features rerun -- run cases/dambreak_2d.toml --l0 0.02 --until 0.1 \
+    cargo run -p slosh-cli --features rerun -- run cases/dambreak_2d.toml --l0 0.02 --until 0.1 \
         --out target/rerun-test --rrd target/rerun-test/run.rrd
 SLOSH_RERUN_RUN (default target/rerun-test) points at that output directory.
 """
@@ -24,12 +24,15 @@ RUN_DIR = Path(os.environ.get("SLOSH_RERUN_RUN", ROOT / "target" / "rerun-test")
 RRD = RUN_DIR / "run.rrd"
 CSV = RUN_DIR / "probes.csv"
 
-rr = pytest.importorskip("rerun", reason="rerun-sdk is not installed (tests/python/requirements.txt)")
+# Pinned in requirements.txt: a missing package is a broken environment, not a skip.
+import rerun as rr
 
-pytestmark = pytest.mark.skipif(
-    not RRD.is_file(),
-    reason=f"{RRD} not found: tests/run-all.sh makes it (cargo run --features rerun -- run … --rrd)",
-)
+
+@pytest.fixture(autouse=True)
+def _recording_exists():
+    """The recording is made by tests/run-all.sh; without it every test here fails."""
+    if not RRD.is_file():
+        pytest.fail(f"{RRD} not found: tests/run-all.sh makes it (slosh run … --rrd)")
 
 
 def rerun_cli() -> list[str]:

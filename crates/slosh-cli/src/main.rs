@@ -1,0 +1,273 @@
+//! The `slosh` command line: run scene files, benchmark, list the bundled scenes.
+
+mod fmu;
+mod host_logger;
+mod lab_args;
+mod rerun_args;
+
+use clap::{Parser, Subcommand};
+use indicatif::{ProgressBar, ProgressStyle};
+use slosh::recorder::{CsvRecorder, Recorder, Recorders};
+use slosh::runner::{run, Summary};
+use slosh::scene::{Overrides, PpeMethod, Scene, Variant, BUNDLED};
+use slosh::Simulation;
+use slosh_lab::bench::{self, BenchCase};
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+
+#[derive(Parser)]
+#[command(
+    name = "slosh",
+    version,
+    about = "2D MPS (CMPS-HS, SL-SV / HL-HV) sloshing solver. With no command, runs the embedded default scene."
+)]
+struct Cli {
+    #[command(subcommand)]
+    command: Option<Command>,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Run a scene: a TOML file, or the name of a bundled scene (see `slosh scenes`).
+    Run(RunArgs),
+    /// The dam-break benchmark: µs per particle-step at l0 = 0.01 and 0.005 m, one and two threads.
+    Bench {
+        /// Simulated time per case [s] (default: the scene's 0.5 s).
+        #[arg(long)]
+        until: Option<f64>,
+        /// Also time the sparse-Cholesky PPE solver.
+        #[arg(long)]
+        cholesky: bool,
+        /// Resolutions to run [m].
+        #[arg(long, value_delimiter = ',', default_values_t = vec![0.01, 0.005])]
+        l0: Vec<f64>,
+    },
+    /// List the bundled scenes.
+    Scenes,
+    /// Open a Rerun recording (.rrd) in the Rerun viewer (see docs/RERUN.md).
+    Replay {
+        /// The .rrd file written by `slosh run … --rrd`.
+        file: PathBuf,
+    },
+    /// The FMI 2.0 co-simulation FMU: `fmu build`, `fmu bench`.
+    #[command(subcommand)]
+    Fmu(fmu::FmuCommand),
+    /// Extreme but legal scenes, full length, with a health check; writes docs/STRESS.md.
+    Stress(lab_args::StressArgsCli),
+    /// Speed against accuracy: sweep l0, variant, PPE tolerance, Courant (docs/ACCURACY.md).
+    Study(lab_args::StudyArgsCli),
+}
+
+#[derive(clap::Args)]
+struct RunArgs {
+    scene: String,
+    /// Output directory (default: slosh-out/<scene name>).
+    #[arg(long)]
+    out: Option<PathBuf>,
+    /// Override the scene's variant.
+    #[arg(long, value_parser = ["sl-sv", "hl-hv"])]
+    variant: Option<String>,
+    /// Override the particle spacing l0 [m].
+    #[arg(long)]
+    l0: Option<f64>,
+    /// Stop at this time [s] instead of the scene's end.
+    #[arg(long)]
+    until: Option<f64>,
+    /// Worker threads (0 = all cores).
+    #[arg(long)]
+    threads: Option<usize>,
+    /// PPE solver.
+    #[arg(long, value_parser = ["cg", "cholesky"])]
+    solver: Option<String>,
+    /// No progress bar.
+    #[arg(long, short)]
+    quiet: bool,
+    #[command(flatten)]
+    rerun: rerun_args::RerunArgs,
+}
+
+fn load_scene(arg: &str) -> Result<Scene, String> {
+    let path = Path::new(arg);
+    if path.exists() {
+        return Scene::from_file(path).map_err(|e| e.to_string());
+    }
+    if BUNDLED.iter().any(|(n, _)| *n == arg) {
+        return Scene::bundled(arg).map_err(|e| e.to_string());
+    }
+    Err(format!(
+        "`{arg}` is neither a scene file nor a bundled scene (bundled: {})",
+        BUNDLED
+            .iter()
+            .map(|(n, _)| *n)
+            .collect::<Vec<_>>()
+            .join(", ")
+    ))
+}
+
+fn apply_overrides(scene: &mut Scene, a: &RunArgs) -> Result<(), String> {
+    let variant = match &a.variant {
+        Some(v) => Some(Variant::parse(v).ok_or_else(|| format!("--variant: unknown `{v}`"))?),
+        None => None,
+    };
+    let method = a.solver.as_deref().map(|s| {
+        if s == "cholesky" {
+            PpeMethod::Cholesky
+        } else {
+            PpeMethod::Cg
+        }
+    });
+    if let Some(u) = a.until {
+        if !(u.is_finite() && u > 0.0) {
+            return Err(format!("--until: must be a positive time, got {u}"));
+        }
+    }
+    Overrides {
+        l0: a.l0,
+        variant,
+        threads: a.threads,
+        method,
+        ..Overrides::default()
+    }
+    .apply(scene)
+    .map_err(|e| format!("with the command-line overrides: {e}"))
+}
+
+fn run_scene(a: RunArgs) -> Result<Summary, String> {
+    let mut scene = load_scene(&a.scene)?;
+    apply_overrides(&mut scene, &a)?;
+    let out = a
+        .out
+        .clone()
+        .unwrap_or_else(|| PathBuf::from("slosh-out").join(&scene.name));
+    std::fs::create_dir_all(&out).map_err(|e| format!("cannot create {}: {e}", out.display()))?;
+    let (fluid, total) = scene.particle_counts();
+    let mut sim = Simulation::new(scene).map_err(|e| e.to_string())?;
+    let end = a.until.unwrap_or(sim.scene().time.end);
+    if !a.quiet {
+        eprintln!(
+            "slosh: {} ({}), l0 = {} m, {} fluid / {} particles, to t = {} s",
+            sim.scene().name,
+            sim.scene().physics.variant.as_str(),
+            sim.l0(),
+            fluid,
+            total,
+            end
+        );
+    }
+    let mut recorders = Recorders(vec![
+        Box::new(CsvRecorder::create(&out.join("probes.csv"))?) as Box<dyn Recorder>,
+    ]);
+    recorders.0.extend(a.rerun.recorders(&sim.view())?);
+    let bar = if a.quiet {
+        ProgressBar::hidden()
+    } else {
+        ProgressBar::new(1000)
+    };
+    bar.set_style(
+        ProgressStyle::with_template(
+            "{bar:40} {percent:>3}% t = {msg} s  [{elapsed_precise} < {eta_precise}]",
+        )
+        .unwrap(),
+    );
+    let summary = run(&mut sim, a.until, &mut recorders, |t, end| {
+        bar.set_position((1000.0 * t / end) as u64);
+        bar.set_message(format!("{t:.3}"));
+    });
+    bar.finish_and_clear();
+    let json = serde_json::to_string_pretty(&summary).map_err(|e| e.to_string())?;
+    std::fs::write(out.join("summary.json"), json + "\n")
+        .map_err(|e| format!("cannot write summary.json: {e}"))?;
+    eprintln!(
+        "slosh: {} after {} steps, t = {:.4} s, {:.1} s wall ({:.3} µs per particle-step)\nslosh: wrote {}/probes.csv and {}/summary.json",
+        summary.status,
+        summary.steps,
+        summary.t_end,
+        summary.wall_seconds,
+        summary.us_per_particle_step,
+        out.display(),
+        out.display()
+    );
+    Ok(summary)
+}
+
+fn bench(until: Option<f64>, cholesky: bool, l0s: Vec<f64>) -> Result<(), String> {
+    let base = Scene::bundled("dambreak_2d").map_err(|e| e.to_string())?;
+    println!(
+        "dam break (cases/dambreak_2d.toml) to t = {} s",
+        until.unwrap_or(base.time.end)
+    );
+    bench::print_header();
+    let mut methods = vec![PpeMethod::Cg];
+    if cholesky {
+        methods.push(PpeMethod::Cholesky);
+    }
+    for &l0 in &l0s {
+        for &method in &methods {
+            for threads in [1, 2] {
+                let case = BenchCase {
+                    l0,
+                    threads,
+                    variant: Variant::HlHv,
+                    method,
+                };
+                let s = bench::run_case(&base, &case, until)?;
+                bench::print_row(&case, &s);
+            }
+        }
+    }
+    Ok(())
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let result = match cli.command {
+        None => run_scene(RunArgs {
+            scene: "default".into(),
+            out: None,
+            variant: None,
+            l0: None,
+            until: None,
+            threads: None,
+            solver: None,
+            quiet: false,
+            rerun: Default::default(),
+        })
+        .and_then(|s| {
+            if s.status == "ok" {
+                Ok(())
+            } else {
+                Err(format!("run stopped: {}", s.status))
+            }
+        }),
+        Some(Command::Run(a)) => match run_scene(a) {
+            Ok(s) if s.status == "ok" => Ok(()),
+            Ok(s) => Err(format!("run stopped: {}", s.status)),
+            Err(e) => Err(e),
+        },
+        Some(Command::Bench {
+            until,
+            cholesky,
+            l0,
+        }) => bench(until, cholesky, l0),
+        Some(Command::Fmu(cmd)) => fmu::run_cli(cmd),
+        Some(Command::Replay { file }) => rerun_args::replay(&file),
+        Some(Command::Stress(a)) => slosh_lab::stress::run_cli(a.into()),
+        Some(Command::Study(a)) => slosh_lab::study::run_cli(a.into()),
+        Some(Command::Scenes) => {
+            for (name, text) in BUNDLED {
+                let desc = Scene::from_toml_str(text)
+                    .map(|s| s.description)
+                    .unwrap_or_default();
+                println!("{name:<28} {desc}");
+            }
+            Ok(())
+        }
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("slosh: error: {e}");
+            ExitCode::FAILURE
+        }
+    }
+}

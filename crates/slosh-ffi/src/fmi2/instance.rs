@@ -1,0 +1,513 @@
+//! One FMU instance: its parameters and inputs, the simulation built from them at
+//! initialization, the step, and the FMU state. Every method returns the FMI status to
+//! report with a message; the exports log it.
+
+use super::machine::{Mode, Op};
+use super::resources;
+use super::types::{Fmi2Status, Logger};
+use super::vars::{self, Slot, Start, Var, VarType};
+use super::LOG_CATEGORIES;
+use crate::session::HostSession;
+use slosh::motion::Kinematics;
+use slosh::scene::{MotionSpec, Overrides, Scene, Variant};
+use slosh::SloshError;
+use std::collections::{HashMap, HashSet};
+use std::ffi::CString;
+use std::path::PathBuf;
+
+pub type FmiResult<T> = Result<T, (Fmi2Status, String)>;
+
+pub fn error<T>(msg: impl Into<String>) -> FmiResult<T> {
+    Err((Fmi2Status::Error, msg.into()))
+}
+
+/// Values of the parameters (set before initialization ends).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Params {
+    pub scene: String,
+    pub l0: f64,
+    pub breadth: f64,
+    pub variant: String,
+    pub frame: String,
+    pub threads: i32,
+    pub rerun: String,
+    pub rerun_cloud_interval: f64,
+}
+
+pub struct Instance {
+    pub log: Logger,
+    pub logging_on: bool,
+    pub categories: HashSet<String>,
+    pub guid: String,
+    pub resources: PathBuf,
+    pub packaged: Scene,
+    pub vars: Vec<Var>,
+    pub by_vr: HashMap<u32, usize>,
+    pub mode: Mode,
+    pub params: Params,
+    pub inputs: [f64; 9],
+    /// The simulation and its recorder, built from the parameters on first use.
+    pub session: Option<HostSession>,
+    /// Parameters changed since the simulation was built.
+    pub dirty: bool,
+    /// Index in the simulation's probes of each `p.<name>` output (by table order).
+    pub probe_index: HashMap<String, usize>,
+    pub t_start: f64,
+    pub last_successful_time: f64,
+    pub terminated: bool,
+    /// Storage behind the pointers fmi2GetString returns (valid until the next call).
+    pub strings: Vec<CString>,
+}
+
+impl Instance {
+    pub fn new(
+        log: Logger,
+        logging_on: bool,
+        guid: String,
+        resources: PathBuf,
+        packaged: Scene,
+    ) -> Instance {
+        let vars = vars::variables(&packaged);
+        let by_vr = vars.iter().enumerate().map(|(i, v)| (v.vr, i)).collect();
+        let mut inst = Instance {
+            log,
+            logging_on,
+            categories: LOG_CATEGORIES.iter().map(|(n, _)| n.to_string()).collect(),
+            guid,
+            resources,
+            packaged,
+            vars,
+            by_vr,
+            mode: Mode::Instantiated,
+            params: Params {
+                scene: String::new(),
+                l0: 0.0,
+                breadth: 0.0,
+                variant: String::new(),
+                frame: String::new(),
+                threads: 1,
+                rerun: String::new(),
+                rerun_cloud_interval: super::RERUN_CLOUD_INTERVAL,
+            },
+            inputs: [0.0; 9],
+            session: None,
+            dirty: true,
+            probe_index: HashMap::new(),
+            t_start: 0.0,
+            last_successful_time: 0.0,
+            terminated: false,
+            strings: Vec::new(),
+        };
+        inst.reset();
+        inst
+    }
+
+    /// Back to the state right after fmi2Instantiate: start values, no simulation.
+    pub fn reset(&mut self) {
+        for v in self.vars.clone() {
+            match (&v.slot, &v.start) {
+                (Slot::Input(k), Some(Start::Real(x))) => self.inputs[*k] = *x,
+                (Slot::L0, Some(Start::Real(x))) => self.params.l0 = *x,
+                (Slot::Breadth, Some(Start::Real(x))) => self.params.breadth = *x,
+                (Slot::Threads, Some(Start::Integer(n))) => self.params.threads = *n,
+                (Slot::Scene, Some(Start::String(s))) => self.params.scene = s.clone(),
+                (Slot::Variant, Some(Start::String(s))) => self.params.variant = s.clone(),
+                (Slot::Frame, Some(Start::String(s))) => self.params.frame = s.clone(),
+                (Slot::Rerun, Some(Start::String(s))) => self.params.rerun = s.clone(),
+                (Slot::RerunCloudInterval, Some(Start::Real(x))) => {
+                    self.params.rerun_cloud_interval = *x
+                }
+                _ => {}
+            }
+        }
+        if let Some(s) = self.session.as_mut() {
+            let _ = s.finish_recording();
+        }
+        self.mode = Mode::Instantiated;
+        self.session = None;
+        self.dirty = true;
+        self.probe_index.clear();
+        self.t_start = 0.0;
+        self.last_successful_time = 0.0;
+        self.terminated = false;
+        self.strings.clear();
+    }
+
+    /// Logs an informational message when logging is on for `category`.
+    pub fn info(&self, category: &str, msg: &str) {
+        if self.logging_on && self.categories.contains(category) {
+            self.log.log(Fmi2Status::Ok, category, msg);
+        }
+    }
+
+    pub fn check(&self, op: Op, func: &str) -> FmiResult<()> {
+        if self.mode.allows(op) {
+            Ok(())
+        } else {
+            error(format!("{func} is not allowed in {}", self.mode.name()))
+        }
+    }
+
+    fn var(&self, vr: u32, ty: VarType, func: &str) -> FmiResult<Var> {
+        let v = self.by_vr.get(&vr).map(|&i| &self.vars[i]).ok_or_else(|| {
+            (
+                Fmi2Status::Error,
+                format!("{func}: unknown value reference {vr}"),
+            )
+        })?;
+        if v.ty != ty {
+            return error(format!(
+                "{func}: value reference {vr} (`{}`) is a {:?}, not a {ty:?}",
+                v.name, v.ty
+            ));
+        }
+        Ok(v.clone())
+    }
+
+    /// Builds the session from the current parameters (if not built or parameters changed).
+    pub fn ensure_session(&mut self) -> FmiResult<&mut HostSession> {
+        if self.session.is_none() || self.dirty {
+            let session = self.build_session()?;
+            self.session = Some(session);
+            self.dirty = false;
+        }
+        Ok(self.session.as_mut().expect("built above"))
+    }
+
+    fn build_session(&mut self) -> FmiResult<HostSession> {
+        let p = self.params.clone();
+        let mut scene = resources::scene_by_name(&self.resources, &self.packaged, &p.scene)
+            .map_err(|e| (Fmi2Status::Error, format!("parameter `scene`: {e}")))?;
+        if scene.physics.frozen {
+            return error(format!(
+                "scene `{}` has frozen particles and cannot be driven by tank motion",
+                scene.name
+            ));
+        }
+        // The host drives the tank: the scene's own motion is replaced by the inputs.
+        scene.motion = MotionSpec::External;
+        let variant = Variant::parse(&p.variant).ok_or_else(|| {
+            (
+                Fmi2Status::Error,
+                format!("parameter `variant`: `{}` is not hl-hv or sl-sv", p.variant),
+            )
+        })?;
+        let frame = vars::parse_frame(&p.frame).ok_or_else(|| {
+            (
+                Fmi2Status::Error,
+                format!("parameter `frame`: `{}` is not inertial or tank", p.frame),
+            )
+        })?;
+        if !(0..=1024).contains(&p.threads) {
+            return error(format!(
+                "parameter `solver.threads`: {} is outside 0..1024",
+                p.threads
+            ));
+        }
+        let overrides = Overrides {
+            l0: Some(p.l0),
+            breadth: Some(p.breadth),
+            variant: Some(variant),
+            frame: Some(frame),
+            threads: Some(p.threads as usize),
+            method: None,
+        };
+        overrides
+            .apply(&mut scene)
+            .map_err(|e| (Fmi2Status::Error, format!("parameters: {e}")))?;
+        let mut index = HashMap::new();
+        for v in &self.vars {
+            if let Slot::Probe(name) = &v.slot {
+                let k = scene
+                    .probes
+                    .iter()
+                    .position(|q| &q.name == name)
+                    .ok_or_else(|| {
+                        (
+                            Fmi2Status::Error,
+                            format!(
+                                "scene `{}` has no probe `{name}`, which this FMU outputs as `{}`",
+                                scene.name, v.name
+                            ),
+                        )
+                    })?;
+                index.insert(name.clone(), k);
+            }
+        }
+        let name = scene.name.clone();
+        let session = HostSession::new(scene, &Overrides::default()).map_err(|e| {
+            (
+                Fmi2Status::Error,
+                format!("cannot build scene `{name}`: {e}"),
+            )
+        })?;
+        let sim = session.sim();
+        self.probe_index = index;
+        self.info(
+            "logEvents",
+            &format!(
+                "built scene `{name}`: l0 = {} m, {} fluid particles, {} variant, {:?} frame",
+                sim.l0(),
+                sim.particles().n_fluid,
+                sim.scene().physics.variant.as_str(),
+                sim.frame()
+            ),
+        );
+        Ok(session)
+    }
+
+    fn kinematics(&self) -> Kinematics {
+        Kinematics::from_array(self.inputs)
+    }
+
+    /// fmi2ExitInitializationMode: the simulation from the final parameters and inputs.
+    pub fn exit_initialization(&mut self) -> FmiResult<()> {
+        let k = self.kinematics();
+        let (target, interval) = (self.params.rerun.clone(), self.params.rerun_cloud_interval);
+        let session = self.ensure_session()?;
+        session
+            .set_kinematics(k)
+            .map_err(|e| (Fmi2Status::Error, e.to_string()))?;
+        if !target.is_empty() {
+            let rec = super::open_rerun(&target, interval, &session.sim().view()).map_err(|e| {
+                (
+                    Fmi2Status::Error,
+                    format!("parameter `rerun` = `{target}`: {e}"),
+                )
+            })?;
+            session
+                .attach_recorder(rec)
+                .map_err(|e| (Fmi2Status::Error, format!("rerun recorder: {e}")))?;
+        }
+        self.last_successful_time = self.t_start;
+        self.mode = Mode::StepComplete;
+        Ok(())
+    }
+
+    pub fn get_real(&mut self, vr: u32) -> FmiResult<f64> {
+        let v = self.var(vr, VarType::Real, "fmi2GetReal")?;
+        Ok(match &v.slot {
+            Slot::Input(k) => self.inputs[*k],
+            Slot::L0 => self.params.l0,
+            Slot::Breadth => self.params.breadth,
+            Slot::RerunCloudInterval => self.params.rerun_cloud_interval,
+            slot => {
+                self.ensure_session()?;
+                let o = self.session.as_ref().expect("built above").sim().outputs();
+                match slot {
+                    Slot::Probe(name) => {
+                        let k = self.probe_index.get(name).copied().ok_or_else(|| {
+                            (Fmi2Status::Error, format!("probe `{name}` is not mapped"))
+                        })?;
+                        o.probes[k]
+                    }
+                    Slot::ForceX => o.force[0],
+                    Slot::ForceY => o.force[1],
+                    Slot::MomentZ => o.moment,
+                    _ => return error(format!("`{}` has no Real value", v.name)),
+                }
+            }
+        })
+    }
+
+    pub fn set_real(&mut self, vr: u32, x: f64) -> FmiResult<()> {
+        let v = self.var(vr, VarType::Real, "fmi2SetReal")?;
+        if !x.is_finite() {
+            return error(format!("fmi2SetReal: `{}` = {x} is not finite", v.name));
+        }
+        match v.slot {
+            Slot::Input(k) => {
+                self.check(Op::SetInput, "fmi2SetReal of an input")?;
+                self.inputs[k] = x;
+            }
+            Slot::L0 | Slot::Breadth => {
+                self.check(
+                    Op::SetParameter,
+                    &format!("fmi2SetReal of the fixed parameter `{}`", v.name),
+                )?;
+                if x <= 0.0 {
+                    return error(format!("`{}` must be positive, got {x}", v.name));
+                }
+                if v.slot == Slot::L0 {
+                    self.params.l0 = x;
+                } else {
+                    self.params.breadth = x;
+                }
+                self.dirty = true;
+            }
+            Slot::RerunCloudInterval => {
+                self.check(
+                    Op::SetParameter,
+                    &format!("fmi2SetReal of the fixed parameter `{}`", v.name),
+                )?;
+                if x < 0.0 {
+                    return error(format!(
+                        "`{}` must be a time ≥ 0 s (0 = a cloud every step), got {x}",
+                        v.name
+                    ));
+                }
+                self.params.rerun_cloud_interval = x;
+            }
+            _ => {
+                return error(format!(
+                    "fmi2SetReal: `{}` is an output and cannot be set",
+                    v.name
+                ))
+            }
+        }
+        Ok(())
+    }
+
+    pub fn get_integer(&mut self, vr: u32) -> FmiResult<i32> {
+        let v = self.var(vr, VarType::Integer, "fmi2GetInteger")?;
+        if v.slot == Slot::Threads {
+            return Ok(self.params.threads);
+        }
+        let sim = self.ensure_session()?.sim();
+        let clamp = |n: u64| n.min(i32::MAX as u64) as i32;
+        Ok(match v.slot {
+            Slot::Substeps => clamp(sim.stats().last_substeps),
+            Slot::PpeIterations => clamp(sim.stats().last_advance_ppe_iterations),
+            Slot::FluidParticles => clamp(sim.particles().n_fluid as u64),
+            _ => return error(format!("`{}` has no Integer value", v.name)),
+        })
+    }
+
+    pub fn set_integer(&mut self, vr: u32, n: i32) -> FmiResult<()> {
+        let v = self.var(vr, VarType::Integer, "fmi2SetInteger")?;
+        if v.slot != Slot::Threads {
+            return error(format!(
+                "fmi2SetInteger: `{}` is an output and cannot be set",
+                v.name
+            ));
+        }
+        self.check(
+            Op::SetParameter,
+            "fmi2SetInteger of the fixed parameter `solver.threads`",
+        )?;
+        if !(0..=1024).contains(&n) {
+            return error(format!("`solver.threads` must lie in 0..1024, got {n}"));
+        }
+        self.params.threads = n;
+        self.dirty = true;
+        Ok(())
+    }
+
+    pub fn get_string(&mut self, vr: u32) -> FmiResult<String> {
+        let v = self.var(vr, VarType::String, "fmi2GetString")?;
+        Ok(match v.slot {
+            Slot::Scene => self.params.scene.clone(),
+            Slot::Variant => self.params.variant.clone(),
+            Slot::Frame => self.params.frame.clone(),
+            Slot::Rerun => self.params.rerun.clone(),
+            _ => return error(format!("`{}` has no String value", v.name)),
+        })
+    }
+
+    pub fn set_string(&mut self, vr: u32, s: &str) -> FmiResult<()> {
+        let v = self.var(vr, VarType::String, "fmi2SetString")?;
+        self.check(
+            Op::SetParameter,
+            &format!("fmi2SetString of the fixed parameter `{}`", v.name),
+        )?;
+        match v.slot {
+            Slot::Scene => self.params.scene = s.to_string(),
+            Slot::Variant => {
+                if Variant::parse(s).is_none() {
+                    return error(format!("`variant` must be hl-hv or sl-sv, got `{s}`"));
+                }
+                self.params.variant = s.to_string()
+            }
+            Slot::Frame => {
+                if vars::parse_frame(s).is_none() {
+                    return error(format!("`frame` must be inertial or tank, got `{s}`"));
+                }
+                self.params.frame = s.to_string()
+            }
+            Slot::Rerun => self.params.rerun = s.to_string(),
+            _ => return error(format!("`{}` cannot be set", v.name)),
+        }
+        self.dirty = true;
+        Ok(())
+    }
+
+    /// fmi2DoStep. Returns fmi2OK, or fmi2Discard when the solver stopped (then
+    /// fmi2Terminated is true and fmi2LastSuccessfulTime the time of the state kept).
+    pub fn do_step(&mut self, tc: f64, h: f64) -> FmiResult<Fmi2Status> {
+        self.check(Op::DoStep, "fmi2DoStep")?;
+        if !(h.is_finite() && h > 0.0) {
+            return error(format!(
+                "fmi2DoStep: communicationStepSize must be positive and finite, got {h}"
+            ));
+        }
+        if !tc.is_finite() {
+            return error(format!(
+                "fmi2DoStep: currentCommunicationPoint {tc} is not finite"
+            ));
+        }
+        let k = self.kinematics();
+        let t_start = self.t_start;
+        let session = self.session.as_mut().ok_or((
+            Fmi2Status::Error,
+            "fmi2DoStep: no simulation (not initialized)".to_string(),
+        ))?;
+        let t = t_start + session.sim().time();
+        // Hosts accumulate the communication time in floating point: tolerate round-off.
+        let tol = 1e-9 * t.abs().max(1.0) + 1e-6 * h;
+        if (tc - t).abs() > tol {
+            return error(format!(
+                "fmi2DoStep: currentCommunicationPoint {tc} s is not the FMU's time {t} s"
+            ));
+        }
+        session
+            .set_kinematics(k)
+            .map_err(|e| (Fmi2Status::Error, format!("fmi2DoStep: {e}")))?;
+        let target = tc + h - t_start;
+        match session.advance_to(target) {
+            Ok(()) => {
+                let o = session.sim().outputs();
+                let finite = o.probes.iter().all(|p| p.is_finite())
+                    && o.force.iter().all(|f| f.is_finite())
+                    && o.moment.is_finite();
+                if !finite {
+                    self.mode = Mode::StepFailed;
+                    self.terminated = true;
+                    self.last_successful_time = tc;
+                    return Err((
+                        Fmi2Status::Discard,
+                        format!("step from t = {tc} s produced non-finite outputs: stopped"),
+                    ));
+                }
+                self.last_successful_time = tc + h;
+                session
+                    .record_output()
+                    .map_err(|e| (Fmi2Status::Error, format!("rerun recorder: {e}")))?;
+                Ok(Fmi2Status::Ok)
+            }
+            Err(SloshError::Diverged(d)) => {
+                let (reason, t_last_good) = (d.to_string(), d.t_last_good);
+                self.mode = Mode::StepFailed;
+                self.terminated = true;
+                self.last_successful_time = t_start + t_last_good;
+                Err((
+                    Fmi2Status::Discard,
+                    format!(
+                        "the solver stopped at t = {} s during the step from {tc} s: {reason}; fmi2Terminated is true",
+                        t_start + t_last_good
+                    ),
+                ))
+            }
+            Err(e) => error(format!("fmi2DoStep: {e}")),
+        }
+    }
+
+    pub fn terminate(&mut self) -> FmiResult<()> {
+        self.check(Op::Terminate, "fmi2Terminate")?;
+        if let Some(s) = self.session.as_mut() {
+            s.finish_recording()
+                .map_err(|e| (Fmi2Status::Error, format!("recorder: {e}")))?;
+        }
+        self.mode = Mode::Terminated;
+        Ok(())
+    }
+}

@@ -1,0 +1,101 @@
+//! The FMI 2.0 co-simulation FMU: the 34 `fmi2*` functions exported from the crate's
+//! `cdylib`, over the one [`slosh::Simulation`] core.
+//!
+//! - [`types`]: the FMI 2.0 C types and the logger (always called with `"%s"`);
+//! - [`vars`]: the one table of variables, from which [`xml`] writes `modelDescription.xml`;
+//! - [`machine`]: the mode state machine (instantiated → initialization → step → terminated);
+//! - [`instance`]: one FMU instance (parameters, inputs, the simulation, step and state);
+//! - [`fmustate`]: FMU state as self-contained, versioned bytes;
+//! - [`resources`]: resource-location URIs and the packaged scenes;
+//! - [`exports`]: the `extern "C"` functions (null checks, mode checks, panics caught).
+//!
+//! The instance drives a [`crate::session::HostSession`], as the C ABI does; packaging the
+//! `.fmu` (`slosh fmu build`) is the CLI's job.
+//!
+//! Step semantics: `fmi2DoStep(t, h)` takes the tank inputs at `t` and moves the tank over
+//! the step as x + v·s + a·s²/2 (s = time since `t`), sub-stepping in equal solver steps
+//! that end exactly on `t + h`.
+
+use slosh::sim::state::{fnv1a, FNV_BASIS};
+
+pub mod exports;
+pub mod fmustate;
+pub mod instance;
+pub mod machine;
+pub mod resources;
+pub mod types;
+pub mod vars;
+pub mod xml;
+
+/// `modelIdentifier`: the binary is `binaries/linux64/slosh.so`.
+pub const MODEL_IDENTIFIER: &str = "slosh";
+
+/// Bumped whenever the variable table or the state layout changes meaning.
+pub const INTERFACE_VERSION: u32 = 1;
+
+/// Log categories (name, description).
+pub const LOG_CATEGORIES: &[(&str, &str)] = &[
+    (
+        "logEvents",
+        "Instantiation, initialization, resets and state handling",
+    ),
+    ("logStatusWarning", "Warnings"),
+    (
+        "logStatusDiscard",
+        "Steps discarded because the solver stopped",
+    ),
+    ("logStatusError", "Errors (always logged)"),
+    ("logStatusFatal", "Fatal errors (always logged)"),
+];
+
+/// The guid of an FMU whose packaged scene file has this text. The binary computes it from
+/// `resources/scene.toml` at instantiation and compares it with the host's.
+pub fn guid_for(scene_text: &str) -> String {
+    let key = format!(
+        "slosh-fmu {} {}\0{}",
+        env!("CARGO_PKG_VERSION"),
+        INTERFACE_VERSION,
+        scene_text
+    );
+    // Two FNV-1a hashes from different bases give the guid's 128 bits.
+    let a = fnv1a(FNV_BASIS, key.as_bytes());
+    let b = fnv1a(0x84222325cbf29ce4, key.as_bytes());
+    format!(
+        "{{{:08x}-{:04x}-{:04x}-{:04x}-{:012x}}}",
+        a >> 32,
+        (a >> 16) & 0xffff,
+        a & 0xffff,
+        b >> 48,
+        b & 0xffff_ffff_ffff
+    )
+}
+
+/// Default of the parameter `rerun.cloudInterval` [s]: the Rerun recorder's own default
+/// (checked at compile time when the recorder is built in).
+pub const RERUN_CLOUD_INTERVAL: f64 = 1.0 / 30.0;
+#[cfg(feature = "rerun")]
+const _: () = assert!(RERUN_CLOUD_INTERVAL == slosh_rerun::DEFAULT_CLOUD_INTERVAL);
+
+/// The recorder behind the parameter `rerun` (an `.rrd` path or a viewer URL).
+#[cfg(feature = "rerun")]
+fn open_rerun(
+    target: &str,
+    cloud_interval: f64,
+    view: &slosh::sim::StepView,
+) -> Result<Box<dyn slosh::Recorder + Send>, String> {
+    let options = slosh_rerun::RerunOptions {
+        cloud_interval,
+        ..Default::default()
+    };
+    slosh_rerun::open_recorder_with(target, view, &options)
+}
+
+/// Without the `rerun` feature the parameter is refused with the reason.
+#[cfg(not(feature = "rerun"))]
+fn open_rerun(
+    _target: &str,
+    _cloud_interval: f64,
+    _view: &slosh::sim::StepView,
+) -> Result<Box<dyn slosh::Recorder + Send>, String> {
+    Err("this FMU was built without Rerun support (cargo feature `rerun` of slosh-ffi)".into())
+}

@@ -1,0 +1,335 @@
+//! The one table of FMU variables. `modelDescription.xml` is generated from it and the
+//! binary dispatches fmi2Get*/fmi2Set* through it, so the two cannot disagree.
+
+use slosh::scene::{Frame, Scene};
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum VarType {
+    Real,
+    Integer,
+    String,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Causality {
+    Parameter,
+    Input,
+    Output,
+}
+
+impl Causality {
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Causality::Parameter => "parameter",
+            Causality::Input => "input",
+            Causality::Output => "output",
+        }
+    }
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Variability {
+    Fixed,
+    Discrete,
+    Continuous,
+}
+
+impl Variability {
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Variability::Fixed => "fixed",
+            Variability::Discrete => "discrete",
+            Variability::Continuous => "continuous",
+        }
+    }
+}
+
+/// What a variable is bound to inside the instance.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Slot {
+    /// Tank kinematics input k (order of [`slosh::Kinematics::NAMES`]).
+    Input(usize),
+    /// Pressure of the packaged scene's probe with this name.
+    Probe(String),
+    ForceX,
+    ForceY,
+    MomentZ,
+    Substeps,
+    PpeIterations,
+    FluidParticles,
+    L0,
+    Breadth,
+    Threads,
+    Scene,
+    Variant,
+    Frame,
+    Rerun,
+    RerunCloudInterval,
+}
+
+/// A start value as written to the XML and used by the binary after instantiation/reset.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Start {
+    Real(f64),
+    Integer(i32),
+    String(String),
+}
+
+#[derive(Debug, Clone, PartialEq)]
+pub struct Var {
+    pub name: String,
+    pub vr: u32,
+    pub ty: VarType,
+    pub causality: Causality,
+    pub variability: Variability,
+    /// `initial="exact"` for parameters; outputs are calculated (no attribute, no start).
+    pub start: Option<Start>,
+    pub unit: Option<&'static str>,
+    pub description: String,
+    pub slot: Slot,
+}
+
+/// Units used by the table, with their SI base-unit exponents (kg, m, s, rad).
+pub const UNITS: &[(&str, [i32; 4])] = &[
+    ("m", [0, 1, 0, 0]),
+    ("s", [0, 0, 1, 0]),
+    ("rad", [0, 0, 0, 1]),
+    ("m/s", [0, 1, -1, 0]),
+    ("rad/s", [0, 0, -1, 1]),
+    ("m/s2", [0, 1, -2, 0]),
+    ("rad/s2", [0, 0, -2, 1]),
+    ("N", [1, 1, -2, 0]),
+    ("N.m", [1, 2, -2, 0]),
+    ("Pa", [1, -1, -2, 0]),
+];
+
+const INPUTS: [(&str, &str, &str); 9] = [
+    ("x", "m", "sway displacement of the tank origin"),
+    ("y", "m", "heave displacement of the tank origin"),
+    (
+        "theta",
+        "rad",
+        "roll angle about the roll axis, counter-clockwise",
+    ),
+    ("vx", "m/s", "sway velocity"),
+    ("vy", "m/s", "heave velocity"),
+    ("omega", "rad/s", "roll rate"),
+    ("ax", "m/s2", "sway acceleration"),
+    ("ay", "m/s2", "heave acceleration"),
+    ("alpha", "rad/s2", "roll acceleration"),
+];
+
+/// The variables of an FMU whose packaged scene is `scene`.
+pub fn variables(scene: &Scene) -> Vec<Var> {
+    let mut v = Vec::new();
+    let mut vr = 0u32;
+    let mut push = |name: String,
+                    ty: VarType,
+                    causality: Causality,
+                    variability: Variability,
+                    start: Option<Start>,
+                    unit: Option<&'static str>,
+                    description: String,
+                    slot: Slot| {
+        vr += 1;
+        v.push(Var {
+            name,
+            vr,
+            ty,
+            causality,
+            variability,
+            start,
+            unit,
+            description,
+            slot,
+        });
+    };
+    use Causality::*;
+    use Variability::*;
+    for (k, (n, unit, d)) in INPUTS.iter().enumerate() {
+        push(
+            format!("tank.{n}"),
+            VarType::Real,
+            Input,
+            Continuous,
+            Some(Start::Real(0.0)),
+            Some(unit),
+            format!(
+                "Tank {d} at the start of the step; the motion over the step is x + v s + a s^2/2"
+            ),
+            Slot::Input(k),
+        );
+    }
+    for p in &scene.probes {
+        push(
+            format!("p.{}", p.name),
+            VarType::Real,
+            Output,
+            Continuous,
+            None,
+            Some("Pa"),
+            format!(
+                "Pressure of probe {} ({:?} wall, {} m)",
+                p.name, p.wall, p.position
+            ),
+            Slot::Probe(p.name.clone()),
+        );
+    }
+    let breadth_note = "force of the fluid on the tank, inertial axes (per tank.breadth)";
+    push(
+        "force.x".into(),
+        VarType::Real,
+        Output,
+        Continuous,
+        None,
+        Some("N"),
+        format!("Horizontal {breadth_note}"),
+        Slot::ForceX,
+    );
+    push(
+        "force.y".into(),
+        VarType::Real,
+        Output,
+        Continuous,
+        None,
+        Some("N"),
+        format!("Vertical {breadth_note}"),
+        Slot::ForceY,
+    );
+    push(
+        "moment.z".into(),
+        VarType::Real,
+        Output,
+        Continuous,
+        None,
+        Some("N.m"),
+        "Moment of the fluid on the tank about the moment reference point".into(),
+        Slot::MomentZ,
+    );
+    push(
+        "solver.substeps".into(),
+        VarType::Integer,
+        Output,
+        Discrete,
+        None,
+        None,
+        "Solver sub-steps of the last communication step".into(),
+        Slot::Substeps,
+    );
+    push(
+        "solver.ppeIterations".into(),
+        VarType::Integer,
+        Output,
+        Discrete,
+        None,
+        None,
+        "Pressure-solver iterations summed over the last communication step".into(),
+        Slot::PpeIterations,
+    );
+    push(
+        "solver.fluidParticles".into(),
+        VarType::Integer,
+        Output,
+        Discrete,
+        None,
+        None,
+        "Fluid particles".into(),
+        Slot::FluidParticles,
+    );
+    push(
+        "scene".into(),
+        VarType::String,
+        Parameter,
+        Fixed,
+        Some(Start::String(scene.name.clone())),
+        None,
+        "Scene: the packaged one or a bundled scene name (resources/scenes/<name>.toml); its probes must include the FMU's".into(),
+        Slot::Scene,
+    );
+    push(
+        "l0".into(),
+        VarType::Real,
+        Parameter,
+        Fixed,
+        Some(Start::Real(scene.l0)),
+        Some("m"),
+        "Particle spacing (resolution)".into(),
+        Slot::L0,
+    );
+    push(
+        "variant".into(),
+        VarType::String,
+        Parameter,
+        Fixed,
+        Some(Start::String(scene.physics.variant.as_str().into())),
+        None,
+        "Solver variant: hl-hv (higher-order Laplacian) or sl-sv (standard)".into(),
+        Slot::Variant,
+    );
+    push(
+        "frame".into(),
+        VarType::String,
+        Parameter,
+        Fixed,
+        Some(Start::String(frame_str(scene.physics.frame).into())),
+        None,
+        "Frame of reference: inertial (walls move) or tank (fictitious forces)".into(),
+        Slot::Frame,
+    );
+    push(
+        "tank.breadth".into(),
+        VarType::Real,
+        Parameter,
+        Fixed,
+        Some(Start::Real(scene.tank.breadth.unwrap_or(1.0))),
+        Some("m"),
+        "Tank breadth: forces and moments are for this breadth".into(),
+        Slot::Breadth,
+    );
+    push(
+        "solver.threads".into(),
+        VarType::Integer,
+        Parameter,
+        Fixed,
+        Some(Start::Integer(scene.solver.threads as i32)),
+        None,
+        "Worker threads of this instance (0 = all cores)".into(),
+        Slot::Threads,
+    );
+    push(
+        "rerun".into(),
+        VarType::String,
+        Parameter,
+        Fixed,
+        Some(Start::String(String::new())),
+        None,
+        "Rerun target (an .rrd path or a viewer address); empty = off".into(),
+        Slot::Rerun,
+    );
+    push(
+        "rerun.cloudInterval".into(),
+        VarType::Real,
+        Parameter,
+        Fixed,
+        Some(Start::Real(super::RERUN_CLOUD_INTERVAL)),
+        Some("s"),
+        "Simulated time between particle clouds in the Rerun recording (0 = every step)".into(),
+        Slot::RerunCloudInterval,
+    );
+    v
+}
+
+pub fn frame_str(f: Frame) -> &'static str {
+    match f {
+        Frame::Inertial => "inertial",
+        Frame::Tank => "tank",
+    }
+}
+
+pub fn parse_frame(s: &str) -> Option<Frame> {
+    match s {
+        "inertial" => Some(Frame::Inertial),
+        "tank" => Some(Frame::Tank),
+        _ => None,
+    }
+}

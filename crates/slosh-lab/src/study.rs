@@ -1,0 +1,1408 @@
+//! `slosh study`: speed against accuracy, measured. A sweep over resolution l0, variant,
+//! PPE tolerance and Courant number on reference scenes with known answers; one row per run
+//! (settings, error figures, wall seconds, particle-steps, status) to CSV and markdown, and
+//! PNG plots of error against wall time with the Pareto front per scene (docs/ACCURACY.md).
+//!
+//! Each run is single-threaded and independent; the sweep runs them in parallel on the local
+//! machine (plain threads, `crate::workers`: a rayon worker waiting on a run would steal more
+//! runs), or on a Dask cluster through `tools/dask_study.py`, which calls
+//! `slosh study --run-one SPEC` per run on the workers.
+
+use crate::signal::{dominant_period, mean, period_from_crossings, smooth};
+use serde::{Deserialize, Serialize};
+use slosh::recorder::{NoRecorder, SeriesRecorder};
+use slosh::runner::run;
+use slosh::scene::{Dof, MotionSpec, Scene, Variant};
+use slosh::sim::Simulation;
+use std::f64::consts::PI;
+use std::fmt::Write as _;
+use std::path::Path;
+use std::time::Instant;
+
+const RHO: f64 = 1000.0;
+const G: f64 = 9.81;
+
+/// The reference scenes of the study, each with an error measure against a known answer.
+#[derive(Debug, Clone, Copy, Serialize, Deserialize, PartialEq, Eq, PartialOrd, Ord, Hash)]
+#[serde(rename_all = "kebab-case")]
+pub enum RefScene {
+    /// Case 1 (frozen, oscillating gravity): RMS and peak of (p_A − ρ g_d h)/(2ρgh), 2T–10.5T.
+    Case1,
+    /// Still water: settled (0.5–1 s mean) bottom and side pressure against ρ g (h − y).
+    Hydrostatic,
+    /// Free mode-1 sloshing after a pulse: period against ω² = g k tanh(kh).
+    Linear,
+    /// Dam break: surge-front position against Koshizuka et al. 1995 and Martin & Moyce 1952.
+    Dambreak,
+    /// Small sway off resonance: horizontal force amplitude and phase against the linear
+    /// modal solution (docs/ACCURACY.md).
+    ForcedSway,
+}
+
+impl RefScene {
+    pub const ALL: [RefScene; 5] = [
+        RefScene::Case1,
+        RefScene::Hydrostatic,
+        RefScene::Linear,
+        RefScene::Dambreak,
+        RefScene::ForcedSway,
+    ];
+    pub fn as_str(self) -> &'static str {
+        match self {
+            RefScene::Case1 => "case1",
+            RefScene::Hydrostatic => "hydrostatic",
+            RefScene::Linear => "linear",
+            RefScene::Dambreak => "dambreak",
+            RefScene::ForcedSway => "forced-sway",
+        }
+    }
+    /// The resolutions swept, coarse to fine [m]; each divides the scene's tank and fill.
+    pub fn l0s(self) -> [f64; 4] {
+        match self {
+            RefScene::Dambreak => [DAM_L / 10.0, DAM_L / 20.0, DAM_L / 40.0, DAM_L / 80.0],
+            _ => [0.02, 0.01, 0.005, 0.0025],
+        }
+    }
+    /// Whether Δt is fixed by the scene (case 1), so the Courant number has no effect.
+    pub fn fixed_dt(self) -> bool {
+        self == RefScene::Case1
+    }
+    /// What the primary and secondary error figures are.
+    pub fn metrics(self) -> (&'static str, &'static str) {
+        match self {
+            RefScene::Case1 => ("rms_p_over_2rhogh", "peak_p_over_2rhogh"),
+            RefScene::Hydrostatic => ("bottom_p_rel", "side_p_rel"),
+            RefScene::Linear => ("period_rel", "crossings"),
+            RefScene::Dambreak => ("front_rms_rel_koshizuka", "front_rms_rel_martin_moyce"),
+            RefScene::ForcedSway => ("force_amplitude_rel", "force_phase_deg"),
+        }
+    }
+}
+
+/// One run of the sweep: a reference scene and the settings under study.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+pub struct RunSpec {
+    pub scene: RefScene,
+    pub l0: f64,
+    pub variant: Variant,
+    /// Relative residual tolerance of the PPE (CG).
+    pub tolerance: f64,
+    /// Courant number C; with `dt_max` lifted, C alone sets Δt (through |u| and C·sqrt(l0/|a|)).
+    pub courant: f64,
+    /// Upper bound on Δt [s]. The study lifts the scenes' 1 ms cap (to 1 s) so that the
+    /// Courant number is what sets the step.
+    pub dt_max: f64,
+}
+
+/// One row of the study: the settings, the error figures and the cost.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+pub struct RunResult {
+    #[serde(flatten)]
+    pub spec: RunSpec,
+    pub status: String,
+    pub wall_s: f64,
+    pub steps: u64,
+    pub particle_steps: f64,
+    pub fluid: usize,
+    pub total: usize,
+    pub metric: String,
+    /// NaN (JSON null) when the run produced no figure.
+    #[serde(deserialize_with = "nan_if_null")]
+    pub error: f64,
+    pub metric2: String,
+    #[serde(deserialize_with = "nan_if_null")]
+    pub error2: f64,
+}
+
+/// serde_json writes NaN as null; read it back as NaN.
+fn nan_if_null<'de, D: serde::Deserializer<'de>>(d: D) -> Result<f64, D::Error> {
+    Ok(Option::<f64>::deserialize(d)?.unwrap_or(f64::NAN))
+}
+
+/// Size of a sweep.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Sweep {
+    /// Three tiny runs (the Dask test).
+    Smoke,
+    /// The two coarsest l0 × both variants, plus one tolerance and one Courant variation:
+    /// minutes on one core in release.
+    Quick,
+    /// Four l0 × both variants, and tolerance and Courant varied about the default at the
+    /// second-coarsest l0 (one factor at a time).
+    Full,
+}
+
+const DEFAULT_TOL: f64 = 1e-8;
+const DEFAULT_C: f64 = 0.15;
+const STUDY_DT_MAX: f64 = 1.0;
+
+fn spec(scene: RefScene, l0: f64, variant: Variant, tolerance: f64, courant: f64) -> RunSpec {
+    RunSpec {
+        scene,
+        l0,
+        variant,
+        tolerance,
+        courant,
+        dt_max: STUDY_DT_MAX,
+    }
+}
+
+/// The runs of a sweep, over the given scenes (all if empty).
+pub fn sweep(kind: Sweep, scenes: &[RefScene]) -> Vec<RunSpec> {
+    let scenes: Vec<RefScene> = if scenes.is_empty() {
+        RefScene::ALL.to_vec()
+    } else {
+        scenes.to_vec()
+    };
+    let variants = [Variant::SlSv, Variant::HlHv];
+    let mut v = Vec::new();
+    if kind == Sweep::Smoke {
+        for variant in variants {
+            v.push(spec(RefScene::Case1, 0.02, variant, DEFAULT_TOL, DEFAULT_C));
+        }
+        v.push(spec(
+            RefScene::Hydrostatic,
+            0.02,
+            Variant::HlHv,
+            DEFAULT_TOL,
+            DEFAULT_C,
+        ));
+        return v
+            .into_iter()
+            .filter(|s| scenes.contains(&s.scene))
+            .collect();
+    }
+    for s in scenes {
+        let l0s = s.l0s();
+        let n_l0 = if kind == Sweep::Quick { 2 } else { 4 };
+        for &l0 in &l0s[..n_l0] {
+            for variant in variants {
+                v.push(spec(s, l0, variant, DEFAULT_TOL, DEFAULT_C));
+            }
+        }
+        let (mid, tols, cs, vs): (f64, &[f64], &[f64], &[Variant]) = match kind {
+            Sweep::Quick => (l0s[0], &[1e-4], &[0.3], &[Variant::HlHv]),
+            _ => (l0s[1], &[1e-3, 1e-5], &[0.05, 0.3, 0.5], &variants),
+        };
+        for &variant in vs {
+            for &tol in tols {
+                v.push(spec(s, mid, variant, tol, DEFAULT_C));
+            }
+            if !s.fixed_dt() {
+                for &c in cs {
+                    v.push(spec(s, mid, variant, DEFAULT_TOL, c));
+                }
+            }
+        }
+    }
+    v
+}
+
+// ---- reference scenes ------------------------------------------------------------------
+
+/// Dam-break column width L [m] (Koshizuka & Oka 1996): column L × 2L, tank 4L.
+pub const DAM_L: f64 = 0.146;
+const KOSHIZUKA: &str = include_str!("../../../cases/data/dambreak_front_koshizuka_1995.csv");
+const MARTIN_MOYCE: &str = include_str!("../../../cases/data/dambreak_front_martin_moyce_1952.csv");
+
+/// Forced sway: tank length, fill depth, tank height, amplitude, period, ramp, end.
+const FS: (f64, f64, f64, f64, f64, f64, f64) = (0.4, 0.2, 0.3, 0.005, 1.2, 1.2, 7.2);
+
+fn parse(text: &str) -> Scene {
+    Scene::from_toml_str(text).unwrap_or_else(|e| panic!("study scene: {e}\n{text}"))
+}
+
+/// (T, Z/L) points of a front data file.
+pub fn front_data(text: &str) -> Vec<(f64, f64)> {
+    text.lines()
+        .filter(|l| !l.starts_with('#') && !l.starts_with('T') && !l.trim().is_empty())
+        .filter_map(|l| {
+            let mut it = l.split(',').map(|v| v.trim().parse::<f64>());
+            Some((it.next()?.ok()?, it.next()?.ok()?))
+        })
+        .collect()
+}
+
+/// The scene of a run, with the run's settings applied. `table_dir` receives the linear
+/// case's pulse table.
+pub fn build_scene(s: &RunSpec, table_dir: &Path) -> Result<Scene, String> {
+    let mut scene = match s.scene {
+        RefScene::Case1 => {
+            Scene::bundled("case1_oscillating_gravity").map_err(|e| e.to_string())?
+        }
+        RefScene::Hydrostatic => parse(
+            r#"name = "study_hydrostatic"
+l0 = 0.01
+[tank]
+length = 0.2
+height = 0.16
+[fluid]
+depth = 0.1
+[time]
+end = 1.0
+output_interval = 0.005
+[[probes]]
+name = "bottom"
+wall = "bottom"
+position = 0.1
+[[probes]]
+name = "side"
+wall = "left"
+position = 0.05
+"#,
+        ),
+        RefScene::Linear => {
+            let table = table_dir.join(format!(
+                "slosh-study-pulse-{}-{}.csv",
+                std::process::id(),
+                (s.l0 * 1e7) as u64
+            ));
+            let mut text = String::from("t,x\n");
+            let (amp, dur, n) = (0.02, 0.4, 400);
+            for k in 0..=n {
+                let t = dur * k as f64 / n as f64;
+                text += &format!("{t},{}\n", amp * 0.5 * (1.0 - (PI * t / dur).cos()));
+            }
+            text += &format!("{},{amp}\n", dur + 100.0);
+            std::fs::write(&table, text).map_err(|e| format!("{}: {e}", table.display()))?;
+            parse(&format!(
+                r#"name = "study_linear"
+l0 = 0.01
+[tank]
+length = 0.4
+height = 0.3
+[fluid]
+depth = 0.2
+[motion]
+type = "table"
+file = "{}"
+[time]
+end = 4.5
+output_interval = 0.005
+"#,
+                table.display()
+            ))
+        }
+        RefScene::Dambreak => parse(&format!(
+            r#"name = "study_dambreak"
+l0 = {}
+[tank]
+length = {}
+height = {}
+[fluid]
+column = {{ width = {DAM_L}, height = {} }}
+[time]
+end = 0.3
+output_interval = 0.005
+"#,
+            DAM_L / 10.0,
+            4.0 * DAM_L,
+            3.0 * DAM_L,
+            2.0 * DAM_L
+        )),
+        RefScene::ForcedSway => {
+            let (len, depth, height, amp, period, ramp, end) = FS;
+            let mut sc = parse(&format!(
+                r#"name = "study_forced_sway"
+l0 = 0.01
+[tank]
+length = {len}
+height = {height}
+[fluid]
+depth = {depth}
+[time]
+end = {end}
+output_interval = 0.005
+"#
+            ));
+            sc.motion = MotionSpec::Sinusoidal {
+                dof: Dof::Sway,
+                amplitude: amp,
+                period,
+                phase: 0.0,
+                ramp,
+            };
+            sc
+        }
+    };
+    scene.l0 = s.l0;
+    scene.physics.variant = s.variant;
+    scene.solver.tolerance = s.tolerance;
+    scene.solver.threads = 1;
+    scene.time.courant = s.courant;
+    scene.time.dt_max = s.dt_max;
+    scene.validate().map_err(|e| e.to_string())?;
+    Ok(scene)
+}
+
+// ---- error measures --------------------------------------------------------------------
+
+/// Mode-n natural frequency of a rectangular tank, ω_n² = g k_n tanh(k_n h), k_n = nπ/L.
+pub fn omega_n(n: usize, length: f64, depth: f64) -> f64 {
+    let k = n as f64 * PI / length;
+    (G * k * (k * depth).tanh()).sqrt()
+}
+
+/// Linear modal solution for sway x_T = A sin ωt of a rectangular tank (docs/ACCURACY.md):
+/// the horizontal force of the liquid on the tank is F_a sin ωt per metre of breadth, with
+/// F_a = M A ω² [1 + Σ_{n odd} 8 tanh(k_n h) / (k_n³ L² h) · ω² / (ω_n² − ω²)], M = ρ L h.
+pub fn sway_force_amplitude(length: f64, depth: f64, amplitude: f64, omega: f64) -> f64 {
+    let m = RHO * length * depth;
+    let mut sum = 0.0;
+    for n in (1..400).step_by(2) {
+        let k = n as f64 * PI / length;
+        let wn = omega_n(n, length, depth);
+        sum += 8.0 * (k * depth).tanh() / (k.powi(3) * length * length * depth) * omega * omega
+            / (wn * wn - omega * omega);
+    }
+    m * amplitude * omega * omega * (1.0 + sum)
+}
+
+/// Least-squares fit of y(t) ≈ Σ c_j f_j(t) for the basis functions given.
+fn least_squares(t: &[f64], y: &[f64], basis: &[&dyn Fn(f64) -> f64]) -> Option<Vec<f64>> {
+    let m = basis.len();
+    let mut ata = nalgebra::DMatrix::<f64>::zeros(m, m);
+    let mut aty = nalgebra::DVector::<f64>::zeros(m);
+    for (&ti, &yi) in t.iter().zip(y) {
+        let f: Vec<f64> = basis.iter().map(|b| b(ti)).collect();
+        for a in 0..m {
+            aty[a] += f[a] * yi;
+            for b in 0..m {
+                ata[(a, b)] += f[a] * f[b];
+            }
+        }
+    }
+    ata.cholesky()
+        .map(|c| c.solve(&aty).iter().copied().collect())
+}
+
+/// Amplitude and phase [rad] of the component at ω of the force series, fitted together with
+/// the free mode-1 oscillation (ω1) the start leaves behind and a constant.
+pub fn fit_harmonic(t: &[f64], f: &[f64], omega: f64, omega1: f64) -> Option<(f64, f64)> {
+    let basis: [&dyn Fn(f64) -> f64; 5] = [
+        &|t| (omega * t).sin(),
+        &|t| (omega * t).cos(),
+        &|t| (omega1 * t).sin(),
+        &|t| (omega1 * t).cos(),
+        &|_| 1.0,
+    ];
+    let c = least_squares(t, f, &basis)?;
+    Some((c[0].hypot(c[1]), c[1].atan2(c[0])))
+}
+
+/// Fluid front x (tank coordinates) of the surge: the third-largest particle x plus l0/2
+/// (robust to one or two spray particles ahead of the front).
+fn surge_front(sim: &Simulation) -> f64 {
+    let mut xs: Vec<f64> = (0..sim.particles().n_fluid)
+        .map(|i| sim.tank_position(i).x)
+        .collect();
+    xs.sort_by(|a, b| b.total_cmp(a));
+    xs.get(2).or(xs.first()).copied().unwrap_or(0.0) + 0.5 * sim.l0()
+}
+
+/// Runs one spec and measures its errors.
+pub fn run_one(s: &RunSpec) -> RunResult {
+    let started = Instant::now();
+    let (m1, m2) = s.scene.metrics();
+    let mut r = RunResult {
+        spec: s.clone(),
+        status: String::new(),
+        wall_s: 0.0,
+        steps: 0,
+        particle_steps: 0.0,
+        fluid: 0,
+        total: 0,
+        metric: m1.into(),
+        error: f64::NAN,
+        metric2: m2.into(),
+        error2: f64::NAN,
+    };
+    let out = measure(s);
+    r.wall_s = started.elapsed().as_secs_f64();
+    match out {
+        Ok(m) => {
+            r.status = m.status;
+            r.steps = m.steps;
+            r.fluid = m.fluid;
+            r.total = m.total;
+            r.particle_steps = m.steps as f64 * m.total as f64;
+            r.error = m.e1;
+            r.error2 = m.e2;
+        }
+        Err(e) => r.status = format!("error: {e}"),
+    }
+    r
+}
+
+struct Measured {
+    status: String,
+    steps: u64,
+    fluid: usize,
+    total: usize,
+    e1: f64,
+    e2: f64,
+}
+
+fn measure(s: &RunSpec) -> Result<Measured, String> {
+    let dir = std::env::temp_dir();
+    let scene = build_scene(s, &dir)?;
+    let table = match &scene.motion {
+        MotionSpec::Table { file } => Some(std::path::PathBuf::from(file)),
+        _ => None,
+    };
+    let sim = Simulation::new(scene).map_err(|e| e.to_string());
+    if let Some(t) = table {
+        let _ = std::fs::remove_file(t);
+    }
+    let mut sim = sim?;
+    let (e1, e2, status) = match s.scene {
+        RefScene::Case1 => {
+            let mut rec = SeriesRecorder::default();
+            let sum = run(&mut sim, None, &mut rec, |_, _| {});
+            let h = sim.fill_depth();
+            let a = sim.probe_index("A").ok_or("no probe A")?;
+            let period = sim.scene().gravity.period;
+            let (mut sq, mut peak) = (Vec::new(), 0.0f64);
+            for (k, &t) in rec.t.iter().enumerate() {
+                if t < 2.0 * period - 1e-12 || t > 10.5 * period {
+                    continue;
+                }
+                let e = (rec.probes[k][a] - RHO * sim.gravity_at(t) * h) / (2.0 * RHO * G * h);
+                sq.push(e * e);
+                peak = peak.max(e.abs());
+            }
+            (mean(&sq).sqrt(), peak, sum.status)
+        }
+        RefScene::Hydrostatic => {
+            let mut rec = SeriesRecorder::default();
+            let sum = run(&mut sim, None, &mut rec, |_, _| {});
+            let h = sim.fill_depth();
+            let half: Vec<usize> = (0..rec.t.len()).filter(|&k| rec.t[k] >= 0.5).collect();
+            let avg = |k: usize| mean(&half.iter().map(|&i| rec.probes[i][k]).collect::<Vec<_>>());
+            let b = avg(sim.probe_index("bottom").ok_or("no probe")?);
+            let sd = avg(sim.probe_index("side").ok_or("no probe")?);
+            (
+                b / (RHO * G * h) - 1.0,
+                sd / (RHO * G * (h - 0.05)) - 1.0,
+                sum.status,
+            )
+        }
+        RefScene::Linear => {
+            let (mut t, mut cx) = (Vec::new(), Vec::new());
+            let every = 0.005;
+            let end = sim.scene().time.end;
+            let mut status = "ok".to_string();
+            let mut k = 1;
+            while k as f64 * every <= end + 1e-12 {
+                if sim.advance_to(k as f64 * every, &mut NoRecorder).is_err() {
+                    status = sim.status().label();
+                    break;
+                }
+                let nf = sim.particles().n_fluid;
+                t.push(sim.time());
+                cx.push((0..nf).map(|i| sim.tank_position(i).x).sum::<f64>() / nf as f64);
+                k += 1;
+            }
+            let len = sim.scene().tank.length;
+            let theory = 2.0 * PI / omega_n(1, len, sim.fill_depth());
+            // The spectral peak, not zero crossings: at coarse resolution particle-scale
+            // jitter adds or removes crossings (tests/physics.rs measured both).
+            let w = 2.0 * PI / theory;
+            let crossings = period_from_crossings(&t, &smooth(&cx, 10), 0.6).map_or(0, |c| c.1);
+            match dominant_period(&t, &cx, 0.6, 0.5 * w, 1.5 * w) {
+                Some(p) => (p / theory - 1.0, crossings as f64, status),
+                None => (f64::NAN, crossings as f64, status),
+            }
+        }
+        RefScene::Dambreak => {
+            let scale = (2.0 * G / DAM_L).sqrt();
+            let ko = front_data(KOSHIZUKA);
+            let mm = front_data(MARTIN_MOYCE);
+            let mut times: Vec<(f64, usize, f64)> = ko
+                .iter()
+                .filter(|p| p.0 > 0.0)
+                .map(|p| (p.0, 0, p.1))
+                .chain(mm.iter().map(|p| (p.0, 1, p.1)))
+                .collect();
+            times.sort_by(|a, b| a.0.total_cmp(&b.0));
+            let mut sq = [Vec::new(), Vec::new()];
+            let mut status = "ok".to_string();
+            for (tt, set, z) in times {
+                if sim.advance_to(tt / scale, &mut NoRecorder).is_err() {
+                    status = sim.status().label();
+                    break;
+                }
+                let zs = surge_front(&sim) / DAM_L;
+                sq[set].push(((zs - z) / z).powi(2));
+            }
+            (mean(&sq[0]).sqrt(), mean(&sq[1]).sqrt(), status)
+        }
+        RefScene::ForcedSway => {
+            let mut rec = SeriesRecorder::default();
+            let sum = run(&mut sim, None, &mut rec, |_, _| {});
+            let (len, _, _, amp, period, ramp, _) = FS;
+            let h = sim.fill_depth();
+            let omega = 2.0 * PI / period;
+            let (t, f): (Vec<f64>, Vec<f64>) = rec
+                .t
+                .iter()
+                .zip(&rec.force)
+                .filter(|(t, _)| **t >= 2.0 * ramp)
+                .map(|(t, f)| (*t, f[0]))
+                .unzip();
+            let theory = sway_force_amplitude(len, h, amp, omega);
+            match fit_harmonic(&t, &f, omega, omega_n(1, len, h)) {
+                Some((a, ph)) => {
+                    // Theory: F = F_a sin ωt, phase 0 for F_a > 0 and π below.
+                    let th_phase = if theory >= 0.0 { 0.0 } else { PI };
+                    let mut dph = (ph - th_phase).to_degrees();
+                    dph = (dph + 180.0).rem_euclid(360.0) - 180.0;
+                    (a / theory.abs() - 1.0, dph, sum.status)
+                }
+                None => (f64::NAN, f64::NAN, sum.status),
+            }
+        }
+    };
+    let p = sim.particles();
+    Ok(Measured {
+        status,
+        steps: sim.stats().steps,
+        fluid: p.n_fluid,
+        total: p.len(),
+        e1,
+        e2,
+    })
+}
+
+/// Runs the specs in parallel on `jobs` local workers, costliest first; results in spec order.
+/// With `log`, every result is appended to that file as one JSON line the moment its run
+/// ends, so an interrupted sweep keeps what it computed (`--from-results` reads the file).
+pub fn run_local(
+    specs: &[RunSpec],
+    jobs: usize,
+    progress: bool,
+    log: Option<&Path>,
+) -> Result<Vec<RunResult>, String> {
+    let log = match log {
+        Some(path) => {
+            if let Some(dir) = path.parent() {
+                std::fs::create_dir_all(dir).map_err(|e| format!("{}: {e}", dir.display()))?;
+            }
+            let f = std::fs::File::create(path).map_err(|e| format!("{}: {e}", path.display()))?;
+            Some((path, std::sync::Mutex::new(f)))
+        }
+        None => None,
+    };
+    let log_error = std::sync::Mutex::new(None::<String>);
+    let mut order: Vec<usize> = (0..specs.len()).collect();
+    let cost = |s: &RunSpec| {
+        let steps = if s.scene.fixed_dt() {
+            1.0
+        } else {
+            1.0 / s.courant
+        };
+        s.l0.powi(-3) * steps
+    };
+    order.sort_by(|&a, &b| cost(&specs[b]).total_cmp(&cost(&specs[a])));
+    let done = std::sync::atomic::AtomicUsize::new(0);
+    let out = crate::workers::run_in_order(specs.len(), &order, jobs, |i| {
+        let r = run_one(&specs[i]);
+        if let Some((path, file)) = &log {
+            use std::io::Write as _;
+            let line = serde_json::to_string(&r).map_err(|e| e.to_string());
+            let mut f = file.lock().unwrap_or_else(|e| e.into_inner());
+            if let Err(e) = line.and_then(|l| writeln!(f, "{l}").map_err(|e| e.to_string())) {
+                log_error
+                    .lock()
+                    .unwrap_or_else(|e| e.into_inner())
+                    .get_or_insert(format!("{}: {e}", path.display()));
+            }
+        }
+        let k = done.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1;
+        if progress {
+            eprintln!(
+                "study [{k}/{}] {} l0={} {} tol={:e} C={}: {} = {:.4}, {:.1} s, {}",
+                specs.len(),
+                r.spec.scene.as_str(),
+                r.spec.l0,
+                r.spec.variant.as_str(),
+                r.spec.tolerance,
+                r.spec.courant,
+                r.metric,
+                r.error,
+                r.wall_s,
+                r.status
+            );
+        }
+        r
+    });
+    let results = out
+        .into_iter()
+        .map(|r| r.expect("every spec ran"))
+        .collect();
+    // The sweep itself finished: report the results, and that the log is incomplete.
+    if let Some(e) = log_error.into_inner().unwrap_or_else(|e| e.into_inner()) {
+        eprintln!("study: warning: the results log is incomplete: {e}");
+    }
+    Ok(results)
+}
+
+/// Results from `--from-results`: a JSON array (study.json, the Dask driver) or JSON lines
+/// (results.jsonl of an interrupted local sweep).
+pub fn parse_results(text: &str) -> Result<Vec<RunResult>, String> {
+    if text.trim_start().starts_with('[') {
+        return serde_json::from_str(text).map_err(|e| e.to_string());
+    }
+    text.lines()
+        .enumerate()
+        .filter(|(_, l)| !l.trim().is_empty())
+        .map(|(k, l)| serde_json::from_str(l).map_err(|e| format!("line {}: {e}", k + 1)))
+        .collect()
+}
+
+// ---- reports ---------------------------------------------------------------------------
+
+pub const CSV_HEADER: &str = "scene,l0,variant,tolerance,courant,dt_max,status,wall_s,steps,particle_steps,fluid,total,us_per_particle_step,metric,error,metric2,error2";
+
+fn csv_field(s: &str) -> String {
+    if s.contains(',') || s.contains('"') {
+        format!("\"{}\"", s.replace('"', "\"\""))
+    } else {
+        s.to_string()
+    }
+}
+
+pub fn to_csv(results: &[RunResult]) -> String {
+    let mut out = String::from(CSV_HEADER);
+    out.push('\n');
+    for r in results {
+        let s = &r.spec;
+        let us = if r.particle_steps > 0.0 {
+            1e6 * r.wall_s / r.particle_steps
+        } else {
+            f64::NAN
+        };
+        let _ = writeln!(
+            out,
+            "{},{},{},{:e},{},{},{},{:.3},{},{:.0},{},{},{:.3},{},{:.6e},{},{:.6e}",
+            s.scene.as_str(),
+            s.l0,
+            s.variant.as_str(),
+            s.tolerance,
+            s.courant,
+            s.dt_max,
+            csv_field(&r.status),
+            r.wall_s,
+            r.steps,
+            r.particle_steps,
+            r.fluid,
+            r.total,
+            us,
+            r.metric,
+            r.error,
+            r.metric2,
+            r.error2
+        );
+    }
+    out
+}
+
+fn fmt_err(scene: RefScene, v: f64, secondary: bool) -> String {
+    if !v.is_finite() {
+        return "–".into();
+    }
+    match (scene, secondary) {
+        (RefScene::Linear, true) => format!("{v:.0}"),
+        (RefScene::ForcedSway, true) => format!("{v:+.1}°"),
+        (RefScene::Case1 | RefScene::Dambreak, _) => format!("{:.2} %", 100.0 * v),
+        _ => format!("{:+.2} %", 100.0 * v),
+    }
+}
+
+/// Markdown tables, one per scene.
+pub fn to_markdown(results: &[RunResult]) -> String {
+    let mut md = String::new();
+    for scene in RefScene::ALL {
+        let mut rows: Vec<&RunResult> = results.iter().filter(|r| r.spec.scene == scene).collect();
+        if rows.is_empty() {
+            continue;
+        }
+        rows.sort_by(|a, b| {
+            (
+                b.spec.l0,
+                a.spec.variant.as_str(),
+                b.spec.tolerance,
+                a.spec.courant,
+            )
+                .partial_cmp(&(
+                    a.spec.l0,
+                    b.spec.variant.as_str(),
+                    a.spec.tolerance,
+                    b.spec.courant,
+                ))
+                .unwrap_or(std::cmp::Ordering::Equal)
+        });
+        let (m1, m2) = scene.metrics();
+        let _ = writeln!(md, "\n#### {}\n", scene.as_str());
+        let _ = writeln!(
+            md,
+            "| l0 [m] | variant | PPE tol | C | fluid | steps | wall [s] | µs/particle-step | {m1} | {m2} | status |"
+        );
+        let _ = writeln!(md, "|---|---|---|---|---|---|---|---|---|---|---|");
+        for r in rows {
+            let s = &r.spec;
+            let us = 1e6 * r.wall_s / r.particle_steps.max(1.0);
+            let _ = writeln!(
+                md,
+                "| {:.5} | {} | {:.0e} | {} | {} | {} | {:.1} | {:.2} | {} | {} | {} |",
+                s.l0,
+                s.variant.as_str(),
+                s.tolerance,
+                if scene.fixed_dt() {
+                    "fixed Δt".to_string()
+                } else {
+                    format!("{}", s.courant)
+                },
+                r.fluid,
+                r.steps,
+                r.wall_s,
+                us,
+                fmt_err(scene, r.error, false),
+                fmt_err(scene, r.error2, true),
+                r.status
+            );
+        }
+    }
+    md
+}
+
+/// Indices of the Pareto-optimal points (no other point both faster and more accurate).
+pub fn pareto_front(points: &[(f64, f64)]) -> Vec<usize> {
+    let mut idx: Vec<usize> = (0..points.len())
+        .filter(|&i| points[i].0.is_finite() && points[i].1.is_finite())
+        .collect();
+    idx.sort_by(|&a, &b| {
+        points[a]
+            .0
+            .total_cmp(&points[b].0)
+            .then(points[a].1.total_cmp(&points[b].1))
+    });
+    let mut best = f64::INFINITY;
+    let mut front = Vec::new();
+    for i in idx {
+        if points[i].1 < best {
+            best = points[i].1;
+            front.push(i);
+        }
+    }
+    front
+}
+
+static FONT: &[u8] = include_bytes!("../tools/fonts/DejaVuSans.ttf");
+
+fn ensure_font() {
+    static ONCE: std::sync::Once = std::sync::Once::new();
+    ONCE.call_once(|| {
+        let _ =
+            plotters::style::register_font("sans-serif", plotters::style::FontStyle::Normal, FONT);
+    });
+}
+
+fn variant_color(v: Variant) -> plotters::style::RGBColor {
+    match v {
+        Variant::SlSv => plotters::style::RGBColor(214, 39, 40),
+        Variant::HlHv => plotters::style::RGBColor(31, 119, 180),
+    }
+}
+
+/// Log-axis bounds on whole decades, so that every plot has labelled ticks.
+fn decade_below(v: f64) -> f64 {
+    10f64.powf((v * 0.999).log10().floor())
+}
+fn decade_above(v: f64) -> f64 {
+    10f64.powf((v * 1.001).log10().ceil())
+}
+
+/// PNG of |primary error| against wall time for one scene, both variants, Pareto front.
+pub fn plot_pareto(results: &[RunResult], scene: RefScene, path: &Path) -> Result<(), String> {
+    use plotters::prelude::*;
+    ensure_font();
+    let rows: Vec<&RunResult> = results
+        .iter()
+        .filter(|r| r.spec.scene == scene && r.status == "ok" && r.error.is_finite())
+        .collect();
+    if rows.is_empty() {
+        return Err(format!("{}: no finished run to plot", scene.as_str()));
+    }
+    let floor = 1e-5;
+    let pts: Vec<(f64, f64)> = rows
+        .iter()
+        .map(|r| (r.wall_s.max(1e-3), r.error.abs().max(floor)))
+        .collect();
+    let (x0, x1) = pts
+        .iter()
+        .fold((f64::MAX, f64::MIN), |(a, b), p| (a.min(p.0), b.max(p.0)));
+    let (y0, y1) = pts
+        .iter()
+        .fold((f64::MAX, f64::MIN), |(a, b), p| (a.min(p.1), b.max(p.1)));
+    let root = BitMapBackend::new(path, (900, 600)).into_drawing_area();
+    let e = |e: DrawingAreaErrorKind<_>| e.to_string();
+    root.fill(&WHITE).map_err(e)?;
+    let mut chart = ChartBuilder::on(&root)
+        .caption(
+            format!(
+                "{}: |{}| against wall time",
+                scene.as_str(),
+                scene.metrics().0
+            ),
+            ("sans-serif", 22),
+        )
+        .margin(15)
+        .x_label_area_size(50)
+        .y_label_area_size(80)
+        .build_cartesian_2d(
+            (decade_below(x0)..decade_above(x1)).log_scale(),
+            (decade_below(y0)..decade_above(y1)).log_scale(),
+        )
+        .map_err(e)?;
+    chart
+        .configure_mesh()
+        .x_desc("wall time of the run [s] (one thread)")
+        .y_desc(format!("|{}|", scene.metrics().0))
+        .x_label_formatter(&|v| format!("{v:.3}"))
+        .y_label_formatter(&|v| format!("{v:.4}"))
+        .label_style(("sans-serif", 15))
+        .draw()
+        .map_err(e)?;
+    for v in [Variant::SlSv, Variant::HlHv] {
+        let c = variant_color(v);
+        let series: Vec<(f64, f64)> = rows
+            .iter()
+            .zip(&pts)
+            .filter(|(r, _)| r.spec.variant == v)
+            .map(|(_, p)| *p)
+            .collect();
+        chart
+            .draw_series(series.iter().map(|p| Circle::new(*p, 5, c.filled())))
+            .map_err(e)?
+            .label(v.as_str())
+            .legend(move |(x, y)| Circle::new((x, y), 5, c.filled()));
+        // Label the default-setting points with their l0 in mm.
+        chart
+            .draw_series(
+                rows.iter()
+                    .zip(&pts)
+                    .filter(|(r, _)| {
+                        r.spec.variant == v
+                            && r.spec.tolerance == DEFAULT_TOL
+                            && r.spec.courant == DEFAULT_C
+                    })
+                    .map(|(r, p)| {
+                        Text::new(
+                            format!("{:.1}", 1000.0 * r.spec.l0),
+                            (p.0 * 1.06, p.1 * 1.06),
+                            ("sans-serif", 13).into_font().color(&c),
+                        )
+                    }),
+            )
+            .map_err(e)?;
+    }
+    let front = pareto_front(&pts);
+    chart
+        .draw_series(LineSeries::new(
+            front.iter().map(|&i| pts[i]),
+            BLACK.stroke_width(2),
+        ))
+        .map_err(e)?
+        .label("Pareto front")
+        .legend(|(x, y)| PathElement::new(vec![(x - 10, y), (x + 10, y)], BLACK.stroke_width(2)));
+    chart
+        .configure_series_labels()
+        .position(SeriesLabelPosition::UpperRight)
+        .background_style(WHITE.mix(0.6))
+        .border_style(BLACK)
+        .label_font(("sans-serif", 15))
+        .draw()
+        .map_err(e)?;
+    root.present().map_err(e)?;
+    Ok(())
+}
+
+/// A time-series panel: (label, colour, points) lines over a shared x range.
+pub struct Series {
+    pub label: String,
+    pub color: plotters::style::RGBColor,
+    pub points: Vec<(f64, f64)>,
+}
+
+/// PNG with one panel per entry of `panels` (stacked), each with its title and lines.
+pub fn plot_series(
+    path: &Path,
+    title: &str,
+    x_desc: &str,
+    y_desc: &str,
+    panels: &[(String, Vec<Series>)],
+) -> Result<(), String> {
+    use plotters::prelude::*;
+    ensure_font();
+    let height = 120 + 330 * panels.len() as u32;
+    let root = BitMapBackend::new(path, (1000, height)).into_drawing_area();
+    let e = |e: DrawingAreaErrorKind<_>| e.to_string();
+    root.fill(&WHITE).map_err(e)?;
+    let root = root.titled(title, ("sans-serif", 24)).map_err(e)?;
+    let areas = root.split_evenly((panels.len(), 1));
+    for (area, (name, lines)) in areas.iter().zip(panels) {
+        let all = lines.iter().flat_map(|s| s.points.iter());
+        let (x0, x1, y0, y1) = all.fold(
+            (f64::MAX, f64::MIN, f64::MAX, f64::MIN),
+            |(a, b, c, d), p| (a.min(p.0), b.max(p.0), c.min(p.1), d.max(p.1)),
+        );
+        if !(x0 < x1) {
+            continue;
+        }
+        let pad = 0.05 * (y1 - y0).max(1e-9);
+        let mut chart = ChartBuilder::on(area)
+            .caption(name, ("sans-serif", 18))
+            .margin(12)
+            .x_label_area_size(40)
+            .y_label_area_size(75)
+            .build_cartesian_2d(x0..x1, (y0 - pad)..(y1 + pad))
+            .map_err(e)?;
+        chart
+            .configure_mesh()
+            .x_desc(x_desc)
+            .y_desc(y_desc)
+            .label_style(("sans-serif", 14))
+            .draw()
+            .map_err(e)?;
+        for s in lines {
+            let c = s.color;
+            // Thick polylines get mitre spikes at the sharp turns of a dense, noisy series
+            // (plotters draws them as polygons): 1 px for long series.
+            let width = if s.points.len() > 500 { 1 } else { 2 };
+            chart
+                .draw_series(LineSeries::new(
+                    s.points.iter().copied(),
+                    c.stroke_width(width),
+                ))
+                .map_err(e)?
+                .label(s.label.as_str())
+                .legend(move |(x, y)| {
+                    PathElement::new(vec![(x - 10, y), (x + 10, y)], c.stroke_width(2))
+                });
+        }
+        chart
+            .configure_series_labels()
+            .background_style(WHITE.mix(0.85))
+            .border_style(BLACK)
+            .label_font(("sans-serif", 14))
+            .draw()
+            .map_err(e)?;
+    }
+    root.present().map_err(e)?;
+    Ok(())
+}
+
+/// Writes study.csv, study.md and pareto_<scene>.png into `out`; returns the markdown.
+pub fn write_reports(results: &[RunResult], out: &Path) -> Result<String, String> {
+    std::fs::create_dir_all(out).map_err(|e| format!("{}: {e}", out.display()))?;
+    let w = |name: &str, text: &str| {
+        std::fs::write(out.join(name), text).map_err(|e| format!("{name}: {e}"))
+    };
+    w("study.csv", &to_csv(results))?;
+    let md = to_markdown(results);
+    w("study.md", &md)?;
+    w(
+        "study.json",
+        &serde_json::to_string_pretty(results).map_err(|e| e.to_string())?,
+    )?;
+    for scene in RefScene::ALL {
+        if results.iter().any(|r| r.spec.scene == scene) {
+            let p = out.join(format!("pareto_{}.png", scene.as_str()));
+            if let Err(e) = plot_pareto(results, scene, &p) {
+                eprintln!("study: no plot for {}: {e}", scene.as_str());
+            }
+        }
+    }
+    Ok(md)
+}
+
+/// The paper's Figures 2 and 3: case 1 p_A against theory and case 2 p_B, both variants.
+/// `case2_l0` and `case2_end` let a reader trade the 3 mm, 10 s run for a cheaper one.
+pub fn write_figures(out: &Path, case2_l0: f64, case2_end: f64, jobs: usize) -> Result<(), String> {
+    std::fs::create_dir_all(out).map_err(|e| format!("{}: {e}", out.display()))?;
+    let variants = [Variant::SlSv, Variant::HlHv];
+    let jobs_list: Vec<(u8, Variant)> = [1u8, 2]
+        .iter()
+        .flat_map(|&c| variants.iter().map(move |&v| (c, v)))
+        .collect();
+    // Case 2 (the long run) first.
+    let jobs_list: Vec<(u8, Variant)> = jobs_list.into_iter().rev().collect();
+    type FigureRun = (u8, Variant, Simulation, SeriesRecorder, String);
+    let runs: Vec<Result<FigureRun, String>> =
+        crate::workers::run_all(&jobs_list, jobs, |&(c, v)| {
+            let mut scene = if c == 1 {
+                Scene::bundled("case1_oscillating_gravity")
+            } else {
+                Scene::bundled("case2_kishev_sway")
+            }
+            .map_err(|e| e.to_string())?;
+            scene.physics.variant = v;
+            scene.solver.threads = 1;
+            let until = if c == 2 {
+                scene.l0 = case2_l0;
+                scene.time.end = case2_end;
+                Some(case2_end)
+            } else {
+                None
+            };
+            let mut sim = Simulation::new(scene).map_err(|e| e.to_string())?;
+            let mut rec = SeriesRecorder::default();
+            let s = run(&mut sim, until, &mut rec, |_, _| {});
+            eprintln!(
+                "figures: case {c} {}: {} in {:.1} s",
+                v.as_str(),
+                s.status,
+                s.wall_seconds
+            );
+            Ok((c, v, sim, rec, s.status))
+        });
+    let runs: Vec<_> = runs.into_iter().collect::<Result<_, _>>()?;
+    let black = plotters::style::RGBColor(0, 0, 0);
+    // Case 1: p_A and theory over t/T.
+    let mut panels = Vec::new();
+    let mut csv1 = String::from("t,variant,p_A,theory\n");
+    for (c, v, sim, rec, status) in runs.iter().filter(|r| r.0 == 1) {
+        let _ = c;
+        let period = sim.scene().gravity.period;
+        let h = sim.fill_depth();
+        let a = sim.probe_index("A").ok_or("no probe A")?;
+        let pts: Vec<(f64, f64)> = rec
+            .t
+            .iter()
+            .zip(&rec.probes)
+            .map(|(t, p)| (t / period, p[a]))
+            .collect();
+        let th: Vec<(f64, f64)> = rec
+            .t
+            .iter()
+            .map(|&t| (t / period, RHO * sim.gravity_at(t) * h))
+            .collect();
+        for ((t, p), (_, q)) in rec.t.iter().zip(&pts).zip(&th) {
+            let _ = writeln!(csv1, "{t:.6},{},{:.3},{q:.3}", v.as_str(), p.1);
+        }
+        panels.push((
+            format!(
+                "CMPS-HS-{} (l0 = {} m) — {status}",
+                v.as_str().to_uppercase(),
+                sim.l0()
+            ),
+            vec![
+                Series {
+                    label: "theory ρ g_d(t) h".into(),
+                    color: black,
+                    points: th,
+                },
+                Series {
+                    label: format!("p_A, {}", v.as_str()),
+                    color: variant_color(*v),
+                    points: pts,
+                },
+            ],
+        ));
+    }
+    plot_series(
+        &out.join("case1_probe.png"),
+        "Case 1: oscillating gravity, bottom-centre pressure p_A (paper Fig. 2)",
+        "t / T",
+        "p_A [Pa]",
+        &panels,
+    )?;
+    std::fs::write(out.join("case1_probe.csv"), csv1).map_err(|e| e.to_string())?;
+    // Case 2: p_B over time.
+    let mut panels = Vec::new();
+    let mut csv2 = String::from("t,variant,p_B\n");
+    for (_, v, sim, rec, status) in runs.iter().filter(|r| r.0 == 2) {
+        let b = sim.probe_index("B").ok_or("no probe B")?;
+        let pts: Vec<(f64, f64)> = rec
+            .t
+            .iter()
+            .zip(&rec.probes)
+            .map(|(t, p)| (*t, p[b]))
+            .collect();
+        for p in &pts {
+            let _ = writeln!(csv2, "{:.4},{},{:.2}", p.0, v.as_str(), p.1);
+        }
+        panels.push((
+            format!(
+                "CMPS-HS-{} (l0 = {} m) — {status}",
+                v.as_str().to_uppercase(),
+                sim.l0()
+            ),
+            vec![Series {
+                label: format!("p_B, {}", v.as_str()),
+                color: variant_color(*v),
+                points: pts,
+            }],
+        ));
+    }
+    plot_series(
+        &out.join("case2_probe.png"),
+        "Case 2: sway sloshing, left-wall pressure p_B (paper Fig. 3)",
+        "t [s]",
+        "p_B [Pa]",
+        &panels,
+    )?;
+    std::fs::write(out.join("case2_probe.csv"), csv2).map_err(|e| e.to_string())?;
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn modal_force_reduces_to_rigid_mass_at_low_frequency() {
+        // ω → 0: the liquid moves with the tank, F_a → M A ω².
+        let (l, h, a) = (0.4, 0.2, 0.005);
+        let w = 0.01;
+        let f = sway_force_amplitude(l, h, a, w);
+        assert!((f / (RHO * l * h * a * w * w) - 1.0).abs() < 1e-4);
+        // Below ω1 the sloshing adds force in phase; just above it the force turns negative.
+        let w1 = omega_n(1, l, h);
+        assert!(sway_force_amplitude(l, h, a, 0.6 * w1) > RHO * l * h * a * (0.6 * w1).powi(2));
+        assert!(sway_force_amplitude(l, h, a, 1.05 * w1) < 0.0);
+        // METHOD.md's table: T1 = 1.5895 s for L 0.6, h 0.06.
+        assert!((2.0 * PI / omega_n(1, 0.6, 0.06) - 1.5895).abs() < 1e-3);
+    }
+
+    #[test]
+    fn harmonic_fit_recovers_amplitude_and_phase_with_a_free_mode_present() {
+        let (w, w1) = (5.0, 8.4);
+        let t: Vec<f64> = (0..2000).map(|k| 2.0 + k as f64 * 0.0025).collect();
+        let f: Vec<f64> = t
+            .iter()
+            .map(|&t| 3.0 * (w * t + 0.2).sin() + 1.5 * (w1 * t).cos() + 0.7)
+            .collect();
+        let (a, ph) = fit_harmonic(&t, &f, w, w1).unwrap();
+        assert!(
+            (a - 3.0).abs() < 1e-9 && (ph - 0.2).abs() < 1e-9,
+            "{a} {ph}"
+        );
+    }
+
+    #[test]
+    fn pareto_front_keeps_only_undominated_points() {
+        let p = [(1.0, 0.5), (2.0, 0.6), (3.0, 0.1), (0.5, 0.9), (4.0, 0.1)];
+        assert_eq!(pareto_front(&p), vec![3, 0, 2]);
+    }
+
+    #[test]
+    fn every_swept_scene_is_valid_and_front_data_parse() {
+        for s in sweep(Sweep::Full, &[]) {
+            build_scene(&s, &std::env::temp_dir()).unwrap_or_else(|e| panic!("{s:?}: {e}"));
+        }
+        assert_eq!(front_data(KOSHIZUKA).len(), 9);
+        assert_eq!(front_data(MARTIN_MOYCE).len(), 14);
+    }
+
+    #[test]
+    fn smoke_sweep_runs_and_writes_csv_markdown_and_png() {
+        let specs = sweep(Sweep::Smoke, &[]);
+        let dir = std::env::temp_dir().join(format!("slosh-study-{}", std::process::id()));
+        let log = dir.join("results.jsonl");
+        let results = run_local(&specs, 2, false, Some(&log)).unwrap();
+        // The log holds every run, in completion order.
+        let logged = parse_results(&std::fs::read_to_string(&log).unwrap()).unwrap();
+        assert_eq!(logged.len(), results.len());
+        assert_eq!(results.len(), 3);
+        for r in &results {
+            assert_eq!(r.status, "ok", "{r:?}");
+            assert!(r.error.is_finite() && r.particle_steps > 0.0);
+        }
+        // Case 1 at l0 = 0.02 m (3 rows): both variants within 5 % RMS of 2ρgh (measured
+        // SL-SV 2.46 %, HL-HV 3.06 %).
+        assert!(
+            results[0].error < 0.05 && results[1].error < 0.05,
+            "{results:?}"
+        );
+        write_reports(&results, &dir).unwrap();
+        let csv = std::fs::read_to_string(dir.join("study.csv")).unwrap();
+        assert_eq!(csv.lines().count(), 4);
+        assert!(csv.starts_with(CSV_HEADER));
+        let png = std::fs::read(dir.join("pareto_case1.png")).unwrap();
+        assert_eq!(&png[1..4], b"PNG");
+        let back: Vec<RunResult> =
+            serde_json::from_str(&std::fs::read_to_string(dir.join("study.json")).unwrap())
+                .unwrap();
+        assert_eq!(back.len(), 3);
+        std::fs::remove_dir_all(&dir).ok();
+    }
+}
+
+// ---- command line ----------------------------------------------------------------------
+
+/// `slosh study`.
+#[derive(Debug, Clone)]
+pub struct StudyArgs {
+    /// A small sweep (two coarsest l0, both variants, one tolerance and one Courant
+    /// variation): a few minutes in release.
+    pub quick: bool,
+    /// Three tiny runs (for smoke tests, e.g. of the Dask path).
+    pub smoke: bool,
+    /// Only these reference scenes (case1, hydrostatic, linear, dambreak, forced-sway).
+    pub scenes: Vec<String>,
+    /// Output directory of study.csv, study.md, study.json and the PNG plots.
+    pub out: std::path::PathBuf,
+    /// Local parallel runs (default: all cores); each run is single-threaded.
+    pub jobs: Option<usize>,
+    /// Run the sweep on a Dask cluster (dask.distributed scheduler address, e.g.
+    /// tcp://127.0.0.1:8786) through tools/dask_study.py, which calls this binary per run.
+    pub dask: Option<String>,
+    /// Python interpreter for --dask (default: $SLOSH_PYTHON, ./.venv/bin/python, python3).
+    pub python: Option<String>,
+    /// Print the sweep's run specs as JSON and exit.
+    pub list: bool,
+    /// Run one spec (JSON, as printed by --list) and print its result as JSON (Dask workers).
+    pub run_one: Option<String>,
+    /// Write the reports from a results file (JSON array of results) instead of running.
+    pub from_results: Option<std::path::PathBuf>,
+    /// Also write the case 1 and case 2 probe time series of both variants (PNG, CSV).
+    pub figures: bool,
+    /// Only the figures, no sweep.
+    pub figures_only: bool,
+    /// l0 of the case 2 figure run [m] (the paper's 3 mm by default).
+    pub case2_l0: f64,
+    /// End time of the case 2 figure run [s].
+    pub case2_end: f64,
+}
+
+fn default_python() -> String {
+    if let Ok(p) = std::env::var("SLOSH_PYTHON") {
+        return p;
+    }
+    if Path::new(".venv/bin/python").exists() {
+        return ".venv/bin/python".into();
+    }
+    "python3".into()
+}
+
+/// The Dask driver shipped with the sources.
+pub fn dask_driver() -> std::path::PathBuf {
+    if let Ok(p) = std::env::var("SLOSH_DASK_DRIVER") {
+        return p.into();
+    }
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("tools/dask_study.py")
+}
+
+/// Runs the specs through tools/dask_study.py on the scheduler at `address`.
+pub fn run_dask(
+    specs: &[RunSpec],
+    address: &str,
+    python: &str,
+    work: &Path,
+) -> Result<Vec<RunResult>, String> {
+    std::fs::create_dir_all(work).map_err(|e| format!("{}: {e}", work.display()))?;
+    let spec_file = work.join("specs.json");
+    let result_file = work.join("results.json");
+    std::fs::write(
+        &spec_file,
+        serde_json::to_string(specs).map_err(|e| e.to_string())?,
+    )
+    .map_err(|e| format!("{}: {e}", spec_file.display()))?;
+    let exe = std::env::current_exe().map_err(|e| format!("cannot find this executable: {e}"))?;
+    let driver = dask_driver();
+    let status = std::process::Command::new(python)
+        .arg(&driver)
+        .arg("--scheduler")
+        .arg(address)
+        .arg("--slosh")
+        .arg(&exe)
+        .arg("--specs")
+        .arg(&spec_file)
+        .arg("--results")
+        .arg(&result_file)
+        .status()
+        .map_err(|e| format!("cannot start `{python} {}`: {e}", driver.display()))?;
+    if !status.success() {
+        return Err(format!(
+            "the Dask driver {} failed ({status})",
+            driver.display()
+        ));
+    }
+    let text = std::fs::read_to_string(&result_file)
+        .map_err(|e| format!("{}: {e}", result_file.display()))?;
+    parse_results(&text).map_err(|e| format!("{}: {e}", result_file.display()))
+}
+
+pub fn run_cli(a: StudyArgs) -> Result<(), String> {
+    if let Some(json) = &a.run_one {
+        let spec: RunSpec = serde_json::from_str(json).map_err(|e| format!("--run-one: {e}"))?;
+        let r = run_one(&spec);
+        println!("{}", serde_json::to_string(&r).map_err(|e| e.to_string())?);
+        return Ok(());
+    }
+    let jobs = a.jobs.unwrap_or_else(|| {
+        std::thread::available_parallelism()
+            .map(|n| n.get())
+            .unwrap_or(1)
+    });
+    if a.figures_only {
+        return write_figures(&a.out, a.case2_l0, a.case2_end, jobs);
+    }
+    let results = if let Some(file) = &a.from_results {
+        let text = std::fs::read_to_string(file).map_err(|e| format!("{}: {e}", file.display()))?;
+        parse_results(&text).map_err(|e| format!("{}: {e}", file.display()))?
+    } else {
+        let scenes: Vec<RefScene> = a
+            .scenes
+            .iter()
+            .map(|n| {
+                RefScene::ALL
+                    .into_iter()
+                    .find(|s| s.as_str() == n)
+                    .ok_or_else(|| format!("--scenes: unknown `{n}`"))
+            })
+            .collect::<Result<_, _>>()?;
+        let kind = if a.smoke {
+            Sweep::Smoke
+        } else if a.quick {
+            Sweep::Quick
+        } else {
+            Sweep::Full
+        };
+        let specs = sweep(kind, &scenes);
+        if a.list {
+            println!(
+                "{}",
+                serde_json::to_string_pretty(&specs).map_err(|e| e.to_string())?
+            );
+            return Ok(());
+        }
+        eprintln!("study: {} runs", specs.len());
+        match &a.dask {
+            Some(addr) => {
+                let py = a.python.clone().unwrap_or_else(default_python);
+                run_dask(&specs, addr, &py, &a.out)?
+            }
+            None => {
+                let log = a.out.join("results.jsonl");
+                eprintln!(
+                    "study: each result is appended to {} as it ends",
+                    log.display()
+                );
+                run_local(&specs, jobs, true, Some(&log))?
+            }
+        }
+    };
+    let md = write_reports(&results, &a.out)?;
+    print!("{md}");
+    eprintln!(
+        "study: wrote {0}/study.csv, {0}/study.md, {0}/study.json and {0}/pareto_*.png",
+        a.out.display()
+    );
+    if a.figures {
+        write_figures(&a.out, a.case2_l0, a.case2_end, jobs)?;
+    }
+    Ok(())
+}

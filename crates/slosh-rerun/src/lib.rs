@@ -1,0 +1,529 @@
+//! Streams a run to Rerun (<https://rerun.io>): an `.rrd` file or a live viewer.
+//!
+//! This is the only crate of the workspace that depends on `rerun` (pinned to `=0.36.3`); the
+//! CLI and the FMU use it behind their cargo feature `rerun`. Users' notes: docs/RERUN.md.
+//!
+//! # What is logged
+//!
+//! Two timelines on every row: `step` (sequence: solver steps since the start) and `sim_time`
+//! (duration: simulated seconds). Wall-clock `log_time` is off, so two identical runs write
+//! the same data.
+//!
+//! | entity | what | when |
+//! |---|---|---|
+//! | `tank` | `Transform3D` scale (1, −1, 1): y up in the 2D view | static |
+//! | `tank/outline` | `LineStrips2D` of the tank walls, tank coordinates | static |
+//! | `tank/outline`, `tank/walls` | `Transform3D`: tank motion (tank → inertial) | every cloud frame |
+//! | `tank/walls` | `Points2D` of wall (darker) and dummy particles, tank coordinates | static |
+//! | `tank/fluid` | `Points2D` of the fluid, inertial coordinates, radius l0/2, coloured by pressure; raw pressure [Pa] as the `pressure` component (f64) | every cloud frame |
+//! | `probes/<name>` | `Scalars`: probe pressure [Pa] | every solver step |
+//! | `force/x`, `force/y`, `moment/z` | `Scalars`: wall load [N/m], moment [N] | every solver step |
+//! | `solver/dt`, `solver/ppe_iterations`, `solver/residual` | `Scalars` | every solver step |
+//!
+//! Scalars are buffered and sent as columns (`send_columns`, one chunk per entity) with every
+//! cloud, every 256 steps and at the end: every step is in the file, at a fraction of the cost
+//! of one `log` call per value.
+//!
+//! Clouds: at the start, at the first step at or after every multiple of the cloud interval,
+//! and at the end.
+//!
+//! Colour scale ([`PressureScale`]): Turbo, from p = 0 (dark blue) to p = ρ g H (dark red),
+//! H the tank height, clamped at both ends (suction shows as the lowest colour).
+
+use slosh::sim::StepView;
+
+/// Default interval between particle clouds [s of simulated time]: 30 frames per simulated
+/// second, which replays smoothly at real-time speed.
+pub const DEFAULT_CLOUD_INTERVAL: f64 = 1.0 / 30.0;
+
+/// Options of a Rerun recorder.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RerunOptions {
+    /// Simulated time between particle clouds [s]; 0 logs a cloud after every step.
+    pub cloud_interval: f64,
+    /// Upper end of the colour scale [Pa]; None: ρ g H of the scene.
+    pub pressure_max: Option<f64>,
+}
+
+impl Default for RerunOptions {
+    fn default() -> Self {
+        RerunOptions {
+            cloud_interval: DEFAULT_CLOUD_INTERVAL,
+            pressure_max: None,
+        }
+    }
+}
+
+impl RerunOptions {
+    pub fn check(&self) -> Result<(), String> {
+        if !(self.cloud_interval.is_finite() && self.cloud_interval >= 0.0) {
+            return Err(format!(
+                "cloud interval must be a time ≥ 0 s, got {}",
+                self.cloud_interval
+            ));
+        }
+        if let Some(p) = self.pressure_max {
+            if !(p.is_finite() && p > 0.0) {
+                return Err(format!("pressure_max must be > 0 Pa, got {p}"));
+            }
+        }
+        Ok(())
+    }
+}
+
+/// Where a recording goes, parsed from a target string.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum Target {
+    /// An `.rrd` file.
+    File(std::path::PathBuf),
+    /// A live viewer's gRPC proxy, `rerun+http://host:port/proxy`.
+    Viewer(String),
+}
+
+impl Target {
+    /// `rerun+http://…` / `rerun+https://…` is a viewer; a path ending in `.rrd` is a file.
+    pub fn parse(target: &str) -> Result<Target, String> {
+        let t = target.trim();
+        if t.starts_with("rerun+http://") || t.starts_with("rerun+https://") {
+            Ok(Target::Viewer(t.to_string()))
+        } else if t.to_ascii_lowercase().ends_with(".rrd") {
+            Ok(Target::File(t.into()))
+        } else {
+            Err(format!(
+                "Rerun target `{target}` is neither an .rrd path nor a rerun+http:// URL"
+            ))
+        }
+    }
+}
+
+/// Opens a Rerun recorder with default options on `target`: a path ending in `.rrd`, or the
+/// `rerun+http://…/proxy` URL of a running viewer. Nothing is logged until `on_start`.
+/// Without the `rerun` feature this returns an error naming the feature.
+pub fn open_recorder(
+    target: &str,
+    sim: &StepView,
+) -> Result<Box<dyn slosh::Recorder + Send>, String> {
+    open_recorder_with(target, sim, &RerunOptions::default())
+}
+
+/// [`open_recorder`] with options.
+pub fn open_recorder_with(
+    target: &str,
+    sim: &StepView,
+    options: &RerunOptions,
+) -> Result<Box<dyn slosh::Recorder + Send>, String> {
+    let target = Target::parse(target)?;
+    options.check()?;
+    Ok(Box::new(imp::RerunRecorder::open(&target, sim, options)?))
+}
+
+/// The fixed colour scale of the fluid particles: Turbo over [p_min, p_max], clamped.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PressureScale {
+    pub p_min: f64,
+    pub p_max: f64,
+}
+
+impl PressureScale {
+    /// 0 to ρ g H (H the tank height), or to `pressure_max` when given.
+    pub fn of(sim: &StepView, pressure_max: Option<f64>) -> PressureScale {
+        let s = sim.scene();
+        let p_max = pressure_max.unwrap_or(s.fluid.density * s.gravity.g.abs() * s.tank.height);
+        PressureScale {
+            p_min: 0.0,
+            p_max: if p_max.is_finite() && p_max > 0.0 {
+                p_max
+            } else {
+                1.0
+            },
+        }
+    }
+    /// Position of p on the scale, in [0, 1] (NaN maps to 0).
+    pub fn unit(&self, p: f64) -> f64 {
+        let u = (p - self.p_min) / (self.p_max - self.p_min);
+        if u.is_nan() {
+            0.0
+        } else {
+            u.clamp(0.0, 1.0)
+        }
+    }
+    /// RGB of pressure p.
+    pub fn rgb(&self, p: f64) -> [u8; 3] {
+        let c = colorous::TURBO.eval_continuous(self.unit(p));
+        [c.r, c.g, c.b]
+    }
+}
+
+pub use imp::RerunRecorder;
+
+mod imp {
+    use super::{PressureScale, RerunOptions, Target};
+    use rerun::blueprint::{
+        Blueprint, Horizontal, Spatial2DView, TimePanel, TimeSeriesView, Vertical,
+    };
+    use rerun::{AsComponents, RecordingStream};
+    use slosh::recorder::{RecResult, Recorder};
+    use slosh::sim::StepView;
+
+    /// Application id of slosh recordings (the viewer keys blueprints by it).
+    pub const APP_ID: &str = "slosh";
+
+    /// Logs a run to a Rerun recording stream (see the module docs for the entities).
+    pub struct RerunRecorder {
+        rec: RecordingStream,
+        options: RerunOptions,
+        scale: PressureScale,
+        probe_paths: Vec<String>,
+        /// Simulated time of the last cloud (None before the first).
+        last_cloud: Option<f64>,
+        /// Step of the last cloud.
+        last_cloud_step: Option<u64>,
+        positions: Vec<[f32; 2]>,
+        colors: Vec<rerun::Color>,
+        pressures: Vec<f64>,
+        clouds: u64,
+        /// Scalars of the steps since the last flush, sent as columns (one chunk per entity).
+        scalars: ScalarBuffer,
+        solver: ScalarBuffer,
+    }
+
+    /// Per-step scalar rows waiting to be sent with `send_columns`.
+    #[derive(Default)]
+    struct ScalarBuffer {
+        steps: Vec<i64>,
+        times: Vec<f64>,
+        /// (entity path, values), one value per buffered step.
+        series: Vec<(String, Vec<f64>)>,
+    }
+
+    impl ScalarBuffer {
+        fn new(paths: impl IntoIterator<Item = String>) -> Self {
+            ScalarBuffer {
+                series: paths.into_iter().map(|p| (p, Vec::new())).collect(),
+                ..Default::default()
+            }
+        }
+        fn push(&mut self, step: u64, t: f64, values: impl IntoIterator<Item = f64>) {
+            self.steps.push(step as i64);
+            self.times.push(t);
+            for ((_, v), x) in self.series.iter_mut().zip(values) {
+                v.push(x);
+            }
+        }
+        fn len(&self) -> usize {
+            self.steps.len()
+        }
+        fn flush(&mut self, rec: &RecordingStream) -> RecResult {
+            if self.steps.is_empty() {
+                return Ok(());
+            }
+            for (path, values) in &mut self.series {
+                let columns = rerun::Scalars::new(values.drain(..))
+                    .columns_of_unit_batches()
+                    .map_err(err)?;
+                rec.send_columns(
+                    path.as_str(),
+                    [
+                        rerun::TimeColumn::new_sequence("step", self.steps.iter().copied()),
+                        rerun::TimeColumn::new_duration_secs(
+                            "sim_time",
+                            self.times.iter().copied(),
+                        ),
+                    ],
+                    columns,
+                )
+                .map_err(err)?;
+            }
+            self.steps.clear();
+            self.times.clear();
+            Ok(())
+        }
+    }
+
+    /// Scalar rows are sent at least this often (and with every cloud, and at the end).
+    const MAX_BUFFERED_STEPS: usize = 256;
+
+    fn err(e: impl std::fmt::Display) -> String {
+        format!("rerun: {e}")
+    }
+
+    /// The default layout: the tank view above the probe and force plots.
+    pub fn default_blueprint() -> Blueprint {
+        Blueprint::new(
+            Vertical::new([
+                Spatial2DView::new("Tank")
+                    .with_origin("/")
+                    .with_contents(["/tank/**"])
+                    .into(),
+                Horizontal::new([
+                    TimeSeriesView::new("Probe pressure [Pa]")
+                        .with_origin("/probes")
+                        .into(),
+                    TimeSeriesView::new("Wall load [N/m, N]")
+                        .with_contents(["/force/**", "/moment/**"])
+                        .into(),
+                    TimeSeriesView::new("Solver")
+                        .with_origin("/solver")
+                        .with_visible(false)
+                        .into(),
+                ])
+                .into(),
+            ])
+            .with_row_shares([3.0, 2.0]),
+        )
+        .with_time_panel(TimePanel::new().with_timeline("sim_time"))
+    }
+
+    impl RerunRecorder {
+        /// A recorder on a file or a live viewer, with the default blueprint.
+        pub fn open(
+            target: &Target,
+            sim: &StepView,
+            options: &RerunOptions,
+        ) -> Result<RerunRecorder, String> {
+            options.check()?;
+            let builder = rerun::RecordingStreamBuilder::new(APP_ID)
+                .recording_name(sim.scene().name.clone())
+                .with_default_blueprint(default_blueprint());
+            let rec = match target {
+                Target::File(path) => {
+                    if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
+                        std::fs::create_dir_all(dir)
+                            .map_err(|e| format!("cannot create {}: {e}", dir.display()))?;
+                    }
+                    builder
+                        .save(path)
+                        .map_err(|e| format!("cannot write {}: {e}", path.display()))?
+                }
+                Target::Viewer(url) => builder
+                    .connect_grpc_opts(url.clone())
+                    .map_err(|e| format!("cannot connect to the Rerun viewer at {url}: {e}"))?,
+            };
+            Ok(Self::with_stream(rec, sim, options))
+        }
+
+        /// A recorder on an existing stream (e.g. `RecordingStreamBuilder::memory()` in tests).
+        pub fn with_stream(
+            rec: RecordingStream,
+            sim: &StepView,
+            options: &RerunOptions,
+        ) -> RerunRecorder {
+            rec.set_log_time_enabled(false);
+            rec.set_log_tick_enabled(false);
+            let probe_paths: Vec<String> = sim
+                .probe_names()
+                .iter()
+                .map(|n| format!("probes/{n}"))
+                .collect();
+            let mut paths = probe_paths.clone();
+            paths.extend(["force/x", "force/y", "moment/z"].map(String::from));
+            RerunRecorder {
+                scalars: ScalarBuffer::new(paths),
+                solver: ScalarBuffer::new(
+                    ["solver/dt", "solver/ppe_iterations", "solver/residual"].map(String::from),
+                ),
+                rec,
+                options: options.clone(),
+                scale: PressureScale::of(sim, options.pressure_max),
+                probe_paths,
+                last_cloud: None,
+                last_cloud_step: None,
+                positions: Vec::new(),
+                colors: Vec::new(),
+                pressures: Vec::new(),
+                clouds: 0,
+            }
+        }
+
+        /// The stream (for hosts that log more, or flush).
+        pub fn stream(&self) -> &RecordingStream {
+            &self.rec
+        }
+
+        /// Particle clouds logged so far.
+        pub fn clouds(&self) -> u64 {
+            self.clouds
+        }
+
+        fn set_time(&self, sim: &StepView) {
+            self.rec.set_time_sequence("step", sim.stats().steps as i64);
+            self.rec.set_duration_secs("sim_time", sim.time());
+        }
+
+        fn log_static(&self, sim: &StepView) -> RecResult {
+            let r = &self.rec;
+            let scene = sim.scene();
+            // y up: flip the view, not the data.
+            r.log_static("tank", &rerun::Transform3D::from_scale((1.0, -1.0, 1.0)))
+                .map_err(err)?;
+            let (l, h) = (scene.tank.length as f32, scene.tank.height as f32);
+            let strip: Vec<[f32; 2]> = if scene.tank.closed {
+                vec![[0.0, 0.0], [l, 0.0], [l, h], [0.0, h], [0.0, 0.0]]
+            } else {
+                vec![[0.0, h], [0.0, 0.0], [l, 0.0], [l, h]]
+            };
+            r.log_static(
+                "tank/outline",
+                &rerun::LineStrips2D::new([strip])
+                    .with_colors([rerun::Color::from_rgb(40, 40, 40)])
+                    .with_radii([rerun::Radius::new_ui_points(1.5)]),
+            )
+            .map_err(err)?;
+            let p = sim.particles();
+            let walls: Vec<[f32; 2]> = p.rest.iter().map(|q| [q.x as f32, q.y as f32]).collect();
+            let colors: Vec<rerun::Color> = (0..p.rest.len())
+                .map(|k| {
+                    if k < p.n_wall {
+                        rerun::Color::from_rgb(110, 110, 110)
+                    } else {
+                        rerun::Color::from_rgb(185, 185, 185)
+                    }
+                })
+                .collect();
+            r.log_static(
+                "tank/walls",
+                &rerun::Points2D::new(walls)
+                    .with_colors(colors)
+                    .with_radii([(0.5 * sim.l0()) as f32]),
+            )
+            .map_err(err)?;
+            r.log_static(
+                "tank/fluid",
+                &rerun::AnyValues::default()
+                    .with_component::<rerun::components::Scalar>(
+                        "pressure_scale_min",
+                        [self.scale.p_min],
+                    )
+                    .with_component::<rerun::components::Scalar>(
+                        "pressure_scale_max",
+                        [self.scale.p_max],
+                    )
+                    .with_component::<rerun::components::Text>(
+                        "colour_scale",
+                        [format!(
+                            "Turbo: p = {} Pa (dark blue) to {:.1} Pa (dark red), clamped",
+                            self.scale.p_min, self.scale.p_max
+                        )],
+                    ),
+            )
+            .map_err(err)?;
+            for path in &self.probe_paths {
+                r.log_static(path.as_str(), &rerun::SeriesLines::new().with_widths([1.5]))
+                    .map_err(err)?;
+            }
+            Ok(())
+        }
+
+        /// Buffers this step's scalars; sends them when the buffer is full.
+        fn log_scalars(&mut self, sim: &StepView) -> RecResult {
+            let o = sim.outputs();
+            let st = sim.stats();
+            let values = o
+                .probes
+                .iter()
+                .copied()
+                .chain([o.force[0], o.force[1], o.moment]);
+            self.scalars.push(st.steps, sim.time(), values);
+            if st.steps > 0 {
+                self.solver.push(
+                    st.steps,
+                    sim.time(),
+                    [st.last_dt, st.last_ppe_iterations as f64, st.last_residual],
+                );
+            }
+            if self.scalars.len() >= MAX_BUFFERED_STEPS {
+                self.flush_scalars()?;
+            }
+            Ok(())
+        }
+
+        fn flush_scalars(&mut self) -> RecResult {
+            self.scalars.flush(&self.rec)?;
+            self.solver.flush(&self.rec)
+        }
+
+        /// Clouds fall on the grid k·interval of simulated time (the first step at or after
+        /// each grid time), so frames do not drift with the step size.
+        fn cloud_due(&self, sim: &StepView) -> bool {
+            let Some(last) = self.last_cloud else {
+                return true;
+            };
+            let dt = self.options.cloud_interval;
+            if dt <= 0.0 {
+                return true;
+            }
+            let eps = 1e-9 * sim.time().abs().max(1.0);
+            let next = ((last + eps) / dt).floor() * dt + dt;
+            sim.time() >= next - eps
+        }
+
+        fn log_cloud(&mut self, sim: &StepView) -> RecResult {
+            let p = sim.particles();
+            let n = p.n_fluid;
+            self.positions.clear();
+            self.colors.clear();
+            self.pressures.clear();
+            for i in 0..n {
+                let x = sim.inertial_position(i);
+                self.positions.push([x.x as f32, x.y as f32]);
+                let pi = p.pressure[i];
+                let [r, g, b] = self.scale.rgb(pi);
+                self.colors.push(rerun::Color::from_rgb(r, g, b));
+                self.pressures.push(pi);
+            }
+            let points = rerun::Points2D::new(self.positions.iter().copied())
+                .with_colors(self.colors.iter().copied())
+                .with_radii([(0.5 * sim.l0()) as f32]);
+            let pressure = rerun::AnyValues::default().with_component::<rerun::components::Scalar>(
+                "pressure",
+                self.pressures.iter().copied(),
+            );
+            self.rec
+                .log("tank/fluid", &[&points as &dyn AsComponents, &pressure])
+                .map_err(err)?;
+            // Tank motion: the image of the tank origin, and the roll angle.
+            let k = sim.kinematics();
+            let origin = k.to_inertial(slosh::particles::Vec2::zeros(), sim.roll_axis());
+            let motion = rerun::Transform3D::from_translation_rotation(
+                [origin.x as f32, origin.y as f32, 0.0],
+                rerun::RotationAxisAngle::new(
+                    [0.0, 0.0, 1.0],
+                    rerun::Angle::from_radians(k.theta as f32),
+                ),
+            );
+            self.rec.log("tank/walls", &motion).map_err(err)?;
+            self.rec.log("tank/outline", &motion).map_err(err)?;
+            self.last_cloud = Some(sim.time());
+            self.last_cloud_step = Some(sim.stats().steps);
+            self.clouds += 1;
+            // A live viewer sees the plots advance with the clouds.
+            self.flush_scalars()
+        }
+    }
+
+    impl Recorder for RerunRecorder {
+        fn on_start(&mut self, sim: &StepView) -> RecResult {
+            self.log_static(sim)?;
+            self.set_time(sim);
+            self.log_scalars(sim)?;
+            self.log_cloud(sim)
+        }
+        fn on_step(&mut self, sim: &StepView) -> RecResult {
+            self.set_time(sim);
+            self.log_scalars(sim)?;
+            if self.cloud_due(sim) {
+                self.log_cloud(sim)?;
+            }
+            Ok(())
+        }
+        fn on_finish(&mut self, sim: &StepView) -> RecResult {
+            // The final state is always a frame.
+            if self.last_cloud_step != Some(sim.stats().steps) {
+                self.set_time(sim);
+                self.log_cloud(sim)?;
+            }
+            self.flush_scalars()?;
+            self.rec.flush_blocking().map_err(err)
+        }
+    }
+}

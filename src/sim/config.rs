@@ -1,0 +1,107 @@
+//! Scene-derived constants of the step, computed once when the simulation is built.
+
+use crate::kernel::LatticeConstants;
+use crate::operators::Laplacian;
+use crate::particles::Vec2;
+use crate::scene::{Frame, GradientForm, HlNormalisation, Scene, SourceTerm, Variant};
+
+/// Constants of the step (METHOD.md names: HS source, HL/SL Laplacian, CMPS gradient forms).
+#[derive(Debug, Clone)]
+pub(crate) struct Config {
+    pub l0: f64,
+    pub rho: f64,
+    pub nu: f64,
+    pub density: LatticeConstants,
+    pub gradient: LatticeConstants,
+    pub laplacian: Laplacian,
+    pub beta: f64,
+    pub surface_count_beta: f64,
+    pub viscosity: bool,
+    pub frame: Frame,
+    pub frozen: bool,
+    pub source: SourceTerm,
+    pub form: GradientForm,
+    pub collision: f64,
+    pub restitution: f64,
+    pub clamp_negative: bool,
+    pub density_correction: f64,
+    pub courant: f64,
+    pub dt_max: f64,
+    pub dt_fixed: Option<f64>,
+    pub roll_axis: Vec2,
+    pub moment_ref: Vec2,
+    pub breadth: f64,
+    pub length: f64,
+    pub height: f64,
+    pub closed: bool,
+    /// Neighbour-list radius: the largest influence radius plus a skin for one step's motion
+    /// (the bare radius for frozen particles, which never move).
+    pub search_radius: f64,
+    pub skin: f64,
+}
+
+impl Config {
+    pub(crate) fn from_scene(scene: &Scene) -> Config {
+        let p = &scene.physics;
+        let l0 = scene.l0;
+        let mut lap_consts = LatticeConstants::new(l0, p.re_laplacian * l0);
+        if p.hl_normalisation == HlNormalisation::Consistent {
+            lap_consts.hl_factor = 2.0;
+        }
+        let roll_axis = scene
+            .tank
+            .roll_axis
+            .map(|a| Vec2::new(a[0], a[1]))
+            .unwrap_or(Vec2::new(scene.tank.length / 2.0, 0.0));
+        let frozen = p.frozen;
+        // Relative motion of a pair in one step is at most 2 C l0 (Courant limit); the skin
+        // covers that, and a step that moves further triggers a rebuild.
+        let skin = if frozen {
+            0.0
+        } else {
+            (2.0 * scene.time.courant).max(0.2) * l0
+        };
+        let search_radius = if frozen {
+            scene.max_re() * l0
+        } else {
+            scene.max_re() * l0 + skin
+        };
+        Config {
+            l0,
+            rho: scene.fluid.density,
+            nu: scene.fluid.viscosity,
+            density: LatticeConstants::new(l0, p.re_density * l0),
+            gradient: LatticeConstants::new(l0, p.re_gradient * l0),
+            laplacian: match p.variant {
+                Variant::SlSv => Laplacian::Standard(lap_consts),
+                Variant::HlHv => Laplacian::Higher(lap_consts),
+            },
+            beta: p.surface_beta,
+            surface_count_beta: p.surface_count_beta,
+            viscosity: p.viscosity && scene.fluid.viscosity > 0.0,
+            frame: p.frame,
+            frozen,
+            source: p.source,
+            form: p.gradient,
+            collision: p.collision_distance * l0,
+            restitution: p.restitution,
+            clamp_negative: p.clamp_negative_pressure,
+            density_correction: p.density_correction,
+            courant: scene.time.courant,
+            dt_max: scene.time.dt_max,
+            dt_fixed: scene.time.dt_fixed,
+            roll_axis,
+            moment_ref: scene
+                .output
+                .moment_reference
+                .map(|a| Vec2::new(a[0], a[1]))
+                .unwrap_or(roll_axis),
+            breadth: scene.tank.breadth.unwrap_or(1.0),
+            length: scene.tank.length,
+            height: scene.tank.height,
+            closed: scene.tank.closed,
+            search_radius,
+            skin,
+        }
+    }
+}

@@ -1,0 +1,46 @@
+//! Stage 3: number density n*, the PPE source and the free-surface test, at r*, u*.
+//! HS source: (ρ/(n0 Δt)) Σ (r_e/r³)(r_ij·u_ij)*, plus γ × the standard density-error
+//! source −(ρ/Δt²)(n* − n0)/n0 (METHOD.md). Free surface: n* < β n0, or fewer neighbours than
+//! β_count × the lattice count (n alone misses clumped surface particles).
+
+use super::counters::{Stage, StageTimer};
+use super::Simulation;
+use crate::operators;
+use crate::scene::SourceTerm;
+use rayon::prelude::*;
+
+impl Simulation {
+    pub(super) fn density_and_source(&mut self, dt: f64) {
+        let timer = StageTimer::start(Stage::DensitySource);
+        let cfg = &self.cfg;
+        let np = self.particles.n_pressure();
+        let count_threshold = cfg.surface_count_beta * cfg.density.count as f64;
+        let (pos, vel, nl) = (&self.particles.pos, &self.particles.vel, &self.neighbours);
+        let re = cfg.density.re;
+        let n0 = cfg.density.n0;
+        let source = &mut self.scratch.source;
+        source.resize(np, 0.0);
+        self.number_density
+            .par_iter_mut()
+            .zip(source.par_iter_mut())
+            .zip(self.surface.par_iter_mut())
+            .enumerate()
+            .for_each(|(i, ((nd_out, s_out), surface))| {
+                let nd = operators::number_density(i, pos, nl, re);
+                let sparse = count_threshold > 0.0
+                    && (operators::neighbour_count(i, pos, nl, re) as f64) < count_threshold;
+                let density_error = -cfg.rho / (dt * dt) * (nd - n0) / n0;
+                *s_out = match cfg.source {
+                    SourceTerm::Hs => {
+                        cfg.rho / (n0 * dt)
+                            * operators::hs_sum(i, pos, vel, nl, re, cfg.density.r_floor)
+                            + cfg.density_correction * density_error
+                    }
+                    SourceTerm::Standard => density_error,
+                };
+                *nd_out = nd;
+                *surface = nd < cfg.beta * n0 || sparse;
+            });
+        timer.stop(&mut self.stats.times);
+    }
+}

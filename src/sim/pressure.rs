@@ -1,0 +1,159 @@
+//! Stage 4: the pressure Poisson equation −L p = −source over the unknowns (fluid and first
+//! wall layer not on the free surface; dummies count in n and the HS sum only), L the SL or HL
+//! Laplacian of the variant, p = 0 on the free surface.
+
+use super::counters::{Stage, StageTimer};
+use super::status::StepFailure;
+use super::Simulation;
+use crate::neighbours::build_rows;
+use crate::ppe::{order_unknowns_spatially, PpeMatrix};
+use faer::Par;
+
+/// Marks a particle that is not a PPE unknown.
+const NOT_UNKNOWN: u32 = u32::MAX;
+
+impl Simulation {
+    pub(super) fn solve_pressure(&mut self) -> Result<(), StepFailure> {
+        let timer = StageTimer::start(Stage::Assembly);
+        let (mut a, mut b, mut unknown_of) = self.assemble();
+        timer.stop(&mut self.stats.times);
+        let timer = StageTimer::start(Stage::Solve);
+        // Warm start from the last pressures, in the unknowns' order.
+        let mut x = vec![0.0; a.n];
+        for (i, &u) in unknown_of.iter().enumerate() {
+            if u != NOT_UNKNOWN {
+                x[u as usize] = self.particles.pressure[i];
+            }
+        }
+        let mut result = self.solver.solve(&a, &b, &mut x);
+        if result.is_err() {
+            // A cluster of unknowns with no free-surface neighbour makes A singular: pin one
+            // particle of each such cluster to p = 0 and solve again.
+            if self.anchor_floating_clusters() {
+                (a, b, unknown_of) = self.assemble();
+                x = vec![0.0; a.n];
+                result = self.solver.solve(&a, &b, &mut x);
+            }
+        }
+        timer.stop(&mut self.stats.times);
+        let info = result.map_err(|reason| StepFailure::PressureSolve { reason })?;
+        let clamp = self.cfg.clamp_negative;
+        let np = self.particles.n_pressure();
+        let p = &mut self.particles.pressure;
+        for i in 0..np {
+            let u = unknown_of[i];
+            p[i] = if u == NOT_UNKNOWN {
+                0.0
+            } else if clamp {
+                x[u as usize].max(0.0)
+            } else {
+                x[u as usize]
+            };
+        }
+        let s = &mut self.stats;
+        s.last_surface_particles = self.surface.iter().filter(|s| **s).count();
+        s.last_ppe_iterations = info.iterations;
+        s.last_residual = info.residual;
+        s.ppe_iterations_total += info.iterations as u64;
+        s.last_advance_ppe_iterations += info.iterations as u64;
+        Ok(())
+    }
+
+    /// Assembles A = −L and b = −source over the unknowns; returns the particle→unknown map.
+    fn assemble(&self) -> (PpeMatrix, Vec<f64>, Vec<u32>) {
+        let np = self.particles.n_pressure();
+        let source = &self.scratch.source;
+        let mut unknown_of = vec![NOT_UNKNOWN; np];
+        let pos = &self.particles.pos;
+        let nl = &self.neighbours;
+        let lap = self.cfg.laplacian;
+        let mut rows: Vec<usize> = (0..np).filter(|&i| !self.surface[i]).collect();
+        order_unknowns_spatially(&mut rows, pos, lap.re());
+        for (k, &i) in rows.iter().enumerate() {
+            unknown_of[i] = k as u32;
+        }
+        let re2 = lap.re() * lap.re();
+        let (row_ptr, entries) = build_rows(rows.len(), |k, out: &mut Vec<(usize, f64)>| {
+            let i = rows[k];
+            let pi = pos[i];
+            let start = out.len();
+            let mut diag = 0.0;
+            for &j in nl.of(i) {
+                let j = j as usize;
+                if j >= np {
+                    continue;
+                }
+                let r2 = (pos[j] - pi).norm_squared();
+                if r2 >= re2 {
+                    continue;
+                }
+                let a = lap.coeff(r2.sqrt());
+                diag += a;
+                let u = unknown_of[j];
+                if u != NOT_UNKNOWN {
+                    out.push((u as usize, -a));
+                }
+            }
+            out.push((k, diag));
+            out[start..].sort_unstable_by_key(|e| e.0);
+        });
+        let (col, val): (Vec<usize>, Vec<f64>) = entries.into_iter().unzip();
+        let b = rows.iter().map(|&i| -source[i]).collect();
+        let threads = self.workers.threads();
+        let a = PpeMatrix {
+            n: rows.len(),
+            row_ptr,
+            col,
+            val,
+            par: if threads > 1 {
+                Par::rayon(threads)
+            } else {
+                Par::Seq
+            },
+        };
+        (a, b, unknown_of)
+    }
+
+    /// Marks the highest particle of every cluster of unknowns that touches no Dirichlet
+    /// particle as free surface. Returns whether anything changed.
+    fn anchor_floating_clusters(&mut self) -> bool {
+        let np = self.particles.n_pressure();
+        let re2 = self.cfg.laplacian.re().powi(2);
+        let pos = &self.particles.pos;
+        let mut label = vec![usize::MAX; np];
+        let mut changed = false;
+        for seed in 0..np {
+            if self.surface[seed] || label[seed] != usize::MAX {
+                continue;
+            }
+            let mut stack = vec![seed];
+            label[seed] = seed;
+            let mut members = Vec::new();
+            let mut anchored = false;
+            while let Some(i) = stack.pop() {
+                members.push(i);
+                for &j in self.neighbours.of(i) {
+                    let j = j as usize;
+                    if j >= np || (pos[j] - pos[i]).norm_squared() >= re2 {
+                        continue;
+                    }
+                    if self.surface[j] {
+                        anchored = true;
+                    } else if label[j] == usize::MAX {
+                        label[j] = seed;
+                        stack.push(j);
+                    }
+                }
+            }
+            if !anchored {
+                let top = *members
+                    .iter()
+                    .max_by(|&&a, &&b| pos[a].y.total_cmp(&pos[b].y))
+                    .expect("a cluster has its seed");
+                self.surface[top] = true;
+                changed = true;
+            }
+        }
+        changed
+    }
+}

@@ -1,0 +1,307 @@
+//! Saved state: self-contained, versioned bytes that restore bit-exactly, also in a new process.
+//! Layout (little endian): magic `SLOSHST1`, format version u32, scene fingerprint u64,
+//! payload length u64, payload. The fingerprint ties the bytes to the scene they came from.
+
+use crate::error::SloshError;
+use crate::motion::{Kinematics, Motion};
+use crate::neighbours;
+use crate::particles::Vec2;
+use crate::sim::{Simulation, Status};
+
+const MAGIC: &[u8; 8] = b"SLOSHST1";
+/// 2: the counters `rejected_steps`, `wall_clamps` and `last_substeps` are saved too.
+const VERSION: u32 = 2;
+
+/// The offset basis of 64-bit FNV-1a.
+pub const FNV_BASIS: u64 = 0xcbf29ce484222325;
+
+/// 64-bit FNV-1a of `bytes`, starting from `basis` ([`FNV_BASIS`] for the standard hash).
+pub fn fnv1a(basis: u64, bytes: &[u8]) -> u64 {
+    bytes
+        .iter()
+        .fold(basis, |h, &b| (h ^ b as u64).wrapping_mul(0x100000001b3))
+}
+
+/// FNV-1a of the scene's canonical TOML: two simulations of the same scene share it.
+pub fn scene_fingerprint(sim: &Simulation) -> u64 {
+    let text = toml::to_string(sim.scene()).unwrap_or_default();
+    fnv1a(FNV_BASIS, text.as_bytes())
+}
+
+/// A little-endian reader over saved bytes that never reads past the end (None there).
+#[derive(Debug, Clone)]
+pub struct ByteReader<'a> {
+    bytes: &'a [u8],
+    at: usize,
+}
+
+impl<'a> ByteReader<'a> {
+    /// Reads `bytes` from the start.
+    pub fn new(bytes: &'a [u8]) -> Self {
+        ByteReader { bytes, at: 0 }
+    }
+    /// The next `n` bytes.
+    pub fn take(&mut self, n: usize) -> Option<&'a [u8]> {
+        let end = self.at.checked_add(n).filter(|&e| e <= self.bytes.len())?;
+        let s = &self.bytes[self.at..end];
+        self.at = end;
+        Some(s)
+    }
+    /// The next byte.
+    pub fn u8(&mut self) -> Option<u8> {
+        Some(self.take(1)?[0])
+    }
+    /// The next u32.
+    pub fn u32(&mut self) -> Option<u32> {
+        Some(u32::from_le_bytes(self.take(4)?.try_into().ok()?))
+    }
+    /// The next u64.
+    pub fn u64(&mut self) -> Option<u64> {
+        Some(u64::from_le_bytes(self.take(8)?.try_into().ok()?))
+    }
+    /// The next f64 (bit pattern as written).
+    pub fn f64(&mut self) -> Option<f64> {
+        Some(f64::from_bits(self.u64()?))
+    }
+    /// Bytes read so far.
+    pub fn position(&self) -> usize {
+        self.at
+    }
+    /// Bytes left.
+    pub fn remaining(&self) -> usize {
+        self.bytes.len() - self.at
+    }
+}
+
+/// The state reader: a [`ByteReader`] whose running out is a [`SloshError::BadState`].
+struct Reader<'a>(ByteReader<'a>);
+
+impl<'a> Reader<'a> {
+    fn truncated() -> SloshError {
+        SloshError::BadState("truncated state".into())
+    }
+    fn take(&mut self, n: usize) -> Result<&'a [u8], SloshError> {
+        self.0.take(n).ok_or_else(Self::truncated)
+    }
+    fn u32(&mut self) -> Result<u32, SloshError> {
+        self.0.u32().ok_or_else(Self::truncated)
+    }
+    fn u64(&mut self) -> Result<u64, SloshError> {
+        self.0.u64().ok_or_else(Self::truncated)
+    }
+    fn f64(&mut self) -> Result<f64, SloshError> {
+        self.0.f64().ok_or_else(Self::truncated)
+    }
+}
+
+impl Simulation {
+    /// Serialises the dynamic state (time, particles, motion input, counters).
+    pub fn save_state(&self) -> Vec<u8> {
+        let mut p = Vec::new();
+        let put = |p: &mut Vec<u8>, v: f64| p.extend_from_slice(&v.to_bits().to_le_bytes());
+        put(&mut p, self.t);
+        p.extend_from_slice(&self.stats.steps.to_le_bytes());
+        p.extend_from_slice(&self.stats.ppe_iterations_total.to_le_bytes());
+        put(&mut p, self.stats.dt_sum);
+        p.extend_from_slice(&self.stats.rejected_steps.to_le_bytes());
+        p.extend_from_slice(&self.stats.wall_clamps.to_le_bytes());
+        p.extend_from_slice(&self.stats.last_substeps.to_le_bytes());
+        for v in self.kin.to_array() {
+            put(&mut p, v);
+        }
+        let (t0, ext) = match &self.motion {
+            Motion::External { t0, at_t0 } => (*t0, at_t0.to_array()),
+            _ => (0.0, [0.0; 9]),
+        };
+        put(&mut p, t0);
+        for v in ext {
+            put(&mut p, v);
+        }
+        let n = self.particles.len() as u64;
+        p.extend_from_slice(&n.to_le_bytes());
+        for v in self.particles.pos.iter().chain(&self.particles.vel) {
+            put(&mut p, v.x);
+            put(&mut p, v.y);
+        }
+        for &v in &self.particles.pressure {
+            put(&mut p, v);
+        }
+        let mut out = Vec::with_capacity(p.len() + 28);
+        out.extend_from_slice(MAGIC);
+        out.extend_from_slice(&VERSION.to_le_bytes());
+        out.extend_from_slice(&scene_fingerprint(self).to_le_bytes());
+        out.extend_from_slice(&(p.len() as u64).to_le_bytes());
+        out.extend(p);
+        out
+    }
+
+    /// Restores bytes from [`Simulation::save_state`] of a simulation of the same scene.
+    /// Checks the header first; a rejected state leaves this simulation untouched.
+    pub fn restore_state(&mut self, bytes: &[u8]) -> Result<(), SloshError> {
+        let mut r = Reader(ByteReader::new(bytes));
+        if r.take(8)? != MAGIC {
+            return Err(SloshError::BadState("not a slosh state (bad magic)".into()));
+        }
+        let version = r.u32()?;
+        if version != VERSION {
+            return Err(SloshError::BadState(format!(
+                "state format version {version}, expected {VERSION}"
+            )));
+        }
+        if r.u64()? != scene_fingerprint(self) {
+            return Err(SloshError::BadState(
+                "state was saved from a different scene".into(),
+            ));
+        }
+        let len = r.u64()? as usize;
+        if r.0.remaining() != len {
+            return Err(SloshError::BadState(format!(
+                "payload is {} bytes, header says {len}",
+                r.0.remaining()
+            )));
+        }
+        let t = r.f64()?;
+        let steps = r.u64()?;
+        let iters = r.u64()?;
+        let dt_sum = r.f64()?;
+        let rejected_steps = r.u64()?;
+        let wall_clamps = r.u64()?;
+        let last_substeps = r.u64()?;
+        let mut k = [0.0; 9];
+        for v in k.iter_mut() {
+            *v = r.f64()?;
+        }
+        let t0 = r.f64()?;
+        let mut ext = [0.0; 9];
+        for v in ext.iter_mut() {
+            *v = r.f64()?;
+        }
+        let n = r.u64()? as usize;
+        if n != self.particles.len() {
+            return Err(SloshError::BadState(format!(
+                "{n} particles, this simulation has {}",
+                self.particles.len()
+            )));
+        }
+        let mut vecs = Vec::with_capacity(2 * n);
+        for _ in 0..2 * n {
+            vecs.push(Vec2::new(r.f64()?, r.f64()?));
+        }
+        let mut pressure = Vec::with_capacity(n);
+        for _ in 0..n {
+            pressure.push(r.f64()?);
+        }
+        let finite = |v: &[f64]| v.iter().all(|x| x.is_finite());
+        if !(t.is_finite() && t0.is_finite() && dt_sum.is_finite())
+            || !finite(&k)
+            || !finite(&ext)
+            || !finite(&pressure)
+            || vecs.iter().any(|v| !v.x.is_finite() || !v.y.is_finite())
+        {
+            return Err(SloshError::BadState("state holds non-finite values".into()));
+        }
+        let vel = vecs.split_off(n);
+        let pos = vecs;
+        // The neighbour search is the last thing that can refuse: run it before anything is
+        // applied, so that a rejected state leaves this simulation untouched.
+        let np = self.particles.n_pressure();
+        let radius = self.cfg.search_radius;
+        let list = self
+            .workers
+            .install(|| neighbours::build(&pos, np, radius))
+            .ok_or_else(|| {
+                SloshError::BadState("state positions are spread beyond any tank".into())
+            })?;
+        // Everything checked: apply.
+        self.t = t;
+        self.stats.steps = steps;
+        self.stats.ppe_iterations_total = iters;
+        self.stats.dt_sum = dt_sum;
+        self.stats.rejected_steps = rejected_steps;
+        self.stats.wall_clamps = wall_clamps;
+        self.stats.last_substeps = last_substeps;
+        self.kin = Kinematics::from_array(k);
+        if let Motion::External { .. } = self.motion {
+            self.motion = Motion::External {
+                t0,
+                at_t0: Kinematics::from_array(ext),
+            };
+        }
+        self.particles.pos = pos;
+        self.particles.vel = vel;
+        self.particles.pressure = pressure;
+        self.status = Status::Ok;
+        self.neighbours = list;
+        self.built_at.clear();
+        self.built_at.extend_from_slice(&self.particles.pos);
+        self.stats.neighbour_builds += 1;
+        self.compute_outputs();
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::recorder::NoRecorder;
+    use crate::scene::Scene;
+
+    fn sim() -> Simulation {
+        let mut scene = Scene::bundled("dambreak_2d").unwrap();
+        scene.l0 = 0.02;
+        Simulation::new(scene).unwrap()
+    }
+
+    /// Offsets in saved bytes: header, then t, 6 counters, kinematics, t0, external
+    /// kinematics, particle count, positions and velocities, pressures.
+    const HEADER: usize = 8 + 4 + 8 + 8;
+    const POS: usize = HEADER + 8 * 7 + 9 * 8 + 8 + 9 * 8 + 8;
+
+    fn put(bytes: &mut [u8], at: usize, v: f64) {
+        bytes[at..at + 8].copy_from_slice(&v.to_bits().to_le_bytes());
+    }
+
+    #[test]
+    fn counters_are_restored() {
+        let mut a = sim();
+        a.advance_to(0.05, &mut NoRecorder).unwrap();
+        a.stats.rejected_steps = 7;
+        a.stats.wall_clamps = 11;
+        let bytes = a.save_state();
+        let mut b = sim();
+        b.restore_state(&bytes).unwrap();
+        assert_eq!(b.stats.rejected_steps, 7);
+        assert_eq!(b.stats.wall_clamps, 11);
+        assert_eq!(b.stats.last_substeps, a.stats.last_substeps);
+        assert_eq!(b.save_state(), bytes);
+    }
+
+    #[test]
+    fn a_rejected_state_leaves_the_simulation_untouched() {
+        let mut a = sim();
+        a.advance_to(0.05, &mut NoRecorder).unwrap();
+        let good = a.save_state();
+        let n = a.particles.len();
+        let mut b = sim();
+        b.advance_to(0.02, &mut NoRecorder).unwrap();
+        let before = b.save_state();
+        let outputs = b.outputs.clone();
+        // A NaN pressure, a NaN in the kinematics, and positions no neighbour search takes
+        // (finite, but 1e300 m away: refused only when the list is built).
+        let mut nan_p = good.clone();
+        put(&mut nan_p, POS + 2 * n * 16, f64::NAN);
+        let mut nan_k = good.clone();
+        put(&mut nan_k, HEADER + 8 * 7, f64::NAN);
+        let mut far = good.clone();
+        put(&mut far, POS, 1e300);
+        for (what, bytes) in [("pressure", nan_p), ("kinematics", nan_k), ("spread", far)] {
+            let e = b.restore_state(&bytes).unwrap_err();
+            assert!(matches!(e, SloshError::BadState(_)), "{what}: {e}");
+            assert_eq!(b.save_state(), before, "{what}: state changed");
+            assert_eq!(b.outputs, outputs, "{what}: outputs changed");
+            assert_eq!(b.status, Status::Ok);
+        }
+        b.restore_state(&good).unwrap();
+        assert_eq!(b.save_state(), good);
+    }
+}
