@@ -41,6 +41,30 @@ pub fn number_density(i: usize, pos: &[Vec2], nl: &NeighbourList, re: f64) -> f6
         .sum()
 }
 
+/// Offset of the weighted centroid of the neighbourhood, |Σ w_ij r_ij| / Σ w_ij with the
+/// linear weight w = 1 − r/r_e: 0 for a symmetric neighbourhood (however thin), about a third
+/// of a spacing for a particle on a free surface. The MPS weight r_e/r − 1 is not used here:
+/// it lets one close partner outweigh the whole one-sided neighbourhood, which hid clumped
+/// surface pairs (0.29 l0 against 0.48 with the linear weight). Infinite with no neighbour.
+#[inline]
+pub fn centroid_offset(i: usize, pos: &[Vec2], nl: &NeighbourList, re: f64) -> f64 {
+    let pi = pos[i];
+    let (mut sum, mut wsum) = (Vec2::zeros(), 0.0);
+    for &j in nl.of(i) {
+        let rij = pos[j as usize] - pi;
+        let w = 1.0 - rij.norm() / re;
+        if w > 0.0 {
+            sum += w * rij;
+            wsum += w;
+        }
+    }
+    if wsum > 0.0 {
+        sum.norm() / wsum
+    } else {
+        f64::INFINITY
+    }
+}
+
 /// Number of neighbours within r_e: unlike n_i it is not inflated by a close pair, so it also
 /// finds free-surface particles that have clumped.
 #[inline]
@@ -375,5 +399,106 @@ mod tests {
             t.norm() > 1e-6 * scale,
             "Koshizuka's form is not expected to conserve: {t:?}"
         );
+    }
+}
+
+#[cfg(test)]
+mod surface_tests {
+    //! The free-surface tests on a jittered fluid block with a free top (30 columns, 16 rows,
+    //! positions jittered uniformly by up to ±0.2 l0 with a fixed seed).
+    use super::*;
+    use crate::neighbours;
+
+    const L0: f64 = 0.01;
+
+    /// Row index (0 = top) and position of each particle.
+    fn block(jitter: f64, seed: u64) -> Vec<(i64, Vec2)> {
+        let mut s = seed;
+        let mut rnd = || {
+            s = s
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            ((s >> 11) as f64 / (1u64 << 53) as f64 - 0.5) * 2.0
+        };
+        let mut out = Vec::new();
+        for row in 0..16 {
+            for col in 0..30 {
+                let p = Vec2::new(
+                    (col as f64 + jitter * rnd()) * L0,
+                    (-row as f64 + jitter * rnd()) * L0,
+                );
+                out.push((row, p));
+            }
+        }
+        out
+    }
+
+    /// Whether each particle away from the block's sides is flagged, by row.
+    fn flagged(
+        test: impl Fn(usize, &[Vec2], &NeighbourList) -> bool,
+        jitter: f64,
+        seed: u64,
+    ) -> Vec<(i64, bool)> {
+        let b = block(jitter, seed);
+        let pos: Vec<Vec2> = b.iter().map(|(_, p)| *p).collect();
+        let nl = neighbours::build(&pos, pos.len(), 3.2 * L0).unwrap();
+        (0..pos.len())
+            .filter(|&i| pos[i].x > 5.0 * L0 && pos[i].x < 24.0 * L0 && b[i].0 < 12)
+            .map(|i| (b[i].0, test(i, &pos, &nl)))
+            .collect()
+    }
+
+    fn centroid_test(i: usize, pos: &[Vec2], nl: &NeighbourList) -> bool {
+        centroid_offset(i, pos, nl, 2.1 * L0) > 0.3 * L0
+    }
+
+    fn density_test(i: usize, pos: &[Vec2], nl: &NeighbourList) -> bool {
+        let c = LatticeConstants::new(L0, 2.1 * L0);
+        number_density(i, pos, nl, c.re) < 0.9 * c.n0
+            || (neighbour_count(i, pos, nl, c.re) as f64) < 0.8 * c.count as f64
+    }
+
+    #[test]
+    fn the_centroid_test_flags_the_top_row_and_never_the_second_row_or_the_bulk() {
+        for seed in 1..=8 {
+            for (row, f) in flagged(centroid_test, 0.2, seed) {
+                if row == 0 {
+                    assert!(f, "seed {seed}: a top-row particle is not flagged");
+                } else {
+                    assert!(!f, "seed {seed}: a particle of row {row} is flagged");
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn the_density_test_makes_holes_in_a_jittered_bulk() {
+        // What the centroid test fixes: the n*-based test flags bulk particles of the same
+        // jittered block (p = 0 holes several rows deep).
+        let holes: usize = (1..=8)
+            .map(|seed| {
+                flagged(density_test, 0.2, seed)
+                    .iter()
+                    .filter(|(row, f)| *row >= 3 && *f)
+                    .count()
+            })
+            .sum();
+        assert!(holes > 0, "the old test made no hole");
+    }
+
+    #[test]
+    fn a_clumped_surface_pair_is_flagged() {
+        // Two top-row particles pushed to 0.3 l0 apart: their n is inflated by the pair, yet
+        // the neighbourhood stays one-sided.
+        let mut pos: Vec<Vec2> = block(0.0, 1).into_iter().map(|(_, p)| p).collect();
+        let (a, b) = (15, 16); // top row, columns 15 and 16
+        pos[a].x = 15.35 * L0;
+        pos[b].x = 15.65 * L0;
+        let nl = neighbours::build(&pos, pos.len(), 3.2 * L0).unwrap();
+        assert!(centroid_test(a, &pos, &nl) && centroid_test(b, &pos, &nl));
+        // An isolated particle (no neighbour) is free surface too.
+        let lone = vec![Vec2::zeros(), Vec2::new(10.0, 0.0)];
+        let nl = neighbours::build(&lone, 2, 2.1 * L0).unwrap();
+        assert!(centroid_offset(0, &lone, &nl, 2.1 * L0).is_infinite());
     }
 }

@@ -2,6 +2,7 @@
 //! They see a [`StepView`] of the state, never the solver itself. The CSV writer is one; the
 //! Rerun recorder (crate `slosh-rerun`) is another.
 
+use crate::diagnostics::Diagnostics;
 use crate::sim::StepView;
 use std::fs::File;
 use std::io::{BufWriter, Write};
@@ -144,5 +145,33 @@ impl Recorder for SeriesRecorder {
             self.push(sim);
         }
         Ok(())
+    }
+}
+
+/// Writes `diagnostics.csv` (src/diagnostics.rs): one row per output time, flushed as it goes.
+pub struct DiagnosticsCsvRecorder {
+    out: BufWriter<File>,
+}
+
+impl DiagnosticsCsvRecorder {
+    /// Creates (truncates) the file.
+    pub fn create(path: &Path) -> Result<DiagnosticsCsvRecorder, String> {
+        let f = File::create(path).map_err(|e| format!("cannot create {}: {e}", path.display()))?;
+        Ok(DiagnosticsCsvRecorder {
+            out: BufWriter::new(f),
+        })
+    }
+}
+
+impl Recorder for DiagnosticsCsvRecorder {
+    fn on_start(&mut self, _view: &StepView) -> RecResult {
+        writeln!(self.out, "{}", Diagnostics::CSV_HEADER).map_err(|e| e.to_string())
+    }
+    fn on_output(&mut self, view: &StepView) -> RecResult {
+        writeln!(self.out, "{}", Diagnostics::of(view).csv_row()).map_err(|e| e.to_string())?;
+        self.out.flush().map_err(|e| e.to_string())
+    }
+    fn on_finish(&mut self, _view: &StepView) -> RecResult {
+        self.out.flush().map_err(|e| e.to_string())
     }
 }

@@ -1,5 +1,6 @@
 //! Runs a simulation to its end time with output at the scene's interval, and summarises it.
 
+use crate::diagnostics::{Diagnostics, DiagnosticsSummary};
 use crate::recorder::Recorder;
 use crate::sim::Simulation;
 use serde::Serialize;
@@ -48,6 +49,8 @@ pub struct Summary {
     pub us_per_fluid_particle_step: f64,
     /// Wall-clock time of each stage of the step [s].
     pub stage_seconds: crate::sim::StageTimes,
+    /// Extremes of the diagnostics over the output samples (src/diagnostics.rs).
+    pub diagnostics: DiagnosticsSummary,
 }
 
 impl Summary {
@@ -81,9 +84,13 @@ impl Summary {
             us_per_particle_step: 1e6 * wall_seconds / (steps * p.len() as f64),
             us_per_fluid_particle_step: 1e6 * wall_seconds / (steps * p.n_fluid.max(1) as f64),
             stage_seconds: s.times.clone(),
+            diagnostics: DiagnosticsSummary::default(),
         }
     }
 }
+
+/// Start of the status of a run that finished but whose output failed the health check.
+pub const UNHEALTHY: &str = "unhealthy: ";
 
 /// Runs to `until` (default: the scene's end time), calling the recorder at every output time.
 /// A diverged run stops at its last good state; the summary says why. Recorder failures
@@ -98,6 +105,8 @@ pub fn run(
     let interval = sim.scene().time.output_interval;
     let started = Instant::now();
     let mut rec_error = None;
+    let mut health = DiagnosticsSummary::default();
+    health.add(&Diagnostics::of(&sim.view()));
     if let Err(e) = recorder
         .on_start(&sim.view())
         .and_then(|_| recorder.on_output(&sim.view()))
@@ -113,6 +122,7 @@ pub fn run(
         }
         match sim.advance_to(target, recorder) {
             Ok(()) => {
+                health.add(&Diagnostics::of(&sim.view()));
                 if let Err(e) = recorder.on_output(&sim.view()) {
                     rec_error = Some(e);
                 }
@@ -122,6 +132,7 @@ pub fn run(
             }
             Err(_) => {
                 // The last good state is an output too: nothing computed is lost.
+                health.add(&Diagnostics::of(&sim.view()));
                 let _ = recorder.on_output(&sim.view());
                 break;
             }
@@ -134,8 +145,12 @@ pub fn run(
         rec_error.get_or_insert(e);
     }
     let mut summary = Summary::of(sim, started.elapsed().as_secs_f64());
+    summary.diagnostics = health;
     if let Some(e) = rec_error {
         summary.status = format!("recorder failed: {e}");
+    } else if let (true, Some(why)) = (summary.status == "ok", health.verdict()) {
+        // A run that finished over output no one can use does not report ok.
+        summary.status = format!("{UNHEALTHY}{why}");
     }
     summary
 }

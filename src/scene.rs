@@ -166,6 +166,17 @@ pub enum GradientForm {
     Cmps,
 }
 
+/// The free-surface test (see [`Physics::surface_test`]).
+#[derive(Debug, Clone, Copy, Serialize, Deserialize, PartialEq, Eq, Default)]
+#[serde(rename_all = "kebab-case")]
+pub enum SurfaceTest {
+    /// n* < β n0, or fewer neighbours than β_count × the lattice count.
+    #[default]
+    Density,
+    /// The neighbourhood's weighted centroid is off by more than `surface_centroid` l0.
+    Centroid,
+}
+
 /// Frame of reference for tank motion (METHOD.md "Frames of reference").
 #[derive(Debug, Clone, Copy, Serialize, Deserialize, PartialEq, Eq, Default)]
 #[serde(rename_all = "kebab-case")]
@@ -202,6 +213,22 @@ pub struct Physics {
     /// particles that had clumped into close pairs (n inflated by the pair), which then carried
     /// unanchored PPE unknowns; case 2 at l0 = 3 mm blew up at t = 1.58 s without it.
     pub surface_count_beta: f64,
+    /// Which free-surface test marks Dirichlet (p = 0) particles: `density` (n* < β n0 or the
+    /// neighbour-count test, the default) or `centroid` (the neighbourhood is lopsided: the
+    /// weighted centroid of r_ij lies more than `surface_centroid` l0 from the particle), which
+    /// never flags a particle with a symmetric neighbourhood however thin. Measured (release,
+    /// deep fill 0.4 × 0.3 m, 0.2 m): at 80 rows under forced sway it removes every hole (505 →
+    /// 0 at worst) and cuts probe dropouts from 61 % to 25 % of the samples, but at 20 rows the
+    /// mode-1 period goes from −6 % to −12 %: with every top particle flagged, the one-sided
+    /// gradient there needs the gradient correction and a surface condition at the physical
+    /// surface (the convergence issue's next step) before this can be the default.
+    pub surface_test: SurfaceTest,
+    /// Influence radius of the centroid test, in l0 (default 2.1).
+    pub re_surface: f64,
+    /// Centroid offset above which a particle is free surface, in l0 (default 0.3: on a lattice
+    /// jittered by ±0.2 l0 at r = 2.1 l0 the top row measured ≥ 0.36, the second row and the
+    /// bulk ≤ 0.23, a clumped top-row pair 0.48).
+    pub surface_centroid: f64,
     /// Viscous term on/off (off: no viscous sweep at all).
     pub viscosity: bool,
     /// Frame of computation: `inertial` or `tank` (default `inertial`).
@@ -246,6 +273,9 @@ impl Default for Physics {
             re_laplacian: 2.1,
             surface_beta: 0.9,
             surface_count_beta: 0.8,
+            surface_test: SurfaceTest::Density,
+            re_surface: 2.1,
+            surface_centroid: 0.3,
             viscosity: true,
             frame: Frame::Inertial,
             frozen: false,
@@ -588,7 +618,15 @@ impl Scene {
     /// Largest of the three influence radii [l0].
     pub fn max_re(&self) -> f64 {
         let p = &self.physics;
-        p.re_density.max(p.re_gradient).max(p.re_laplacian)
+        let surface = if p.surface_test == SurfaceTest::Centroid {
+            p.re_surface
+        } else {
+            0.0
+        };
+        p.re_density
+            .max(p.re_gradient)
+            .max(p.re_laplacian)
+            .max(surface)
     }
 
     /// Particle counts (fluid, total) the scene will create, computed without allocating.
@@ -736,6 +774,18 @@ impl Scene {
             return bad(
                 "physics.surface_beta",
                 format!("must lie in (0.5, 1), got {}", p.surface_beta),
+            );
+        }
+        if !(p.re_surface >= 1.2 && p.re_surface <= 5.0) {
+            return bad(
+                "physics.re_surface",
+                format!("must lie in [1.2, 5] l0, got {}", p.re_surface),
+            );
+        }
+        if !(p.surface_centroid > 0.0 && p.surface_centroid < 1.0) {
+            return bad(
+                "physics.surface_centroid",
+                format!("must lie in (0, 1) l0, got {}", p.surface_centroid),
             );
         }
         if !(0.0..1.0).contains(&p.surface_count_beta) {

@@ -3,7 +3,7 @@
 use crate::kernel::LatticeConstants;
 use crate::operators::Laplacian;
 use crate::particles::Vec2;
-use crate::scene::{Frame, GradientForm, HlNormalisation, Scene, SourceTerm, Variant};
+use crate::scene::{Frame, GradientForm, HlNormalisation, Scene, SourceTerm, SurfaceTest, Variant};
 
 /// Constants of the step (METHOD.md names: HS source, HL/SL Laplacian, CMPS gradient forms).
 #[derive(Debug, Clone)]
@@ -16,6 +16,11 @@ pub(crate) struct Config {
     pub laplacian: Laplacian,
     pub beta: f64,
     pub surface_count_beta: f64,
+    pub surface_test: SurfaceTest,
+    /// Radius of the centroid test [m].
+    pub re_surface: f64,
+    /// Centroid offset that marks the free surface [m].
+    pub surface_centroid: f64,
     pub viscosity: bool,
     pub frame: Frame,
     pub frozen: bool,
@@ -78,6 +83,9 @@ impl Config {
             },
             beta: p.surface_beta,
             surface_count_beta: p.surface_count_beta,
+            surface_test: p.surface_test,
+            re_surface: p.re_surface * l0,
+            surface_centroid: p.surface_centroid * l0,
             viscosity: p.viscosity && scene.fluid.viscosity > 0.0,
             frame: p.frame,
             frozen,

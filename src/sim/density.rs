@@ -1,12 +1,13 @@
 //! Stage 3: number density n*, the PPE source and the free-surface test, at r*, u*.
 //! HS source: (ρ/(n0 Δt)) Σ (r_e/r³)(r_ij·u_ij)*, plus γ × the standard density-error
-//! source −(ρ/Δt²)(n* − n0)/n0 (METHOD.md). Free surface: n* < β n0, or fewer neighbours than
-//! β_count × the lattice count (n alone misses clumped surface particles).
+//! source −(ρ/Δt²)(n* − n0)/n0 (METHOD.md). Free surface (`physics.surface_test`): n* < β n0,
+//! or fewer neighbours than β_count × the lattice count (n alone misses clumped surface
+//! particles); or a lopsided neighbourhood (the centroid test).
 
 use super::counters::{Stage, StageTimer};
 use super::Simulation;
 use crate::operators;
-use crate::scene::SourceTerm;
+use crate::scene::{SourceTerm, SurfaceTest};
 use rayon::prelude::*;
 
 impl Simulation {
@@ -27,8 +28,6 @@ impl Simulation {
             .enumerate()
             .for_each(|(i, ((nd_out, s_out), surface))| {
                 let nd = operators::number_density(i, pos, nl, re);
-                let sparse = count_threshold > 0.0
-                    && (operators::neighbour_count(i, pos, nl, re) as f64) < count_threshold;
                 let density_error = -cfg.rho / (dt * dt) * (nd - n0) / n0;
                 *s_out = match cfg.source {
                     SourceTerm::Hs => {
@@ -39,7 +38,18 @@ impl Simulation {
                     SourceTerm::Standard => density_error,
                 };
                 *nd_out = nd;
-                *surface = nd < cfg.beta * n0 || sparse;
+                *surface = match cfg.surface_test {
+                    SurfaceTest::Density => {
+                        nd < cfg.beta * n0
+                            || (count_threshold > 0.0
+                                && (operators::neighbour_count(i, pos, nl, re) as f64)
+                                    < count_threshold)
+                    }
+                    SurfaceTest::Centroid => {
+                        operators::centroid_offset(i, pos, nl, cfg.re_surface)
+                            > cfg.surface_centroid
+                    }
+                };
             });
         timer.stop(&mut self.stats.times);
     }

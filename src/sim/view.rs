@@ -100,6 +100,10 @@ impl<'a> StepView<'a> {
     pub fn threads(&self) -> usize {
         self.threads
     }
+    /// The probes (for the diagnostics).
+    pub(crate) fn probes(&self) -> &'a [Probe] {
+        self.probes
+    }
     /// Probe names in scene order (the order of [`Outputs::probes`]).
     pub fn probe_names(&self) -> Vec<&'a str> {
         self.probes.iter().map(|p| p.name.as_str()).collect()

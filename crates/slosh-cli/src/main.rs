@@ -7,7 +7,7 @@ mod rerun_args;
 
 use clap::{Parser, Subcommand};
 use indicatif::{ProgressBar, ProgressStyle};
-use slosh::recorder::{CsvRecorder, Recorder, Recorders};
+use slosh::recorder::{CsvRecorder, DiagnosticsCsvRecorder, Recorder, Recorders};
 use slosh::runner::{run, Summary};
 use slosh::scene::{Overrides, PpeMethod, Scene, Variant, BUNDLED};
 use slosh::Simulation;
@@ -156,6 +156,9 @@ fn run_scene(a: RunArgs) -> Result<Summary, String> {
     }
     let mut recorders = Recorders(vec![
         Box::new(CsvRecorder::create(&out.join("probes.csv"))?) as Box<dyn Recorder>,
+        Box::new(DiagnosticsCsvRecorder::create(
+            &out.join("diagnostics.csv"),
+        )?),
     ]);
     recorders.0.extend(a.rerun.recorders(&sim.view())?);
     let bar = if a.quiet {
@@ -178,14 +181,13 @@ fn run_scene(a: RunArgs) -> Result<Summary, String> {
     std::fs::write(out.join("summary.json"), json + "\n")
         .map_err(|e| format!("cannot write summary.json: {e}"))?;
     eprintln!(
-        "slosh: {} after {} steps, t = {:.4} s, {:.1} s wall ({:.3} µs per particle-step)\nslosh: wrote {}/probes.csv and {}/summary.json",
+        "slosh: {} after {} steps, t = {:.4} s, {:.1} s wall ({:.3} µs per particle-step)\nslosh: wrote {}/probes.csv, diagnostics.csv and summary.json",
         summary.status,
         summary.steps,
         summary.t_end,
         summary.wall_seconds,
         summary.us_per_particle_step,
         out.display(),
-        out.display()
     );
     Ok(summary)
 }

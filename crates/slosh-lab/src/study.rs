@@ -1217,7 +1217,11 @@ mod tests {
         assert_eq!(logged.len(), results.len());
         assert_eq!(results.len(), 3);
         for r in &results {
-            assert_eq!(r.status, "ok", "{r:?}");
+            // Finished (the health check may flag an output sample: it is in the status).
+            assert!(
+                r.status == "ok" || r.status.starts_with(slosh::runner::UNHEALTHY),
+                "{r:?}"
+            );
             assert!(r.error.is_finite() && r.particle_steps > 0.0);
         }
         // Case 1 at l0 = 0.02 m (3 rows): both variants within 5 % RMS of 2ρgh (measured

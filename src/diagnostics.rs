@@ -1,0 +1,349 @@
+//! The health of a state as numbers: is the fluid a continuum of the right volume, with the
+//! free surface where it should be and loads that do not drop out? Computed from a
+//! [`StepView`] at output times (an O(N) sweep, no neighbour search), written to
+//! `diagnostics.csv` and summarised in `summary.json`.
+//!
+//! Depth is measured in inertial coordinates (gravity is −y there in both frames): fluid
+//! particles are binned in columns l0 wide, the highest particle of a column is its top, and a
+//! particle's depth is the top of its column minus its own height. This needs no free-surface
+//! flag, so it can check the flags.
+
+use crate::particles::Vec2;
+use crate::scene::Wall;
+use crate::sim::StepView;
+
+/// Depth below which a fluid particle counts as bulk [l0].
+pub const BULK_DEPTH: f64 = 4.0;
+/// Depth below which a free-surface flag is a hole [l0].
+pub const HOLE_DEPTH: f64 = 3.0;
+/// A probe at least this deep [l0] must read at least half its hydrostatic pressure.
+pub const PROBE_DEPTH: f64 = 2.0;
+
+/// Diagnostics of one state.
+#[derive(Debug, Clone, Copy, PartialEq, Default, serde::Serialize)]
+pub struct Diagnostics {
+    /// Time [s].
+    pub time: f64,
+    /// ⟨n*/n0⟩ over the bulk (fluid deeper than [`BULK_DEPTH`] l0); NaN without bulk.
+    pub bulk_density: f64,
+    /// Standard deviation of n*/n0 over the bulk; NaN without bulk.
+    pub bulk_density_sd: f64,
+    /// Bulk particles.
+    pub bulk_particles: usize,
+    /// Free-surface (p = 0) fluid particles deeper than [`HOLE_DEPTH`] l0.
+    pub holes: usize,
+    /// Top particles of their column (depth < l0/2) that are not flagged as free surface.
+    pub unflagged_top: usize,
+    /// Fluid volume (area) error: l0² (Σ_bulk-and-interior n0/n* + N_surface) / (N l0²) − 1,
+    /// i.e. the volume the particles' number density implies against their nominal volume.
+    pub volume_error: f64,
+    /// Probes at least [`PROBE_DEPTH`] l0 under the free surface reading below half of
+    /// ρ g(t) × depth.
+    pub probe_dropouts: usize,
+    /// Whether the fluid's vertical load on the tank is below half its weight (−fy < M g / 2).
+    pub weight_dropout: bool,
+}
+
+impl Diagnostics {
+    /// The diagnostics of the state a view shows. Before the first step the number density
+    /// is not computed yet: density figures are NaN and the volume error 0 then.
+    pub fn of(view: &StepView) -> Diagnostics {
+        let p = view.particles();
+        let nf = p.n_fluid;
+        let l0 = view.l0();
+        let n0 = view.n0();
+        let stepped = view.stats().steps > 0;
+        let (n, surface) = (view.number_density(), view.surface_flags());
+        let pos: Vec<Vec2> = (0..nf).map(|i| view.inertial_position(i)).collect();
+        let tops = ColumnTops::new(&pos, l0);
+
+        let (mut sum, mut sum2, mut bulk) = (0.0, 0.0, 0usize);
+        let (mut holes, mut unflagged_top) = (0, 0);
+        let mut volume = 0.0;
+        for (i, q) in pos.iter().enumerate() {
+            let depth = tops.top_at(q.x).map_or(0.0, |top| top - q.y);
+            if stepped {
+                let ratio = n[i] / n0;
+                if depth > BULK_DEPTH * l0 {
+                    sum += ratio;
+                    sum2 += ratio * ratio;
+                    bulk += 1;
+                }
+                if surface[i] && depth > HOLE_DEPTH * l0 {
+                    holes += 1;
+                }
+                if depth < 0.5 * l0 && !surface[i] {
+                    unflagged_top += 1;
+                }
+                volume += if surface[i] || !(ratio > 0.0) {
+                    1.0
+                } else {
+                    1.0 / ratio
+                };
+            }
+        }
+        let (bulk_density, bulk_density_sd) = if bulk > 0 {
+            let mean = sum / bulk as f64;
+            (mean, (sum2 / bulk as f64 - mean * mean).max(0.0).sqrt())
+        } else {
+            (f64::NAN, f64::NAN)
+        };
+        let volume_error = if stepped && nf > 0 {
+            volume / nf as f64 - 1.0
+        } else {
+            0.0
+        };
+
+        let scene = view.scene();
+        let rho = scene.fluid.density;
+        let g = view.gravity_at(view.time());
+        let kin = view.kinematics();
+        let axis = view.roll_axis();
+        let outputs = view.outputs();
+        let mut probe_dropouts = 0;
+        for (k, probe) in view.probes().iter().enumerate() {
+            let centre: Vec2 = probe
+                .wall_particles
+                .iter()
+                .map(|&w| p.rest[w - nf])
+                .sum::<Vec2>()
+                / probe.wall_particles.len().max(1) as f64;
+            // Probe on the side walls: the fluid column next to the wall; on the floor: the
+            // column above it. A roof probe has no hydrostatic reference.
+            if probe.wall == Wall::Roof {
+                continue;
+            }
+            let at = kin.to_inertial(centre, axis);
+            let Some(top) = tops.top_near(at.x, l0) else {
+                continue;
+            };
+            let depth = top + 0.5 * l0 - at.y;
+            if depth >= PROBE_DEPTH * l0 && g > 0.0 && outputs.probes[k] < 0.5 * rho * g * depth {
+                probe_dropouts += 1;
+            }
+        }
+        let breadth = scene.tank.breadth.unwrap_or(1.0);
+        let weight = nf as f64 * rho * l0 * l0 * breadth * g;
+        let weight_dropout = stepped && weight > 0.0 && -outputs.force[1] < 0.5 * weight;
+        Diagnostics {
+            time: view.time(),
+            bulk_density,
+            bulk_density_sd,
+            bulk_particles: bulk,
+            holes,
+            unflagged_top,
+            volume_error,
+            probe_dropouts,
+            weight_dropout,
+        }
+    }
+
+    /// Header of `diagnostics.csv`, in the order of [`Diagnostics::csv_row`].
+    pub const CSV_HEADER: &'static str = "t,bulk_density,bulk_density_sd,bulk_particles,holes,unflagged_top,volume_error,probe_dropouts,weight_dropout";
+
+    /// One row of `diagnostics.csv`.
+    pub fn csv_row(&self) -> String {
+        format!(
+            "{:.9},{:.6},{:.6},{},{},{},{:.6},{},{}",
+            self.time,
+            self.bulk_density,
+            self.bulk_density_sd,
+            self.bulk_particles,
+            self.holes,
+            self.unflagged_top,
+            self.volume_error,
+            self.probe_dropouts,
+            self.weight_dropout as u8
+        )
+    }
+}
+
+/// Over a run: the extremes of the diagnostics and how many output samples had dropouts.
+#[derive(Debug, Clone, Copy, PartialEq, Default, serde::Serialize)]
+pub struct DiagnosticsSummary {
+    /// Output samples seen.
+    pub samples: usize,
+    /// Largest |⟨n*/n0⟩ − 1| of the bulk.
+    pub max_bulk_density_error: f64,
+    /// Largest spread of n*/n0 in the bulk.
+    pub max_bulk_density_sd: f64,
+    /// Largest number of holes in one sample.
+    pub max_holes: usize,
+    /// Largest number of unflagged top particles in one sample.
+    pub max_unflagged_top: usize,
+    /// Largest |volume error|.
+    pub max_volume_error: f64,
+    /// Samples in which at least one submerged probe dropped out.
+    pub probe_dropout_samples: usize,
+    /// Samples in which the vertical load fell below half the weight.
+    pub weight_dropout_samples: usize,
+}
+
+impl DiagnosticsSummary {
+    /// Adds one sample.
+    pub fn add(&mut self, d: &Diagnostics) {
+        let nan_max = |m: f64, v: f64| if v.is_nan() { m } else { m.max(v) };
+        self.samples += 1;
+        self.max_bulk_density_error =
+            nan_max(self.max_bulk_density_error, (d.bulk_density - 1.0).abs());
+        self.max_bulk_density_sd = nan_max(self.max_bulk_density_sd, d.bulk_density_sd);
+        self.max_holes = self.max_holes.max(d.holes);
+        self.max_unflagged_top = self.max_unflagged_top.max(d.unflagged_top);
+        self.max_volume_error = nan_max(self.max_volume_error, d.volume_error.abs());
+        self.probe_dropout_samples += (d.probe_dropouts > 0) as usize;
+        self.weight_dropout_samples += d.weight_dropout as usize;
+    }
+
+    /// Why the output of a run that finished cannot be trusted, if it cannot: any sample with
+    /// a submerged probe reading below half its hydrostatic pressure, or with the vertical
+    /// load below half the weight.
+    pub fn verdict(&self) -> Option<String> {
+        if self.probe_dropout_samples == 0 && self.weight_dropout_samples == 0 {
+            return None;
+        }
+        let share = |k: usize| 100.0 * k as f64 / self.samples.max(1) as f64;
+        Some(format!(
+            "load dropouts in the output: a submerged probe below half its hydrostatic pressure in {} of {} samples ({:.1} %), the vertical load below half the fluid's weight in {} ({:.1} %); see diagnostics.csv",
+            self.probe_dropout_samples,
+            self.samples,
+            share(self.probe_dropout_samples),
+            self.weight_dropout_samples,
+            share(self.weight_dropout_samples)
+        ))
+    }
+}
+
+/// The highest fluid particle of each l0-wide column (inertial x).
+struct ColumnTops {
+    x0: f64,
+    l0: f64,
+    top: Vec<f64>,
+}
+
+impl ColumnTops {
+    fn new(pos: &[Vec2], l0: f64) -> ColumnTops {
+        let finite = pos.iter().filter(|q| q.x.is_finite() && q.y.is_finite());
+        let (lo, hi) = finite.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), q| {
+            (a.min(q.x), b.max(q.x))
+        });
+        if !(lo <= hi) || !((hi - lo) / l0 < 1e7) {
+            return ColumnTops {
+                x0: 0.0,
+                l0,
+                top: Vec::new(),
+            };
+        }
+        let columns = ((hi - lo) / l0).floor() as usize + 1;
+        let mut top = vec![f64::NEG_INFINITY; columns];
+        for q in pos.iter().filter(|q| q.x.is_finite() && q.y.is_finite()) {
+            let c = (((q.x - lo) / l0).floor() as usize).min(columns - 1);
+            top[c] = top[c].max(q.y);
+        }
+        ColumnTops { x0: lo, l0, top }
+    }
+
+    fn column(&self, x: f64) -> Option<usize> {
+        let c = ((x - self.x0) / self.l0).floor();
+        (c >= 0.0 && (c as usize) < self.top.len()).then_some(c as usize)
+    }
+
+    /// Top of the column holding x.
+    fn top_at(&self, x: f64) -> Option<f64> {
+        self.column(x)
+            .map(|c| self.top[c])
+            .filter(|t| t.is_finite())
+    }
+
+    /// Highest top of the columns within `reach` of x (a wall probe sits l0/2 outside the
+    /// fluid's outermost column).
+    fn top_near(&self, x: f64, reach: f64) -> Option<f64> {
+        let lo = ((x - reach - self.x0) / self.l0).floor().max(0.0) as usize;
+        let hi = ((x + reach - self.x0) / self.l0).floor();
+        if hi < 0.0 || self.top.is_empty() {
+            return None;
+        }
+        let hi = (hi as usize).min(self.top.len() - 1);
+        (lo..=hi)
+            .map(|c| self.top[c])
+            .filter(|t| t.is_finite())
+            .reduce(f64::max)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::recorder::NoRecorder;
+    use crate::{Scene, Simulation};
+
+    #[test]
+    fn still_water_is_healthy() {
+        let mut scene = Scene::bundled("hydrostatic").unwrap();
+        scene.l0 = 0.01;
+        let mut sim = Simulation::new(scene).unwrap();
+        sim.advance_to(0.05, &mut NoRecorder).unwrap();
+        let d = Diagnostics::of(&sim.view());
+        // 10 rows, 20 columns: bulk = rows deeper than 4 l0 below the top row: 5 rows, a
+        // sixth where settling puts the top row a little above its lattice place.
+        assert!((100..=120).contains(&d.bulk_particles), "{d:?}");
+        assert!((d.bulk_density - 1.0).abs() < 0.02, "{d:?}");
+        assert_eq!(d.holes, 0, "{d:?}");
+        assert_eq!(d.probe_dropouts, 0, "{d:?}");
+        assert!(!d.weight_dropout, "{d:?}");
+        assert!(d.volume_error.abs() < 0.02, "{d:?}");
+    }
+
+    #[test]
+    fn a_run_with_dropouts_is_not_ok() {
+        let mut s = DiagnosticsSummary::default();
+        let calm = Diagnostics {
+            bulk_density: 1.0,
+            ..Default::default()
+        };
+        s.add(&calm);
+        s.add(&calm);
+        assert_eq!(s.verdict(), None);
+        s.add(&Diagnostics {
+            probe_dropouts: 2,
+            weight_dropout: true,
+            bulk_density: f64::NAN,
+            ..calm
+        });
+        let v = s.verdict().expect("a dropout must be reported");
+        assert!(
+            v.contains("1 of 3 samples") && v.contains("in 1 (33.3 %)"),
+            "{v}"
+        );
+        assert_eq!(
+            s.max_bulk_density_error, 0.0,
+            "NaN (no bulk) is not an extreme"
+        );
+    }
+
+    #[test]
+    fn the_run_summary_carries_the_diagnostics() {
+        let mut scene = Scene::bundled("hydrostatic").unwrap();
+        scene.l0 = 0.01;
+        let mut sim = Simulation::new(scene).unwrap();
+        let s = crate::runner::run(&mut sim, Some(0.05), &mut NoRecorder, |_, _| {});
+        assert_eq!(s.status, "ok");
+        // t = 0 and every 5 ms to 50 ms.
+        assert_eq!(s.diagnostics.samples, 11);
+        assert_eq!(s.diagnostics.probe_dropout_samples, 0);
+    }
+
+    #[test]
+    fn column_tops_find_the_surface() {
+        let l0 = 0.1;
+        let pos: Vec<Vec2> = (0..4)
+            .flat_map(|i| {
+                (0..3).map(move |j| Vec2::new(0.05 + i as f64 * l0, 0.05 + j as f64 * l0))
+            })
+            .collect();
+        let t = ColumnTops::new(&pos, l0);
+        assert!((t.top_at(0.15).unwrap() - 0.25).abs() < 1e-12);
+        assert!(t.top_at(-0.2).is_none());
+        assert!((t.top_near(0.0, l0).unwrap() - 0.25).abs() < 1e-12);
+        assert!(t.top_near(-1.0, l0).is_none());
+    }
+}
