@@ -195,10 +195,13 @@ impl DiagnosticsSummary {
     }
 
     /// Why the output of a run that finished cannot be trusted, if it cannot: any sample with
-    /// a submerged probe reading below half its hydrostatic pressure, or with the vertical
-    /// load below half the weight.
+    /// a submerged probe reading below half its hydrostatic pressure. The weight dropouts are
+    /// counted and reported alongside, but they do not judge a run on their own: a collapsing
+    /// column (a dam break) rightly loads the tank with less than its weight while its centre
+    /// of mass accelerates downward (measured: fy below half the weight in 14 of 21 samples of
+    /// the dam break's first 0.1 s).
     pub fn verdict(&self) -> Option<String> {
-        if self.probe_dropout_samples == 0 && self.weight_dropout_samples == 0 {
+        if self.probe_dropout_samples == 0 {
             return None;
         }
         let share = |k: usize| 100.0 * k as f64 / self.samples.max(1) as f64;
