@@ -265,12 +265,94 @@ def test_nan_input_is_an_error(fmu_path, unzipdir):
 
 
 def test_blow_up_discards_and_stops_cleanly(fmu_path):
-    """An absurd tank speed from t = 0.1 s: the solver cannot step, fmi2DoStep returns
-    fmi2Discard with fmi2Terminated, and fmpy ends the run at the last good time."""
+    """The roll angle jumps by 1.5 rad at t = 0.1 s with no roll rate (each input within its
+    declared range, the set inconsistent): fluid ends up outside the tank, fmi2DoStep
+    returns fmi2Discard with fmi2Terminated, and fmpy ends the run at the last good time."""
     t = np.round(np.arange(0.0, 0.5 + H / 2, H), 12)
-    rows = [(ti, 0.0 if ti < 0.1 - 1e-9 else 1e13) for ti in t]
-    signal = np.array(rows, dtype=[("time", np.float64), ("tank.vx", np.float64)])
+    rows = [(ti, 0.0 if ti < 0.1 - 1e-9 else 1.5) for ti in t]
+    signal = np.array(rows, dtype=[("time", np.float64), ("tank.theta", np.float64)])
     res = simulate_fmu(str(fmu_path), start_values={"l0": L0}, input=signal, output_interval=H,
                        stop_time=0.5, output=["p.B"])
     assert 0.09 < res["time"][-1] < 0.12, res["time"][-1]
     assert np.isfinite(res["p.B"]).all()
+
+
+# ---- issue 13: model structure, limits, stop time, warm start --------------------------------
+
+def test_model_structure_declares_what_is_true(fmu_path):
+    """Outputs depend directly on no input (computed at the end of each step); the initial
+    unknowns depend on the tank inputs and the parameters that shape the simulation; every
+    bound the FMU enforces is declared. fmpy reads all of it and validates the FMU."""
+    assert validate_fmu(str(fmu_path)) == []
+    md = read_model_description(str(fmu_path))
+    outputs = [v for v in md.modelVariables if v.causality == "output"]
+    assert [u.variable for u in md.outputs] == outputs
+    assert all(u.dependencies == [] for u in md.outputs)
+    knowns = {v.name for v in md.modelVariables if v.causality == "input"} | {
+        "scene", "l0", "variant", "frame", "tank.breadth", "solver.threads"}
+    assert [u.variable for u in md.initialUnknowns] == outputs
+    for u in md.initialUnknowns:
+        assert {d.name for d in u.dependencies} == knowns
+    by = {v.name: v for v in md.modelVariables}
+    assert float(by["tank.theta"].max) == math.pi / 2 and float(by["tank.theta"].min) == -math.pi / 2
+    assert float(by["tank.vx"].max) == 100.0 and float(by["tank.ax"].max) == 9810.0
+    assert float(by["l0"].min) == 0.0
+    assert md.generationDateAndTime is None or "T" in md.generationDateAndTime
+
+
+def test_outputs_unchanged_by_inputs_between_steps(fmu_path, unzipdir):
+    s = Slave(fmu_path, unzipdir)
+    s.run(3)
+    before = s.fmu.getReal(s.outputs)
+    s.fmu.setReal(s.inputs, [0.01, -0.02, 0.1, 0.5, -0.3, 0.2, 3.0, -2.0, 1.0])
+    assert s.fmu.getReal(s.outputs) == before
+    s.close()
+
+
+def test_out_of_range_input_and_step_past_stop_time_are_errors(fmu_path, unzipdir):
+    from fmpy.fmi1 import FMICallException
+    s = Slave(fmu_path, unzipdir)
+    with pytest.raises(FMICallException):
+        s.fmu.setReal([s.vr["tank.vx"]], [1000.0])
+    s.close()
+    res = simulate_fmu(str(fmu_path), start_values={"l0": L0}, stop_time=0.05, output_interval=H,
+                       output=["p.B"])
+    assert abs(res["time"][-1] - 0.05) < 1e-12
+    md = read_model_description(str(fmu_path))
+    fmu = FMU2Slave(guid=md.guid, unzipDirectory=unzipdir, modelIdentifier="slosh", instanceName="stop")
+    fmu.instantiate()
+    fmu.setupExperiment(startTime=0.0, stopTime=0.02)
+    fmu.enterInitializationMode()
+    fmu.setReal([s.vr["l0"]], [L0])
+    fmu.exitInitializationMode()
+    fmu.doStep(currentCommunicationPoint=0.0, communicationStepSize=0.02)
+    with pytest.raises(FMICallException):
+        fmu.doStep(currentCommunicationPoint=0.02, communicationStepSize=0.01)
+    fmu.terminate()
+    fmu.freeInstance()
+
+
+def test_warm_start_from_a_state_with_simulate_fmu(fmu_path, unzipdir):
+    """fmpy's restart (simulate_fmu(fmu_state=…): the state is set right after instantiation
+    and the run goes on without initialization) continues bit for bit; the state carries its
+    parameters (here l0 = 0.02 m, not the start value)."""
+    s = Slave(fmu_path, unzipdir)
+    s.run(10)
+    blob = bytes(s.fmu.serializeFMUstate(s.fmu.getFMUstate()))
+    t_saved = s.t
+    want = s.run(5)
+    s.close()
+    t = np.round(np.arange(t_saved, t_saved + 5 * H + H / 2, H), 12)
+    signal = np.array([(ti, *kinematics(float(ti))) for ti in t],
+                      dtype=[("time", np.float64)] + [(n, np.float64) for n in INPUTS])
+    res = simulate_fmu(str(fmu_path), fmu_state=blob, start_time=t_saved, stop_time=t_saved + 5 * H,
+                       input=signal, output_interval=H, output=OUTPUTS)
+    got = np.column_stack([res[n] for n in OUTPUTS])[1:]
+    # The first step starts at the saved time exactly, with the inputs of the first CSV row:
+    # bit for bit. Later fmpy's communication points (start + n·interval) differ from the
+    # rounded CSV times by an ulp and its interpolated inputs by round-off: measured 6.2e-14
+    # relative over these steps (1.2e-12 in test_simulate_from_csv_matches_capi_and_cli); the
+    # bound there (1e-8 relative + 1e-6 absolute) holds here. The Rust host checks the warm
+    # start bit for bit on identical inputs (fmu_rust_host.rs).
+    np.testing.assert_array_equal(got[0], want[0])
+    np.testing.assert_allclose(got, want, rtol=1e-8, atol=1e-6)

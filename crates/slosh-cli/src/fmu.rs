@@ -7,9 +7,9 @@ use slosh::recorder::NoRecorder;
 use slosh::scene::{MotionSpec, Scene, BUNDLED};
 use slosh::{Kinematics, Simulation};
 use slosh_ffi::fmi2::exports::*;
-use slosh_ffi::fmi2::resources::{PACKAGED_SCENE, SCENES_DIR};
+use slosh_ffi::fmi2::resources::{binary_hash_text, BINARY_HASH, PACKAGED_SCENE, SCENES_DIR};
 use slosh_ffi::fmi2::types::*;
-use slosh_ffi::fmi2::{guid_for, vars, xml, MODEL_IDENTIFIER};
+use slosh_ffi::fmi2::{guid_for, hash_bytes, own_binary, vars, xml, MODEL_IDENTIFIER};
 use std::ffi::{c_void, CString};
 use std::io::Write;
 use std::path::{Path, PathBuf};
@@ -126,9 +126,13 @@ pub fn build_fmu(
         None => default_lib()?,
     };
     let so = read_stripped(&lib)?;
-    let guid = guid_for(&text);
+    // The guid covers the binary's bytes as packaged (another build, another guid); the
+    // binary checks its own hash against resources/binary.fnv1a at instantiation.
+    let binary_hash = hash_bytes(&so);
+    let guid = guid_for(&text, binary_hash);
     let vars = vars::variables(&parsed);
-    let md = xml::model_description(&parsed, &vars, &guid);
+    let generated = generation_date()?;
+    let md = xml::model_description(&parsed, &vars, &guid, generated.as_deref());
 
     if let Some(dir) = output.parent() {
         if !dir.as_os_str().is_empty() {
@@ -159,6 +163,11 @@ pub fn build_fmu(
         text.as_bytes(),
         0o644,
     )?;
+    add(
+        &format!("resources/{BINARY_HASH}"),
+        binary_hash_text(binary_hash).as_bytes(),
+        0o644,
+    )?;
     for (name, body) in BUNDLED {
         add(
             &format!("resources/{SCENES_DIR}/{name}.toml"),
@@ -170,6 +179,20 @@ pub fn build_fmu(
     std::fs::rename(&tmp, output)
         .map_err(|e| format!("cannot move {} to {}: {e}", tmp.display(), output.display()))?;
     Ok(output.to_path_buf())
+}
+
+/// `generationDateAndTime` of the model description: SOURCE_DATE_EPOCH (seconds since
+/// 1970, the reproducible-builds convention) when set, else none — the clock would make
+/// two packagings of the same sources differ.
+fn generation_date() -> Result<Option<String>, String> {
+    match std::env::var("SOURCE_DATE_EPOCH") {
+        Ok(v) => v
+            .trim()
+            .parse::<i64>()
+            .map(|t| Some(xml::date_time_utc(t)))
+            .map_err(|_| format!("SOURCE_DATE_EPOCH = `{v}` is not a whole number of seconds")),
+        Err(_) => Ok(None),
+    }
 }
 
 /// The library's bytes without debug information when `strip` is on the PATH (a dev build
@@ -366,7 +389,10 @@ fn bench(until: f64, h: f64, l0: f64, repeat: usize) -> Result<(), String> {
         .map(|(_, t)| *t)
         .ok_or("no fmu_sway")?;
     std::fs::write(dir.join(PACKAGED_SCENE), text).map_err(|e| e.to_string())?;
-    let guid = guid_for(text);
+    // The FMU functions run linked into this executable: it is the binary the guid covers.
+    let (_, own) = own_binary()?;
+    std::fs::write(dir.join(BINARY_HASH), binary_hash_text(own)).map_err(|e| e.to_string())?;
+    let guid = guid_for(text, own);
     let mut scene = Scene::from_toml_str(text).map_err(|e| e.to_string())?;
     scene.l0 = l0;
     scene.validate().map_err(|e| e.to_string())?;

@@ -77,7 +77,11 @@ struct Fmu {
     dir: PathBuf,
     guid: String,
     vars: Vec<(String, u32)>,
+    xml: String,
 }
+
+/// The packaging time the fixture's FMU is built with (reproducible builds).
+const SOURCE_DATE_EPOCH: &str = "1700000000";
 
 /// The sway of the comparisons: x = A sin(ωt) ramped in over the first period.
 fn sway(t: f64) -> slosh::Kinematics {
@@ -102,6 +106,7 @@ fn fmu() -> &'static Fmu {
         let out = std::process::Command::new(env!("CARGO_BIN_EXE_slosh"))
             .args(["fmu", "build", "--output"])
             .arg(&path)
+            .env("SOURCE_DATE_EPOCH", SOURCE_DATE_EPOCH)
             .output()
             .expect("running `slosh fmu build`");
         assert!(
@@ -130,6 +135,7 @@ fn fmu() -> &'static Fmu {
             dir,
             guid,
             vars,
+            xml,
         }
     })
 }
@@ -292,11 +298,14 @@ impl<'a> Inst<'a> {
         out
     }
     fn last_message(&self) -> String {
-        self.log
+        let m = self
+            .log
             .lock()
             .last()
             .map(|m| m.1.clone())
-            .unwrap_or_default()
+            .unwrap_or_default();
+        assert_no_doubled_prefix(&m);
+        m
     }
 }
 
@@ -516,8 +525,9 @@ fn divergence_discards_and_terminates() {
     let i = Inst::new(f);
     i.init(0.02);
     i.run(0.0, 2, 0.01);
-    // An absurd tank speed: the solver cannot take a step and stops.
-    assert_eq!(i.set(&["tank.vx"], &[1e13]), Fmi2Status::Ok);
+    // The walls jump by 1.5 rad with no roll rate (inputs within their declared ranges,
+    // inconsistent with each other): fluid ends up outside the tank and the solver stops.
+    assert_eq!(i.set(&["tank.theta"], &[1.5]), Fmi2Status::Ok);
     let step: Symbol<DoStep> = f.sym("fmi2DoStep");
     assert_eq!(unsafe { step(i.c, 0.02, 0.01, 0) }, Fmi2Status::Discard);
     let bs: Symbol<BoolStatus> = f.sym("fmi2GetBooleanStatus");
@@ -706,4 +716,594 @@ fn a_refused_call_changes_nothing() {
     assert_eq!(unsafe { step(i.c, 0.5, 0.01, 0) }, Fmi2Status::Error);
     assert_eq!(unsafe { step(i.c, 0.0, -0.01, 0) }, Fmi2Status::Error);
     assert_eq!(i.run(0.0, 4, 0.01), want, "bits after refused calls");
+}
+
+// ---- issue 13: stop time, warm start, model structure, limits, state integrity, guid ----
+
+/// `fmi2Foo: fmi2Foo: …` never appears: the exports add the function name once.
+fn assert_no_doubled_prefix(m: &str) {
+    if let Some((head, rest)) = m.split_once(": ") {
+        if head.starts_with("fmi2") {
+            assert!(
+                !rest.starts_with(&format!("{head}:")) && !rest.starts_with(&format!("{head} ")),
+                "doubled prefix in `{m}`"
+            );
+        }
+    }
+}
+
+type FreeState = unsafe extern "C" fn(Fmi2Component, *mut Fmi2FmuState) -> Fmi2Status;
+
+impl Inst<'_> {
+    fn setup(&self, start: f64, stop: Option<f64>) -> Fmi2Status {
+        let setup: Symbol<Setup> = self.f.sym("fmi2SetupExperiment");
+        unsafe {
+            setup(
+                self.c,
+                0,
+                0.0,
+                start,
+                stop.is_some() as Fmi2Boolean,
+                stop.unwrap_or(0.0),
+            )
+        }
+    }
+    fn call(&self, name: &str) -> Fmi2Status {
+        let f: Symbol<NoArg> = self.f.sym(name);
+        unsafe { f(self.c) }
+    }
+    /// fmi2GetFMUstate + serialization: the bytes a host keeps on disk.
+    fn state_bytes(&self) -> Vec<c_char> {
+        let get: Symbol<GetState> = self.f.sym("fmi2GetFMUstate");
+        let size: Symbol<StateSize> = self.f.sym("fmi2SerializedFMUstateSize");
+        let ser: Symbol<Serialize> = self.f.sym("fmi2SerializeFMUstate");
+        let free: Symbol<FreeState> = self.f.sym("fmi2FreeFMUstate");
+        let mut s: Fmi2FmuState = std::ptr::null_mut();
+        let mut n = 0;
+        unsafe {
+            assert_eq!(get(self.c, &mut s), Fmi2Status::Ok, "{:?}", self.log.lock());
+            assert_eq!(size(self.c, s, &mut n), Fmi2Status::Ok);
+            let mut b = vec![0 as c_char; n];
+            assert_eq!(ser(self.c, s, b.as_mut_ptr(), n), Fmi2Status::Ok);
+            assert_eq!(free(self.c, &mut s), Fmi2Status::Ok);
+            b
+        }
+    }
+    /// Deserialization + fmi2SetFMUstate; the first non-OK status.
+    fn set_state_bytes(&self, b: &[c_char]) -> Fmi2Status {
+        let de: Symbol<Deserialize> = self.f.sym("fmi2DeSerializeFMUstate");
+        let set: Symbol<SetState> = self.f.sym("fmi2SetFMUstate");
+        let free: Symbol<FreeState> = self.f.sym("fmi2FreeFMUstate");
+        let mut s: Fmi2FmuState = std::ptr::null_mut();
+        unsafe {
+            let st = de(self.c, b.as_ptr(), b.len(), &mut s);
+            if st != Fmi2Status::Ok {
+                return st;
+            }
+            let st = set(self.c, s);
+            assert_eq!(free(self.c, &mut s), Fmi2Status::Ok);
+            st
+        }
+    }
+}
+
+/// FMI 2.0.5 §2.1.6: with stopTimeDefined, a step past stopTime is an error; a step that
+/// ends on it up to the round-off of an accumulated communication time is not.
+#[test]
+fn stop_time_defined_refuses_steps_past_it() {
+    let f = fmu();
+    let i = Inst::new(f);
+    assert_eq!(i.setup(0.0, Some(0.3)), Fmi2Status::Ok);
+    assert_eq!(i.call("fmi2EnterInitializationMode"), Fmi2Status::Ok);
+    assert_eq!(i.set(&["l0"], &[0.02]), Fmi2Status::Ok);
+    assert_eq!(i.call("fmi2ExitInitializationMode"), Fmi2Status::Ok);
+    // Three steps of 0.1 accumulated as a host does: t = 0.1 + 0.1 + 0.1 (0.30000000000000004).
+    let mut t = 0.0;
+    for _ in 0..3 {
+        assert_eq!(i.step(t, 0.1), Fmi2Status::Ok, "{:?}", i.log.lock());
+        t += 0.1;
+    }
+    assert!(t > 0.3, "the accumulated time carries round-off: {t}");
+    let before = i.get(OUTPUTS);
+    assert_eq!(i.step(t, 0.01), Fmi2Status::Error);
+    let m = i.last_message();
+    assert!(m.contains("stopTime") && m.contains("0.3"), "{m}");
+    assert_eq!(i.get(OUTPUTS), before, "the refused step changed nothing");
+    // Without stopTimeDefined the same step is fine.
+    let j = Inst::new(f);
+    j.init(0.02);
+    j.run(0.0, 6, 0.01);
+    // A stop time before the start time is refused at setup.
+    let k = Inst::new(f);
+    assert_eq!(k.setup(1.0, Some(0.5)), Fmi2Status::Error);
+    assert!(
+        k.last_message().contains("stopTime"),
+        "{}",
+        k.last_message()
+    );
+}
+
+/// FMI 2.0 §4.2.4 allows fmi2Get/SetFMUstate in Instantiated and Initialization Mode: a
+/// state from a settled run, set into a fresh instance before or during initialization,
+/// continues bit for bit (the state carries the parameters it was simulated with, and
+/// fmi2ExitInitializationMode keeps it instead of building the initial state again).
+#[test]
+fn warm_start_before_and_during_initialization_is_bit_exact() {
+    let f = fmu();
+    let a = Inst::new(f);
+    a.init(0.02);
+    a.run(0.0, 10, 0.01);
+    let bytes = a.state_bytes();
+    let want = a.run(0.1, 5, 0.01);
+
+    // Before initialization, in an instance still at the start values (l0 = 0.006).
+    let b = Inst::new(f);
+    assert_eq!(
+        b.set_state_bytes(&bytes),
+        Fmi2Status::Ok,
+        "{:?}",
+        b.log.lock()
+    );
+    assert_eq!(b.setup(0.1, None), Fmi2Status::Ok, "{:?}", b.log.lock());
+    assert_eq!(b.call("fmi2EnterInitializationMode"), Fmi2Status::Ok);
+    assert_eq!(
+        b.get(&["l0"]),
+        vec![0.02],
+        "the parameters came with the state"
+    );
+    assert_eq!(b.call("fmi2ExitInitializationMode"), Fmi2Status::Ok);
+    assert_eq!(b.run(0.1, 5, 0.01), want);
+
+    // In Initialization Mode.
+    let c = Inst::new(f);
+    assert_eq!(c.call("fmi2EnterInitializationMode"), Fmi2Status::Ok);
+    assert_eq!(
+        c.set_state_bytes(&bytes),
+        Fmi2Status::Ok,
+        "{:?}",
+        c.log.lock()
+    );
+    assert_eq!(c.call("fmi2ExitInitializationMode"), Fmi2Status::Ok);
+    assert_eq!(c.run(0.1, 5, 0.01), want);
+
+    // As fmusim and fmpy restart from a state file: set it, then step (no initialization).
+    let d = Inst::new(f);
+    assert_eq!(d.set_state_bytes(&bytes), Fmi2Status::Ok);
+    assert_eq!(d.run(0.1, 5, 0.01), want, "{:?}", d.log.lock());
+
+    // A parameter that disagrees with the restored state is refused; the same value is not.
+    let e = Inst::new(f);
+    assert_eq!(e.set_state_bytes(&bytes), Fmi2Status::Ok);
+    assert_eq!(e.set(&["l0"], &[0.02]), Fmi2Status::Ok);
+    assert_eq!(e.set(&["l0"], &[0.01]), Fmi2Status::Error);
+    assert!(e.last_message().contains("l0"), "{}", e.last_message());
+    // A start time other than the restored state's time is refused.
+    assert_eq!(e.setup(0.0, None), Fmi2Status::Error);
+    let t_saved = 9.0 * 0.01 + 0.01; // the time after run(0.0, 10, 0.01)
+    assert!(
+        e.last_message().contains(&format!("t = {t_saved} s")),
+        "{}",
+        e.last_message()
+    );
+
+    // A state got before initialization restores a fresh start.
+    let g = Inst::new(f);
+    assert_eq!(g.set(&["l0"], &[0.02]), Fmi2Status::Ok);
+    let fresh = g.state_bytes();
+    assert_eq!(g.call("fmi2EnterInitializationMode"), Fmi2Status::Ok);
+    let in_init = g.state_bytes();
+    let h = Inst::new(f);
+    assert_eq!(h.set_state_bytes(&fresh), Fmi2Status::Ok);
+    h.init(0.02);
+    let k = Inst::new(f);
+    assert_eq!(k.call("fmi2EnterInitializationMode"), Fmi2Status::Ok);
+    assert_eq!(k.set_state_bytes(&in_init), Fmi2Status::Ok);
+    assert_eq!(k.call("fmi2ExitInitializationMode"), Fmi2Status::Ok);
+    let cold = rust_run(0.02, 3, 0.01);
+    assert_eq!(h.run(0.0, 3, 0.01), cold);
+    assert_eq!(k.run(0.0, 3, 0.01), cold);
+}
+
+/// The indices (1-based, in ModelVariables order) of the variables with this causality.
+fn indices(xml: &str, causality: &str) -> Vec<usize> {
+    xml.split("<ScalarVariable ")
+        .skip(1)
+        .enumerate()
+        .filter(|(_, v)| v.contains(&format!("causality=\"{causality}\"")))
+        .map(|(k, _)| k + 1)
+        .collect()
+}
+
+fn index_of(xml: &str, name: &str) -> usize {
+    xml.split("<ScalarVariable ")
+        .skip(1)
+        .position(|v| v.starts_with(&format!("name=\"{name}\"")))
+        .unwrap_or_else(|| panic!("{name}"))
+        + 1
+}
+
+/// `<Unknown .../>` elements of a ModelStructure section: (index, dependencies).
+fn unknowns(xml: &str, section: &str) -> Vec<(usize, Option<Vec<usize>>)> {
+    let body = &xml
+        [xml.find(&format!("<{section}>")).unwrap()..xml.find(&format!("</{section}>")).unwrap()];
+    body.split("<Unknown ")
+        .skip(1)
+        .map(|u| {
+            let index = attr(u, "index=\"").parse().unwrap();
+            let deps = u.find("dependencies=\"").map(|_| {
+                attr(u, "dependencies=\"")
+                    .split_whitespace()
+                    .map(|d| d.parse().unwrap())
+                    .collect()
+            });
+            (index, deps)
+        })
+        .collect()
+}
+
+/// Outputs are computed at the end of each step: setting inputs between steps changes no
+/// output (measured), so the model description declares `dependencies=""` for them.
+#[test]
+fn outputs_do_not_depend_directly_on_inputs() {
+    let f = fmu();
+    let i = Inst::new(f);
+    i.init(0.02);
+    i.run(0.0, 3, 0.01);
+    let gi: Symbol<GetInteger> = f.sym("fmi2GetInteger");
+    let ints = |i: &Inst| {
+        let vr = [
+            f.vr("solver.substeps"),
+            f.vr("solver.ppeIterations"),
+            f.vr("solver.fluidParticles"),
+        ];
+        let mut n = [0i32; 3];
+        assert_eq!(
+            unsafe { gi(i.c, vr.as_ptr(), 3, n.as_mut_ptr()) },
+            Fmi2Status::Ok
+        );
+        n
+    };
+    let (reals, n) = (i.get(OUTPUTS), ints(&i));
+    let names: Vec<String> = slosh::Kinematics::NAMES
+        .iter()
+        .map(|n| format!("tank.{n}"))
+        .collect();
+    let names: Vec<&str> = names.iter().map(|s| s.as_str()).collect();
+    assert_eq!(
+        i.set(&names, &[0.01, -0.02, 0.1, 0.5, -0.3, 0.2, 3.0, -2.0, 1.0]),
+        Fmi2Status::Ok
+    );
+    assert_eq!(i.get(OUTPUTS), reals, "outputs after setting every input");
+    assert_eq!(ints(&i), n);
+    // The model description says so, and lists exactly the outputs.
+    let outputs = indices(&f.xml, "output");
+    let declared = unknowns(&f.xml, "Outputs");
+    assert_eq!(declared.iter().map(|u| u.0).collect::<Vec<_>>(), outputs);
+    assert!(declared.iter().all(|u| u.1 == Some(vec![])), "{declared:?}");
+}
+
+/// The initial unknowns (the outputs in Initialization Mode, FMI 2.0 §2.2.8) depend on
+/// the tank inputs and the parameters: they follow `tank.theta` set in Initialization
+/// Mode, agree with the values after fmi2ExitInitializationMode, and are declared so.
+#[test]
+fn initial_outputs_follow_the_inputs_in_initialization_mode() {
+    let f = fmu();
+    let i = Inst::new(f);
+    assert_eq!(i.call("fmi2EnterInitializationMode"), Fmi2Status::Ok);
+    assert_eq!(i.set(&["l0"], &[0.02]), Fmi2Status::Ok);
+    let level = i.get(OUTPUTS);
+    assert_eq!(i.set(&["tank.theta"], &[0.2]), Fmi2Status::Ok);
+    let heeled = i.get(OUTPUTS);
+    assert_ne!(level, heeled, "the initial loads depend on tank.theta");
+    assert_eq!(i.call("fmi2ExitInitializationMode"), Fmi2Status::Ok);
+    assert_eq!(
+        i.get(OUTPUTS),
+        heeled,
+        "the same initial unknowns after initialization"
+    );
+    // Declared: every output, depending on the tank inputs and the parameters that shape
+    // the simulation.
+    let declared = unknowns(&f.xml, "InitialUnknowns");
+    assert_eq!(
+        declared.iter().map(|u| u.0).collect::<Vec<_>>(),
+        indices(&f.xml, "output")
+    );
+    let mut want: Vec<usize> = slosh::Kinematics::NAMES
+        .iter()
+        .map(|n| index_of(&f.xml, &format!("tank.{n}")))
+        .chain(
+            [
+                "scene",
+                "l0",
+                "variant",
+                "frame",
+                "tank.breadth",
+                "solver.threads",
+            ]
+            .iter()
+            .map(|n| index_of(&f.xml, n)),
+        )
+        .collect();
+    want.sort();
+    for (_, deps) in declared {
+        assert_eq!(deps, Some(want.clone()));
+    }
+}
+
+fn declared(xml: &str, name: &str, key: &str) -> Option<f64> {
+    let v = xml
+        .split("<ScalarVariable ")
+        .find(|v| v.starts_with(&format!("name=\"{name}\"")))
+        .unwrap_or_else(|| panic!("{name}"));
+    let v = &v[..v.find("</ScalarVariable>").unwrap()];
+    v.find(&format!(" {key}=\""))
+        .map(|_| attr(v, &format!(" {key}=\"")).parse().unwrap())
+}
+
+/// Every bound the FMU enforces is declared (min/max), and every declared bound is
+/// enforced with an fmi2Error naming the variable; the tank velocity is bounded.
+#[test]
+fn declared_limits_are_enforced() {
+    let f = fmu();
+    let x = &f.xml;
+    let half_pi = std::f64::consts::FRAC_PI_2;
+    assert_eq!(declared(x, "tank.theta", "min"), Some(-half_pi));
+    assert_eq!(declared(x, "tank.theta", "max"), Some(half_pi));
+    for n in ["tank.ax", "tank.ay"] {
+        assert_eq!(declared(x, n, "max"), Some(1000.0 * 9.81), "{n}");
+        assert_eq!(declared(x, n, "min"), Some(-1000.0 * 9.81), "{n}");
+    }
+    for n in ["tank.vx", "tank.vy", "tank.omega"] {
+        assert!(
+            declared(x, n, "max").is_some() && declared(x, n, "min").is_some(),
+            "{n}"
+        );
+    }
+    for n in ["l0", "tank.breadth", "rerun.cloudInterval"] {
+        assert_eq!(declared(x, n, "min"), Some(0.0), "{n}");
+    }
+    assert_eq!(declared(x, "solver.threads", "min"), Some(0.0));
+    assert_eq!(declared(x, "solver.threads", "max"), Some(1024.0));
+    // Each declared real bound of an input: at the bound OK, just beyond it an error.
+    let i = Inst::new(f);
+    i.init(0.02);
+    for n in slosh::Kinematics::NAMES {
+        let name = format!("tank.{n}");
+        for key in ["min", "max"] {
+            let Some(b) = declared(x, &name, key) else {
+                continue;
+            };
+            let out = if key == "max" { 1.0 } else { -1.0 };
+            let beyond = b + out * 1e-9 * b.abs().max(1.0);
+            assert_eq!(i.set(&[&name], &[b]), Fmi2Status::Ok, "{name} = {b}");
+            assert_eq!(
+                i.set(&[&name], &[beyond]),
+                Fmi2Status::Error,
+                "{name} = {beyond}"
+            );
+            let m = i.last_message();
+            assert!(m.contains(&name), "{m}");
+            assert_eq!(i.set(&[&name], &[0.0]), Fmi2Status::Ok);
+        }
+    }
+    // The case of the issue: tank.vx = 1000 m/s ran one 10 ms step for 31 s and returned OK.
+    assert_eq!(i.set(&["tank.vx"], &[1000.0]), Fmi2Status::Error);
+    assert!(i.last_message().contains("tank.vx"), "{}", i.last_message());
+    assert_eq!(i.step(0.0, 0.01), Fmi2Status::Ok);
+    // Parameters below their minimum.
+    let j = Inst::new(f);
+    assert_eq!(j.set(&["l0"], &[-0.01]), Fmi2Status::Error);
+    assert!(j.last_message().contains("l0"), "{}", j.last_message());
+    assert_eq!(j.set(&["tank.breadth"], &[0.0]), Fmi2Status::Error);
+    assert_eq!(j.set(&["rerun.cloudInterval"], &[-1.0]), Fmi2Status::Error);
+}
+
+/// Serialized FMU state carries a checksum: one flipped byte anywhere is refused when the
+/// bytes are deserialized, and no raw byte of bad state reaches a message (FMI Library
+/// hosts expand `#…#` in messages; control characters garble logs).
+#[test]
+fn state_bytes_are_checked_and_never_echoed() {
+    let f = fmu();
+    let i = Inst::new(f);
+    i.init(0.02);
+    i.run(0.0, 3, 0.01);
+    let bytes = i.state_bytes();
+    let want = i.run(0.03, 2, 0.01);
+    let j = Inst::new(f);
+    j.init(0.02);
+    // One flipped bit in the middle (inside the particle data of the simulation state),
+    // in the FMU-level inputs, and in the last byte.
+    let header = 8 + 4 + 4 + f.guid.len() + 8;
+    for at in [bytes.len() / 2, header + 2 + 16 + 3, bytes.len() - 1] {
+        let mut b = bytes.clone();
+        b[at] ^= 0x10;
+        assert_eq!(j.set_state_bytes(&b), Fmi2Status::Error, "flip at {at}");
+        let m = j.last_message();
+        assert!(m.contains("checksum"), "flip at {at}: {m}");
+    }
+    assert_eq!(j.set_state_bytes(&bytes), Fmi2Status::Ok);
+    assert_eq!(j.run(0.03, 2, 0.01), want);
+    // A foreign guid with a `#` and control characters is named without its raw bytes.
+    let mut b = bytes.clone();
+    let evil = b"#r1#\x07\x1b[2J\n";
+    for (k, c) in evil.iter().enumerate() {
+        b[16 + k] = *c as c_char;
+    }
+    assert_eq!(j.set_state_bytes(&b), Fmi2Status::Error);
+    let m = j.last_message();
+    assert!(m.contains("guid"), "{m}");
+    assert!(
+        !m.contains('#') && !m.chars().any(|c| c.is_control()),
+        "{m:?}"
+    );
+}
+
+#[test]
+fn messages_name_the_function_once() {
+    let f = fmu();
+    let i = Inst::new(f);
+    i.init(0.02);
+    let step: Symbol<DoStep> = f.sym("fmi2DoStep");
+    assert_eq!(unsafe { step(i.c, 0.5, 0.01, 0) }, Fmi2Status::Error);
+    assert_eq!(unsafe { step(i.c, 0.0, -1.0, 0) }, Fmi2Status::Error);
+    assert_eq!(i.set(&["tank.vx"], &[f64::NAN]), Fmi2Status::Error);
+    assert_eq!(i.set(&["p.B"], &[1.0]), Fmi2Status::Error);
+    let set: Symbol<SetReal> = f.sym("fmi2SetReal");
+    assert_eq!(
+        unsafe { set(i.c, [9999u32].as_ptr(), 1, [1.0].as_ptr()) },
+        Fmi2Status::Error
+    );
+    let log = i.log.lock();
+    assert!(log.len() >= 5, "{log:?}");
+    for (_, m) in log.iter() {
+        assert_no_doubled_prefix(m);
+    }
+}
+
+/// fmi2Instantiate with a NULL logger returns NULL and says why on stderr (it has no
+/// other channel). Run in a child process to read its stderr.
+#[test]
+fn null_logger_says_why_on_stderr() {
+    if std::env::var_os("SLOSH_NULL_LOGGER_CHILD").is_some() {
+        let f = fmu();
+        let log = Log::new();
+        let cb = Fmi2CallbackFunctions {
+            logger: None,
+            ..callbacks(&log)
+        };
+        let inst: Symbol<Instantiate> = f.sym("fmi2Instantiate");
+        let (name, guid, uri) = (
+            CString::new("quiet").unwrap(),
+            CString::new(f.guid.clone()).unwrap(),
+            CString::new(f.uri()).unwrap(),
+        );
+        let c = unsafe {
+            inst(
+                name.as_ptr(),
+                FMI2_COSIMULATION,
+                guid.as_ptr(),
+                uri.as_ptr(),
+                &cb,
+                0,
+                0,
+            )
+        };
+        assert!(c.is_null());
+        return;
+    }
+    let out = std::process::Command::new(std::env::current_exe().unwrap())
+        .args([
+            "null_logger_says_why_on_stderr",
+            "--exact",
+            "--nocapture",
+            "--test-threads=1",
+        ])
+        .env("SLOSH_NULL_LOGGER_CHILD", "1")
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{err}");
+    let lines: Vec<&str> = err
+        .lines()
+        .filter(|l| l.contains("fmi2Instantiate"))
+        .collect();
+    assert_eq!(lines.len(), 1, "{err}");
+    assert!(
+        lines[0].contains("logger") && lines[0].contains("quiet"),
+        "{err}"
+    );
+}
+
+/// The model description has a reproducible generationDateAndTime (SOURCE_DATE_EPOCH).
+#[test]
+fn generation_date_comes_from_source_date_epoch() {
+    assert!(
+        fmu()
+            .xml
+            .contains(r#"generationDateAndTime="2023-11-14T22:13:20Z""#),
+        "{}",
+        &fmu().xml[..600]
+    );
+}
+
+/// The guid changes when the packaged binary changes (libcosim caches unpacked FMUs by
+/// guid), and the binary checks that it is the one the resources were packaged with.
+#[test]
+fn guid_changes_with_the_binary() {
+    let f = fmu();
+    let base = f.dir.parent().unwrap();
+    // The same library with one more (non-debug) section: other bytes, as a rebuild gives.
+    let lib = f.dir.join("binaries/linux64/slosh.so");
+    let other = base.join("other.so");
+    let note = base.join("note.bin");
+    std::fs::write(&note, b"another build").unwrap();
+    let st = std::process::Command::new("objcopy")
+        .arg("--add-section")
+        .arg(format!(".note.slosh-test={}", note.display()))
+        .arg(&lib)
+        .arg(&other)
+        .status();
+    if !matches!(st, Ok(s) if s.success()) {
+        // Without binutils the packaging does not strip either: an appended byte differs.
+        let mut b = std::fs::read(&lib).unwrap();
+        b.push(0);
+        std::fs::write(&other, &b).unwrap();
+    }
+    let path = base.join("other.fmu");
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_slosh"))
+        .args(["fmu", "build", "--output"])
+        .arg(&path)
+        .arg("--lib")
+        .arg(&other)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let mut zip = zip::ZipArchive::new(std::fs::File::open(&path).unwrap()).unwrap();
+    let mut xml = String::new();
+    std::io::Read::read_to_string(&mut zip.by_name("modelDescription.xml").unwrap(), &mut xml)
+        .unwrap();
+    let guid = attr(&xml, "guid=\"");
+    assert_ne!(guid, f.guid, "another binary, another guid");
+    // Resources that name another binary are refused by the loaded one, by name.
+    let res = base.join("other-resources");
+    let _ = std::fs::remove_dir_all(&res);
+    std::fs::create_dir_all(&res).unwrap();
+    for e in std::fs::read_dir(f.dir.join("resources")).unwrap() {
+        let e = e.unwrap();
+        if e.file_type().unwrap().is_file() {
+            std::fs::copy(e.path(), res.join(e.file_name())).unwrap();
+        }
+    }
+    std::fs::create_dir_all(res.join("scenes")).unwrap();
+    let hash_file = slosh_ffi::fmi2::resources::BINARY_HASH;
+    let mut hz = zip.by_name(&format!("resources/{hash_file}")).unwrap();
+    let mut h = Vec::new();
+    std::io::Read::read_to_end(&mut hz, &mut h).unwrap();
+    std::fs::write(res.join(hash_file), h).unwrap();
+    let log = Log::new();
+    let cb = callbacks(&log);
+    let inst: Symbol<Instantiate> = f.sym("fmi2Instantiate");
+    let (name, g, uri) = (
+        CString::new("mixed").unwrap(),
+        CString::new(guid).unwrap(),
+        CString::new(format!("file://{}", res.display())).unwrap(),
+    );
+    let c = unsafe {
+        inst(
+            name.as_ptr(),
+            FMI2_COSIMULATION,
+            g.as_ptr(),
+            uri.as_ptr(),
+            &cb,
+            0,
+            0,
+        )
+    };
+    assert!(c.is_null());
+    let m = log.lock().last().unwrap().1.clone();
+    assert!(m.contains("binary"), "{m}");
 }

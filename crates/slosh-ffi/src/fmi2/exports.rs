@@ -43,7 +43,13 @@ unsafe fn guard(
     match catch(|| f(inst)) {
         Ok(Ok(s)) => s,
         Ok(Err((s, msg))) => {
-            inst.log.log(s, category(s), &format!("{func}: {msg}"));
+            // Messages name the function once (mode checks already start with it).
+            let msg = if msg.starts_with(func) {
+                msg
+            } else {
+                format!("{func}: {msg}")
+            };
+            inst.log.log(s, category(s), &msg);
             s
         }
         Err(panic) => {
@@ -140,12 +146,30 @@ pub unsafe extern "C" fn fmi2Instantiate(
     _visible: Fmi2Boolean,
     logging_on: Fmi2Boolean,
 ) -> Fmi2Component {
+    // Without a logger there is no channel to the host: say why on stderr, once.
+    let quiet = |why: &str| {
+        let name = if instance_name.is_null() {
+            String::new()
+        } else {
+            lossy_arg(instance_name)
+                .unwrap_or_default()
+                .chars()
+                .map(|c| if c.is_control() { '?' } else { c })
+                .collect()
+        };
+        use std::io::Write;
+        let _ = writeln!(
+            std::io::stderr(),
+            "slosh FMU: fmi2Instantiate of instance `{name}` returns NULL: {why} (FMI 2.0 requires a logger callback)"
+        );
+        std::ptr::null_mut()
+    };
     if functions.is_null() {
-        return std::ptr::null_mut();
+        return quiet("the callback functions pointer is NULL, so there is no logger");
     }
     let f = *functions;
     let Some(callback) = f.logger else {
-        return std::ptr::null_mut();
+        return quiet("the callback functions have no logger");
     };
     let name = if instance_name.is_null() {
         CString::default()
@@ -175,7 +199,17 @@ pub unsafe extern "C" fn fmi2Instantiate(
         let uri = lossy_arg(resource_location).unwrap_or_default();
         let dir = resources::resource_dir(&uri)?;
         let (text, scene) = resources::packaged_scene(&dir)?;
-        let ours = super::guid_for(&text);
+        // The guid covers the packaged binary: it must be this one.
+        let recorded = resources::recorded_binary_hash(&dir)?;
+        let (path, own) = super::own_binary()?;
+        if recorded != own {
+            return Err(format!(
+                "the binary {} (hash {own:016x}) is not the one resources/{} was packaged with ({recorded:016x}): binaries/ and resources/ come from different FMUs",
+                path.display(),
+                resources::BINARY_HASH
+            ));
+        }
+        let ours = super::guid_for(&text, own);
         let theirs = lossy_arg(guid).unwrap_or_default();
         if theirs != ours {
             return Err(format!(
@@ -232,15 +266,12 @@ pub unsafe extern "C" fn fmi2SetupExperiment(
     _tolerance_defined: Fmi2Boolean,
     _tolerance: Fmi2Real,
     start_time: Fmi2Real,
-    _stop_time_defined: Fmi2Boolean,
-    _stop_time: Fmi2Real,
+    stop_time_defined: Fmi2Boolean,
+    stop_time: Fmi2Real,
 ) -> Fmi2Status {
     guard(c, "fmi2SetupExperiment", |inst| {
-        inst.check(Op::SetupExperiment, "fmi2SetupExperiment")?;
-        if !start_time.is_finite() {
-            return error(format!("startTime {start_time} is not finite"));
-        }
-        inst.t_start = start_time;
+        let stop = (stop_time_defined != FMI2_FALSE).then_some(stop_time);
+        inst.setup_experiment(start_time, stop)?;
         Ok(Fmi2Status::Ok)
     })
 }

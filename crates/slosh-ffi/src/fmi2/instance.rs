@@ -53,8 +53,18 @@ pub struct Instance {
     /// Index in the simulation's probes of each `p.<name>` output (by table order).
     pub probe_index: HashMap<String, usize>,
     pub t_start: f64,
+    /// stopTime of fmi2SetupExperiment when stopTimeDefined: no step may end after it.
+    pub stop_time: Option<f64>,
     pub last_successful_time: f64,
     pub terminated: bool,
+    /// Set by fmi2SetFMUstate before initialization ended: the mode the instance enters
+    /// when initialization ends (fmi2ExitInitializationMode, or the first fmi2DoStep of a
+    /// host that restarts from a state without initializing). The simulation restored is
+    /// kept as it is, and the parameters it was simulated with cannot change.
+    pub restored: Option<Mode>,
+    /// The inputs the initial state (t = 0, no step yet) was last placed with, before
+    /// initialization ended (None: not placed since the simulation was built).
+    pub applied_inputs: Option<[f64; 9]>,
     /// Storage behind the pointers fmi2GetString returns (valid until the next call).
     pub strings: Vec<CString>,
 }
@@ -94,8 +104,11 @@ impl Instance {
             dirty: true,
             probe_index: HashMap::new(),
             t_start: 0.0,
+            stop_time: None,
             last_successful_time: 0.0,
             terminated: false,
+            restored: None,
+            applied_inputs: None,
             strings: Vec::new(),
         };
         inst.reset();
@@ -128,8 +141,11 @@ impl Instance {
         self.dirty = true;
         self.probe_index.clear();
         self.t_start = 0.0;
+        self.stop_time = None;
         self.last_successful_time = 0.0;
         self.terminated = false;
+        self.restored = None;
+        self.applied_inputs = None;
         self.strings.clear();
     }
 
@@ -141,7 +157,11 @@ impl Instance {
     }
 
     pub fn check(&self, op: Op, func: &str) -> FmiResult<()> {
-        if self.mode.allows(op) {
+        // After a state was set before initialization, its outputs are readable (fmpy
+        // samples them before the first step of a restart).
+        let restored_outputs =
+            op == Op::GetVariable && self.mode == Mode::Instantiated && self.restored.is_some();
+        if self.mode.allows(op) || restored_outputs {
             Ok(())
         } else {
             error(format!("{func} is not allowed in {}", self.mode.name()))
@@ -167,15 +187,88 @@ impl Instance {
     /// Builds the session from the current parameters (if not built or parameters changed).
     pub fn ensure_session(&mut self) -> FmiResult<&mut HostSession> {
         if self.session.is_none() || self.dirty {
-            let session = self.build_session()?;
+            let (session, index) = self.build_session(&self.params)?;
             self.session = Some(session);
+            self.probe_index = index;
             self.dirty = false;
+            self.applied_inputs = None;
         }
         Ok(self.session.as_mut().expect("built above"))
     }
 
-    fn build_session(&mut self) -> FmiResult<HostSession> {
-        let p = self.params.clone();
+    /// The session whose outputs and state fmi2Get* and fmi2GetFMUstate see. Before
+    /// initialization ends the initial state is placed by the inputs set so far, exactly
+    /// as fmi2ExitInitializationMode will place it, so the initial unknowns read in
+    /// Initialization Mode are the ones the run starts from (they depend on the tank
+    /// inputs, as modelDescription.xml declares). A restored state is left as it is.
+    pub fn current_session(&mut self) -> FmiResult<&mut HostSession> {
+        let before_init = matches!(self.mode, Mode::Instantiated | Mode::InitializationMode)
+            && self.restored.is_none();
+        let inputs = self.inputs;
+        self.ensure_session()?;
+        if before_init && self.applied_inputs != Some(inputs) {
+            let s = self.session.as_mut().expect("built above");
+            if s.sim().time() == 0.0 && s.sim().stats().steps == 0 {
+                s.set_kinematics(Kinematics::from_array(inputs))
+                    .map_err(|e| (Fmi2Status::Error, format!("initial state: {e}")))?;
+            }
+            self.applied_inputs = Some(inputs);
+        }
+        Ok(self.session.as_mut().expect("built above"))
+    }
+
+    /// The FMU's time: the start time plus the simulation's time.
+    pub fn fmu_time(&self) -> Option<f64> {
+        self.session.as_ref().map(|s| self.t_start + s.sim().time())
+    }
+
+    /// A parameter set after fmi2SetFMUstate (before initialization) must keep the value
+    /// the restored state was simulated with.
+    fn keeps_restored(
+        &self,
+        name: &str,
+        same: bool,
+        value: &dyn std::fmt::Display,
+    ) -> FmiResult<()> {
+        if self.restored.is_some() && !same {
+            return error(format!(
+                "parameter `{name}` = {value} differs from the value in the FMU state set by fmi2SetFMUstate, which was simulated with it: set parameters before fmi2SetFMUstate"
+            ));
+        }
+        Ok(())
+    }
+
+    /// fmi2SetupExperiment. After a state was set, the start time must be the state's time.
+    pub fn setup_experiment(&mut self, start: f64, stop: Option<f64>) -> FmiResult<()> {
+        self.check(Op::SetupExperiment, "fmi2SetupExperiment")?;
+        if !start.is_finite() {
+            return error(format!("startTime {start} is not finite"));
+        }
+        if let Some(stop) = stop {
+            if !(stop.is_finite() && stop >= start) {
+                return error(format!(
+                    "stopTime {stop} s must be a finite time at or after startTime {start} s"
+                ));
+            }
+        }
+        if self.restored.is_some() {
+            let t = self.fmu_time().unwrap_or(self.t_start);
+            if (start - t).abs() > 1e-9 * t.abs().max(1.0) {
+                return error(format!(
+                    "startTime {start} s: the FMU state set by fmi2SetFMUstate continues at t = {t} s, so startTime must be {t} s"
+                ));
+            }
+        } else {
+            self.t_start = start;
+        }
+        self.stop_time = stop;
+        Ok(())
+    }
+
+    /// The simulation of parameters `p` and the index of each `p.<name>` output in its
+    /// probes; changes nothing in the instance.
+    pub fn build_session(&self, p: &Params) -> FmiResult<(HostSession, HashMap<String, usize>)> {
+        let p = p.clone();
         let mut scene = resources::scene_by_name(&self.resources, &self.packaged, &p.scene)
             .map_err(|e| (Fmi2Status::Error, format!("parameter `scene`: {e}")))?;
         if scene.physics.frozen {
@@ -242,7 +335,6 @@ impl Instance {
             )
         })?;
         let sim = session.sim();
-        self.probe_index = index;
         self.info(
             "logEvents",
             &format!(
@@ -253,21 +345,28 @@ impl Instance {
                 sim.frame()
             ),
         );
-        Ok(session)
+        Ok((session, index))
     }
 
     fn kinematics(&self) -> Kinematics {
         Kinematics::from_array(self.inputs)
     }
 
-    /// fmi2ExitInitializationMode: the simulation from the final parameters and inputs.
+    /// fmi2ExitInitializationMode: the simulation from the final parameters and inputs, or
+    /// the state set by fmi2SetFMUstate as it was restored.
     pub fn exit_initialization(&mut self) -> FmiResult<()> {
         let k = self.kinematics();
+        let restored = self.restored;
         let (target, interval) = (self.params.rerun.clone(), self.params.rerun_cloud_interval);
         let session = self.ensure_session()?;
-        session
-            .set_kinematics(k)
-            .map_err(|e| (Fmi2Status::Error, e.to_string()))?;
+        let at_start = session.sim().time() == 0.0 && session.sim().stats().steps == 0;
+        // A fresh start is placed by the inputs (the tank's position and motion at t = 0);
+        // a restored run keeps its particles (the next step applies the current inputs).
+        if restored.is_none() || at_start {
+            session
+                .set_kinematics(k)
+                .map_err(|e| (Fmi2Status::Error, e.to_string()))?;
+        }
         if !target.is_empty() {
             let rec = super::open_rerun(&target, interval, &session.sim().view()).map_err(|e| {
                 (
@@ -279,8 +378,14 @@ impl Instance {
                 .attach_recorder(rec)
                 .map_err(|e| (Fmi2Status::Error, format!("rerun recorder: {e}")))?;
         }
-        self.last_successful_time = self.t_start;
-        self.mode = Mode::StepComplete;
+        match restored {
+            Some(mode) => self.mode = mode,
+            None => {
+                self.last_successful_time = self.t_start;
+                self.mode = Mode::StepComplete;
+            }
+        }
+        self.restored = None;
         Ok(())
     }
 
@@ -292,7 +397,7 @@ impl Instance {
             Slot::Breadth => self.params.breadth,
             Slot::RerunCloudInterval => self.params.rerun_cloud_interval,
             slot => {
-                self.ensure_session()?;
+                self.current_session()?;
                 let o = self.session.as_ref().expect("built above").sim().outputs();
                 match slot {
                     Slot::Probe(name) => {
@@ -313,11 +418,12 @@ impl Instance {
     pub fn set_real(&mut self, vr: u32, x: f64) -> FmiResult<()> {
         let v = self.var(vr, VarType::Real, "fmi2SetReal")?;
         if !x.is_finite() {
-            return error(format!("fmi2SetReal: `{}` = {x} is not finite", v.name));
+            return error(format!("`{}` = {x} is not finite", v.name));
         }
         match v.slot {
             Slot::Input(k) => {
                 self.check(Op::SetInput, "fmi2SetReal of an input")?;
+                in_range(&v, x)?;
                 self.inputs[k] = x;
             }
             Slot::L0 | Slot::Breadth => {
@@ -327,6 +433,15 @@ impl Instance {
                 )?;
                 if x <= 0.0 {
                     return error(format!("`{}` must be positive, got {x}", v.name));
+                }
+                let old = if v.slot == Slot::L0 {
+                    self.params.l0
+                } else {
+                    self.params.breadth
+                };
+                self.keeps_restored(&v.name, x == old, &x)?;
+                if x == old {
+                    return Ok(());
                 }
                 if v.slot == Slot::L0 {
                     self.params.l0 = x;
@@ -348,12 +463,7 @@ impl Instance {
                 }
                 self.params.rerun_cloud_interval = x;
             }
-            _ => {
-                return error(format!(
-                    "fmi2SetReal: `{}` is an output and cannot be set",
-                    v.name
-                ))
-            }
+            _ => return error(format!("`{}` is an output and cannot be set", v.name)),
         }
         Ok(())
     }
@@ -363,7 +473,7 @@ impl Instance {
         if v.slot == Slot::Threads {
             return Ok(self.params.threads);
         }
-        let sim = self.ensure_session()?.sim();
+        let sim = self.current_session()?.sim();
         let clamp = |n: u64| n.min(i32::MAX as u64) as i32;
         Ok(match v.slot {
             Slot::Substeps => clamp(sim.stats().last_substeps),
@@ -376,10 +486,7 @@ impl Instance {
     pub fn set_integer(&mut self, vr: u32, n: i32) -> FmiResult<()> {
         let v = self.var(vr, VarType::Integer, "fmi2SetInteger")?;
         if v.slot != Slot::Threads {
-            return error(format!(
-                "fmi2SetInteger: `{}` is an output and cannot be set",
-                v.name
-            ));
+            return error(format!("`{}` is an output and cannot be set", v.name));
         }
         self.check(
             Op::SetParameter,
@@ -387,6 +494,10 @@ impl Instance {
         )?;
         if !(0..=1024).contains(&n) {
             return error(format!("`solver.threads` must lie in 0..1024, got {n}"));
+        }
+        self.keeps_restored("solver.threads", n == self.params.threads, &n)?;
+        if n == self.params.threads {
+            return Ok(());
         }
         self.params.threads = n;
         self.dirty = true;
@@ -410,7 +521,25 @@ impl Instance {
             Op::SetParameter,
             &format!("fmi2SetString of the fixed parameter `{}`", v.name),
         )?;
+        let old = match v.slot {
+            Slot::Scene => Some(&self.params.scene),
+            Slot::Variant => Some(&self.params.variant),
+            Slot::Frame => Some(&self.params.frame),
+            _ => None,
+        };
+        if let Some(old) = old {
+            self.keeps_restored(&v.name, old == s, &format!("`{s}`"))?;
+            if old == s {
+                return Ok(());
+            }
+        }
         match v.slot {
+            Slot::Rerun => {
+                // Where the run is recorded, read at fmi2ExitInitializationMode: the
+                // simulation is not rebuilt for it.
+                self.params.rerun = s.to_string();
+                return Ok(());
+            }
             Slot::Scene => self.params.scene = s.to_string(),
             Slot::Variant => {
                 if Variant::parse(s).is_none() {
@@ -424,7 +553,6 @@ impl Instance {
                 }
                 self.params.frame = s.to_string()
             }
-            Slot::Rerun => self.params.rerun = s.to_string(),
             _ => return error(format!("`{}` cannot be set", v.name)),
         }
         self.dirty = true;
@@ -434,34 +562,53 @@ impl Instance {
     /// fmi2DoStep. Returns fmi2OK, or fmi2Discard when the solver stopped (then
     /// fmi2Terminated is true and fmi2LastSuccessfulTime the time of the state kept).
     pub fn do_step(&mut self, tc: f64, h: f64) -> FmiResult<Fmi2Status> {
-        self.check(Op::DoStep, "fmi2DoStep")?;
+        // Hosts that restart from a state file as the Reference FMUs allow (fmusim
+        // --initial-fmu-state-file, fmpy's simulate_fmu(fmu_state=…)) step right after
+        // fmi2SetFMUstate without initializing: the step first ends initialization as
+        // fmi2ExitInitializationMode does (after the checks below, so a refused step
+        // changes nothing).
+        let finish_init = self.restored.is_some()
+            && matches!(self.mode, Mode::Instantiated | Mode::InitializationMode);
+        if !finish_init {
+            self.check(Op::DoStep, "fmi2DoStep")?;
+        }
         if !(h.is_finite() && h > 0.0) {
             return error(format!(
-                "fmi2DoStep: communicationStepSize must be positive and finite, got {h}"
+                "communicationStepSize must be positive and finite, got {h}"
             ));
         }
         if !tc.is_finite() {
-            return error(format!(
-                "fmi2DoStep: currentCommunicationPoint {tc} is not finite"
-            ));
+            return error(format!("currentCommunicationPoint {tc} is not finite"));
         }
-        let k = self.kinematics();
-        let t_start = self.t_start;
-        let session = self.session.as_mut().ok_or((
+        let t = self.fmu_time().ok_or((
             Fmi2Status::Error,
-            "fmi2DoStep: no simulation (not initialized)".to_string(),
+            "no simulation (not initialized)".to_string(),
         ))?;
-        let t = t_start + session.sim().time();
         // Hosts accumulate the communication time in floating point: tolerate round-off.
         let tol = 1e-9 * t.abs().max(1.0) + 1e-6 * h;
         if (tc - t).abs() > tol {
             return error(format!(
-                "fmi2DoStep: currentCommunicationPoint {tc} s is not the FMU's time {t} s"
+                "currentCommunicationPoint {tc} s is not the FMU's time {t} s"
             ));
         }
+        if let Some(stop) = self.stop_time {
+            // FMI 2.0.5 §2.1.6: no step past stopTime, up to the same round-off.
+            let end = tc + h;
+            if end > stop + 1e-9 * stop.abs().max(1.0) + 1e-6 * h {
+                return error(format!(
+                    "the step from {tc} s to {end} s ends after stopTime = {stop} s (set by fmi2SetupExperiment with stopTimeDefined)"
+                ));
+            }
+        }
+        if finish_init {
+            self.exit_initialization()?;
+        }
+        let k = self.kinematics();
+        let t_start = self.t_start;
+        let session = self.session.as_mut().expect("checked above");
         session
             .set_kinematics(k)
-            .map_err(|e| (Fmi2Status::Error, format!("fmi2DoStep: {e}")))?;
+            .map_err(|e| (Fmi2Status::Error, e.to_string()))?;
         let target = tc + h - t_start;
         match session.advance_to(target) {
             Ok(()) => {
@@ -497,7 +644,7 @@ impl Instance {
                     ),
                 ))
             }
-            Err(e) => error(format!("fmi2DoStep: {e}")),
+            Err(e) => error(e.to_string()),
         }
     }
 
@@ -510,4 +657,25 @@ impl Instance {
         self.mode = Mode::Terminated;
         Ok(())
     }
+}
+
+/// A declared min/max of the variable table, enforced (values at the bound are valid).
+fn in_range(v: &Var, x: f64) -> FmiResult<()> {
+    let (lo, hi) = (
+        v.min.unwrap_or(f64::NEG_INFINITY),
+        v.max.unwrap_or(f64::INFINITY),
+    );
+    if lo <= x && x <= hi {
+        return Ok(());
+    }
+    let unit = v.unit.map(|u| format!(" {u}")).unwrap_or_default();
+    let why = match v.slot {
+        Slot::Input(k) => vars::input_range(k).map(|(_, why)| format!(": {why}")),
+        _ => None,
+    }
+    .unwrap_or_default();
+    error(format!(
+        "`{}` = {x}{unit} is outside its range [{lo}, {hi}]{unit} (modelDescription.xml min/max){why}",
+        v.name
+    ))
 }

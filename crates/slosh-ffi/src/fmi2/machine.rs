@@ -57,7 +57,12 @@ impl Mode {
             ),
             SetInput => matches!(self, Instantiated | InitializationMode | StepComplete),
             SetParameter => matches!(self, Instantiated | InitializationMode),
-            GetSetFmuState => matches!(self, StepComplete | StepFailed | Terminated),
+            // FMI 2.0 §4.2.4: in every mode but Fatal here (a warm start sets a state into
+            // an instance before or during initialization).
+            GetSetFmuState => matches!(
+                self,
+                Instantiated | InitializationMode | StepComplete | StepFailed | Terminated
+            ),
             DoStep => self == StepComplete,
             GetStatus => matches!(self, StepComplete | StepFailed | Terminated),
         }
@@ -89,5 +94,8 @@ mod tests {
         assert!(!Mode::StepComplete.allows(Op::SetParameter));
         assert!(!Mode::Fatal.allows(Op::Reset));
         assert!(Mode::StepFailed.allows(Op::GetSetFmuState));
+        assert!(Mode::Instantiated.allows(Op::GetSetFmuState));
+        assert!(Mode::InitializationMode.allows(Op::GetSetFmuState));
+        assert!(!Mode::Fatal.allows(Op::GetSetFmuState));
     }
 }

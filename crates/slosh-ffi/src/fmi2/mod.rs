@@ -31,7 +31,7 @@ pub mod xml;
 pub const MODEL_IDENTIFIER: &str = "slosh";
 
 /// Bumped whenever the variable table or the state layout changes meaning.
-pub const INTERFACE_VERSION: u32 = 1;
+pub const INTERFACE_VERSION: u32 = 2;
 
 /// Log categories (name, description).
 pub const LOG_CATEGORIES: &[(&str, &str)] = &[
@@ -48,11 +48,14 @@ pub const LOG_CATEGORIES: &[(&str, &str)] = &[
     ("logStatusFatal", "Fatal errors (always logged)"),
 ];
 
-/// The guid of an FMU whose packaged scene file has this text. The binary computes it from
-/// `resources/scene.toml` at instantiation and compares it with the host's.
-pub fn guid_for(scene_text: &str) -> String {
+/// The guid of an FMU whose packaged scene file has this text and whose packaged binary
+/// hashes to `binary` ([`hash_bytes`] of `binaries/linux64/slosh.so`): a rebuilt binary
+/// gives another guid (hosts such as libcosim cache unpacked FMUs by guid). At
+/// instantiation the binary hashes its own file, checks it against `resources/binary.fnv1a`
+/// (written at packaging) and compares this guid with the host's.
+pub fn guid_for(scene_text: &str, binary: u64) -> String {
     let key = format!(
-        "slosh-fmu {} {}\0{}",
+        "slosh-fmu {} {} {binary:016x}\0{}",
         env!("CARGO_PKG_VERSION"),
         INTERFACE_VERSION,
         scene_text
@@ -68,6 +71,42 @@ pub fn guid_for(scene_text: &str) -> String {
         b >> 48,
         b & 0xffff_ffff_ffff
     )
+}
+
+/// The hash of a packaged binary's bytes that enters the guid (64-bit FNV-1a).
+pub fn hash_bytes(bytes: &[u8]) -> u64 {
+    fnv1a(FNV_BASIS, bytes)
+}
+
+/// The file this code was loaded from (the FMU's `slosh.so`, or the executable it is
+/// linked into) and the [`hash_bytes`] of its bytes; computed once per process (a loaded
+/// binary does not change), from the mapping of this function in /proc/self/maps.
+pub fn own_binary() -> Result<(std::path::PathBuf, u64), String> {
+    static OWN: std::sync::OnceLock<Result<(std::path::PathBuf, u64), String>> =
+        std::sync::OnceLock::new();
+    OWN.get_or_init(|| {
+        let here = own_binary as *const () as usize;
+        let maps = std::fs::read_to_string("/proc/self/maps")
+            .map_err(|e| format!("cannot read /proc/self/maps to find this binary: {e}"))?;
+        let path = maps
+            .lines()
+            .find_map(|l| {
+                let mut f = l.split_whitespace();
+                let (lo, hi) = f.next()?.split_once('-')?;
+                let (lo, hi) = (
+                    usize::from_str_radix(lo, 16).ok()?,
+                    usize::from_str_radix(hi, 16).ok()?,
+                );
+                let path = f.nth(4)?;
+                (lo <= here && here < hi && path.starts_with('/')).then(|| path.to_string())
+            })
+            .ok_or("this binary's file is not in /proc/self/maps")?;
+        let path = std::path::PathBuf::from(path);
+        let bytes = std::fs::read(&path)
+            .map_err(|e| format!("cannot read this binary {}: {e}", path.display()))?;
+        Ok((path, hash_bytes(&bytes)))
+    })
+    .clone()
 }
 
 /// Default of the parameter `rerun.cloudInterval` [s]: the Rerun recorder's own default

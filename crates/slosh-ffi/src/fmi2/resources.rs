@@ -7,6 +7,8 @@ use std::path::{Path, PathBuf};
 
 pub const PACKAGED_SCENE: &str = "scene.toml";
 pub const SCENES_DIR: &str = "scenes";
+/// The FNV-1a hash of the packaged binary, written at packaging time (part of the guid).
+pub const BINARY_HASH: &str = "binary.fnv1a";
 
 fn percent_decode(s: &str) -> Result<String, String> {
     let b = s.as_bytes();
@@ -66,6 +68,22 @@ pub fn packaged_scene(dir: &Path) -> Result<(String, Scene), String> {
         .map_err(|e| format!("cannot read {}: {e}", path.display()))?;
     let scene = Scene::from_file(&path).map_err(|e| e.to_string())?;
     Ok((text, scene))
+}
+
+/// The text of `resources/binary.fnv1a` for a binary with this [`super::hash_bytes`].
+pub fn binary_hash_text(hash: u64) -> String {
+    format!("fnv1a-64 {hash:016x}\n")
+}
+
+/// The packaged binary's hash recorded in `resources/binary.fnv1a`.
+pub fn recorded_binary_hash(dir: &Path) -> Result<u64, String> {
+    let path = dir.join(BINARY_HASH);
+    let text = std::fs::read_to_string(&path)
+        .map_err(|e| format!("cannot read {}: {e}", path.display()))?;
+    text.trim()
+        .strip_prefix("fnv1a-64 ")
+        .and_then(|h| u64::from_str_radix(h, 16).ok())
+        .ok_or_else(|| format!("{} is not `fnv1a-64 <16 hex digits>`", path.display()))
 }
 
 /// A scene by name: the packaged scene's own name, or `resources/scenes/<name>.toml`.

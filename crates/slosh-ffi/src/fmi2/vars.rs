@@ -87,6 +87,48 @@ pub struct Var {
     pub unit: Option<&'static str>,
     pub description: String,
     pub slot: Slot,
+    /// Declared `min`/`max` (inclusive), each enforced by fmi2SetReal/fmi2SetInteger.
+    pub min: Option<f64>,
+    pub max: Option<f64>,
+}
+
+/// Bound of |tank.vx| and |tank.vy| [m/s], enforced by the FMU. Ships sway and heave at a
+/// few m/s and shake tables move at 1–2 m/s; even the forward speed of the fastest ships
+/// (about 25 m/s at 50 knots) is 4× below it. The solver's Courant limit Δt ≤ C l0/|u|
+/// makes the cost of a step grow with the speed: at 100 m/s, l0 = 6 mm and C = 0.15,
+/// Δt = 9 µs, about 1100 sub-steps per 10 ms step (issue 13 measured 31 s for one 10 ms
+/// step at 1000 m/s). Faster inputs are almost surely a unit or sign error of the host.
+pub const MAX_TANK_SPEED: f64 = 100.0;
+
+/// Bound of |tank.omega| [rad/s]: ships roll at well below 1 rad/s; at 100 rad/s a wall
+/// 1 m from the roll axis moves at the speed bound [`MAX_TANK_SPEED`].
+pub const MAX_ROLL_RATE: f64 = 100.0;
+
+/// The core's bound of |(ax, ay)| (slosh::motion::Kinematics::check: 1000 g), declared as
+/// the range of each component; the core refuses the pair when |a| exceeds it.
+pub const MAX_ACCELERATION: f64 = 1000.0 * 9.81;
+
+/// The core's bound of |tank.theta| (slosh::motion::Kinematics::check).
+pub const MAX_ROLL_ANGLE: f64 = std::f64::consts::FRAC_PI_2;
+
+/// The declared range of tank input k (order of [`slosh::Kinematics::NAMES`]) and why.
+pub fn input_range(k: usize) -> Option<(f64, &'static str)> {
+    match k {
+        2 => Some((MAX_ROLL_ANGLE, "the solver takes roll angles up to π/2")),
+        3 | 4 => Some((
+            MAX_TANK_SPEED,
+            "far above any ship or rig motion; the solver's Courant limit would make each step take thousands of sub-steps",
+        )),
+        5 => Some((
+            MAX_ROLL_RATE,
+            "far above any roll motion (a wall 1 m from the roll axis would move at 100 m/s)",
+        )),
+        6 | 7 => Some((
+            MAX_ACCELERATION,
+            "the solver takes tank accelerations up to 1000 g",
+        )),
+        _ => None,
+    }
 }
 
 /// Units used by the table, with their SI base-unit exponents (kg, m, s, rad).
@@ -142,6 +184,8 @@ pub fn variables(scene: &Scene) -> Vec<Var> {
             unit,
             description,
             slot,
+            min: None,
+            max: None,
         });
     };
     use Causality::*;
@@ -154,9 +198,14 @@ pub fn variables(scene: &Scene) -> Vec<Var> {
             Continuous,
             Some(Start::Real(0.0)),
             Some(unit),
-            format!(
-                "Tank {d} at the start of the step; the motion over the step is x + v s + a s^2/2"
-            ),
+            match k {
+                6 | 7 => format!(
+                    "Tank {d} at the start of the step (|(ax, ay)| at most 1000 g); the motion over the step is x + v s + a s^2/2"
+                ),
+                _ => format!(
+                    "Tank {d} at the start of the step; the motion over the step is x + v s + a s^2/2"
+                ),
+            },
             Slot::Input(k),
         );
     }
@@ -253,7 +302,7 @@ pub fn variables(scene: &Scene) -> Vec<Var> {
         Fixed,
         Some(Start::Real(scene.l0)),
         Some("m"),
-        "Particle spacing (resolution)".into(),
+        "Particle spacing (resolution), > 0; must divide the tank size".into(),
         Slot::L0,
     );
     push(
@@ -283,7 +332,7 @@ pub fn variables(scene: &Scene) -> Vec<Var> {
         Fixed,
         Some(Start::Real(scene.tank.breadth.unwrap_or(1.0))),
         Some("m"),
-        "Tank breadth: forces and moments are for this breadth".into(),
+        "Tank breadth (> 0): forces and moments are for this breadth".into(),
         Slot::Breadth,
     );
     push(
@@ -316,6 +365,18 @@ pub fn variables(scene: &Scene) -> Vec<Var> {
         "Simulated time between particle clouds in the Rerun recording (0 = every step)".into(),
         Slot::RerunCloudInterval,
     );
+    for var in v.iter_mut() {
+        let range = match var.slot {
+            Slot::Input(k) => input_range(k).map(|(b, _)| (-b, b)),
+            Slot::L0 | Slot::Breadth | Slot::RerunCloudInterval => Some((0.0, f64::INFINITY)),
+            Slot::Threads => Some((0.0, 1024.0)),
+            _ => None,
+        };
+        if let Some((lo, hi)) = range {
+            var.min = Some(lo);
+            var.max = hi.is_finite().then_some(hi);
+        }
+    }
     v
 }
 
