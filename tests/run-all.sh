@@ -32,6 +32,18 @@ fi
 echo "== FMU (target/fmu/slosh.fmu from the build above: dev profile, rerun feature)"
 "$TARGET/slosh" fmu build
 
+echo "== Rerun viewer: a Vulkan driver for the headless viewer (tests/python/test_rerun_viewer.py)"
+# `rerun --headless` renders with wgpu/Vulkan; without a GPU it needs Mesa's software driver
+# (lavapipe, Debian package mesa-vulkan-drivers). Without it the viewer panics at start-up.
+# The viewer binary itself links only libc and libudev (libudev1).
+if ! ls /usr/share/vulkan/icd.d/lvp_icd*.json >/dev/null 2>&1 \
+  || ! ldconfig -p | grep 'libudev\.so\.1' >/dev/null; then
+  if [ "$(id -u)" = 0 ]; then SUDO=""; else SUDO="sudo"; fi
+  $SUDO apt-get update -q
+  $SUDO env DEBIAN_FRONTEND=noninteractive apt-get install -y -q --no-install-recommends \
+    mesa-vulkan-drivers libvulkan1 libudev1
+fi
+
 echo "== Python tests"
 # Every artefact and package they need was made or installed above: a skip or an empty
 # collection (pytest's exit code 5) is a failure of the suite, not a pass.

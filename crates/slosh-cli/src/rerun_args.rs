@@ -35,16 +35,31 @@ impl RerunArgs {
             return Ok(out);
         }
         let opts = options(self.cloud_interval)?;
-        if let Some(path) = &self.rrd {
-            let s = path.to_string_lossy();
+        let rrd = self.rrd.as_ref().map(|p| p.to_string_lossy().into_owned());
+        if let Some(s) = &rrd {
             if !s.to_ascii_lowercase().ends_with(".rrd") {
                 return Err(format!("--rrd: `{s}` must end in .rrd"));
             }
-            out.push(open(&s, sim, &opts).map_err(|e| format!("--rrd: {e}"))?);
+        }
+        match (&rrd, &self.connect) {
+            // Both: one recording with two sinks, so the file is what the viewer shows (same
+            // recording id and blueprint views).
+            (Some(s), Some(url)) => out.push(
+                open(&[s.as_str(), url.as_str()], sim, &opts)
+                    .map_err(|e| format!("--rrd/--connect: {e}"))?,
+            ),
+            (Some(s), None) => {
+                out.push(open(&[s.as_str()], sim, &opts).map_err(|e| format!("--rrd: {e}"))?)
+            }
+            (None, Some(url)) => {
+                out.push(open(&[url.as_str()], sim, &opts).map_err(|e| format!("--connect: {e}"))?)
+            }
+            (None, None) => unreachable!(),
+        }
+        if let Some(s) = &rrd {
             eprintln!("slosh: recording to {s} (replay: slosh replay {s})");
         }
         if let Some(url) = &self.connect {
-            out.push(open(url, sim, &opts).map_err(|e| format!("--connect: {e}"))?);
             eprintln!("slosh: streaming to the Rerun viewer at {url}");
         }
         Ok(out)
@@ -135,10 +150,10 @@ fn options(_cloud_interval: Option<f64>) -> Result<Options, String> {
 }
 
 #[cfg(feature = "rerun")]
-fn open(target: &str, sim: &StepView, opts: &Options) -> Result<Box<dyn Recorder>, String> {
-    Ok(slosh_rerun::open_recorder_with(target, sim, opts)?)
+fn open(targets: &[&str], sim: &StepView, opts: &Options) -> Result<Box<dyn Recorder>, String> {
+    Ok(slosh_rerun::open_recorder_on(targets, sim, opts)?)
 }
 #[cfg(not(feature = "rerun"))]
-fn open(_target: &str, _sim: &StepView, _opts: &Options) -> Result<Box<dyn Recorder>, String> {
+fn open(_targets: &[&str], _sim: &StepView, _opts: &Options) -> Result<Box<dyn Recorder>, String> {
     Err(FEATURE_HINT.into())
 }

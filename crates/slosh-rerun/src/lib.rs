@@ -11,11 +11,10 @@
 //!
 //! | entity | what | when |
 //! |---|---|---|
-//! | `tank` | `Transform3D` scale (1, −1, 1): y up in the 2D view | static |
 //! | `tank/outline` | `LineStrips2D` of the tank walls, tank coordinates | static |
 //! | `tank/outline`, `tank/walls` | `Transform3D`: tank motion (tank → inertial) | every cloud frame |
 //! | `tank/walls` | `Points2D` of wall (darker) and dummy particles, tank coordinates | static |
-//! | `tank/fluid` | `Points2D` of the fluid, inertial coordinates, radius l0/2, coloured by pressure; raw pressure [Pa] as the `pressure` component (f64) | every cloud frame |
+//! | `tank/fluid` | `Points2D` of the fluid, inertial coordinates, radius l0/2, coloured by pressure; raw pressure [Pa] as the untyped `pressure` field (f64) | every cloud frame |
 //! | `probes/<name>` | `Scalars`: probe pressure [Pa] | every solver step |
 //! | `force/x`, `force/y`, `moment/z` | `Scalars`: wall load [N/m], moment [N] | every solver step |
 //! | `solver/dt`, `solver/ppe_iterations`, `solver/residual` | `Scalars` | every solver step |
@@ -26,6 +25,17 @@
 //!
 //! Clouds: at the start, at the first step at or after every multiple of the cloud interval,
 //! and at the end.
+//!
+//! Geometry is logged **y-down** ([`view_y`]: every y negated, the motion transform mirrored):
+//! Rerun's 2D views are y-down, and a flip transform on a parent entity is not applied by a
+//! view whose origin is at or below that parent (the viewer's heuristic layout puts one at
+//! `/tank`), so only data logged y-down shows the tank the right way up in every layout.
+//! Per-particle values (`pressure`, the colour-scale bounds) are untyped arrow fields, not
+//! `Scalar` components, so the viewer's time-series heuristics leave them alone.
+//!
+//! The blueprint ([`default_blueprint`]) is sent as the *active* and the default one
+//! (`with_blueprint`): a default-only blueprint loses to the heuristic layout the viewer has
+//! already made (or persisted) for the application.
 //!
 //! Colour scale ([`PressureScale`]): Turbo, from p = 0 (dark blue) to p = ρ g H (dark red),
 //! H the tank height, clamped at both ends (suction shows as the lowest colour).
@@ -112,9 +122,25 @@ pub fn open_recorder_with(
     sim: &StepView,
     options: &RerunOptions,
 ) -> Result<Box<dyn slosh::Recorder + Send>, String> {
-    let target = Target::parse(target)?;
+    open_recorder_on(&[target], sim, options)
+}
+
+/// One recorder on several targets (e.g. an `.rrd` file and a live viewer): one recording
+/// stream with a sink per target, so the file and the viewer hold the same recording (same
+/// recording id, same blueprint with the same view ids) and the run is logged once.
+pub fn open_recorder_on(
+    targets: &[&str],
+    sim: &StepView,
+    options: &RerunOptions,
+) -> Result<Box<dyn slosh::Recorder + Send>, String> {
+    let targets = targets
+        .iter()
+        .map(|t| Target::parse(t))
+        .collect::<Result<Vec<_>, _>>()?;
     options.check()?;
-    Ok(Box::new(imp::RerunRecorder::open(&target, sim, options)?))
+    Ok(Box::new(imp::RerunRecorder::open_on(
+        &targets, sim, options,
+    )?))
 }
 
 /// The fixed colour scale of the fluid particles: Turbo over [p_min, p_max], clamped.
@@ -154,16 +180,23 @@ impl PressureScale {
     }
 }
 
-pub use imp::RerunRecorder;
+/// The 2D view's coordinates of a point [m]: x, −y (Rerun's 2D views are y-down).
+pub fn view_y(x: f64, y: f64) -> [f32; 2] {
+    [x as f32, -y as f32]
+}
+
+pub use imp::{default_blueprint, recording_builder, RerunRecorder, APP_ID};
 
 mod imp {
-    use super::{PressureScale, RerunOptions, Target};
+    use super::{view_y, PressureScale, RerunOptions, Target};
     use rerun::blueprint::{
         Blueprint, Horizontal, Spatial2DView, TimePanel, TimeSeriesView, Vertical,
     };
+    use rerun::external::arrow::array::{ArrayRef, Float64Array};
     use rerun::{AsComponents, RecordingStream};
     use slosh::recorder::{RecResult, Recorder};
     use slosh::sim::StepView;
+    use std::sync::Arc;
 
     /// Application id of slosh recordings (the viewer keys blueprints by it).
     pub const APP_ID: &str = "slosh";
@@ -243,16 +276,29 @@ mod imp {
     /// Scalar rows are sent at least this often (and with every cloud, and at the end).
     const MAX_BUFFERED_STEPS: usize = 256;
 
+    /// An untyped f64 arrow array (logged with `with_component_from_data`).
+    fn f64_array(values: impl IntoIterator<Item = f64>) -> ArrayRef {
+        Arc::new(Float64Array::from_iter_values(values))
+    }
+
+    fn create_parent(path: &std::path::Path) -> Result<(), String> {
+        if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
+            std::fs::create_dir_all(dir)
+                .map_err(|e| format!("cannot create {}: {e}", dir.display()))?;
+        }
+        Ok(())
+    }
+
     fn err(e: impl std::fmt::Display) -> String {
         format!("rerun: {e}")
     }
 
-    /// The default layout: the tank view above the probe and force plots.
+    /// The layout: the tank view above the probe and force plots.
     pub fn default_blueprint() -> Blueprint {
         Blueprint::new(
             Vertical::new([
                 Spatial2DView::new("Tank")
-                    .with_origin("/")
+                    .with_origin("/tank")
                     .with_contents(["/tank/**"])
                     .into(),
                 Horizontal::new([
@@ -274,23 +320,68 @@ mod imp {
         .with_time_panel(TimePanel::new().with_timeline("sim_time"))
     }
 
+    /// The stream builder of every slosh recording: application id, recording name, and the
+    /// blueprint sent as both the *active* and the default blueprint of the application.
+    ///
+    /// Rerun 0.36: `make_default` alone only becomes active when the viewer has no active
+    /// blueprint for the app, and the viewer makes a heuristic one as soon as data arrive (or
+    /// restores the one it persisted): the user then sees the heuristic grid. `make_active`
+    /// activates ours when it has been fully received, for a file and a live stream alike;
+    /// "Reset to default blueprint" still brings it back after edits.
+    pub fn recording_builder(sim: &StepView) -> rerun::RecordingStreamBuilder {
+        rerun::RecordingStreamBuilder::new(APP_ID)
+            .recording_name(sim.scene().name.clone())
+            .with_blueprint(default_blueprint())
+    }
+
     impl RerunRecorder {
-        /// A recorder on a file or a live viewer, with the default blueprint.
+        /// A recorder on a file or a live viewer, with the blueprint made active.
         pub fn open(
             target: &Target,
             sim: &StepView,
             options: &RerunOptions,
         ) -> Result<RerunRecorder, String> {
+            Self::open_on(std::slice::from_ref(target), sim, options)
+        }
+
+        /// A recorder on one stream with a sink per target (see [`super::open_recorder_on`]).
+        pub fn open_on(
+            targets: &[Target],
+            sim: &StepView,
+            options: &RerunOptions,
+        ) -> Result<RerunRecorder, String> {
             options.check()?;
-            let builder = rerun::RecordingStreamBuilder::new(APP_ID)
-                .recording_name(sim.scene().name.clone())
-                .with_default_blueprint(default_blueprint());
+            let builder = recording_builder(sim);
+            let target = match targets {
+                [] => return Err("no Rerun target".into()),
+                [one] => one,
+                several => {
+                    let mut sinks: Vec<Box<dyn rerun::sink::LogSink>> = Vec::new();
+                    for t in several {
+                        sinks.push(match t {
+                            Target::File(path) => {
+                                create_parent(path)?;
+                                Box::new(
+                                    rerun::sink::FileSink::new(path).map_err(|e| {
+                                        format!("cannot write {}: {e}", path.display())
+                                    })?,
+                                )
+                            }
+                            Target::Viewer(url) => {
+                                let uri: rerun::external::re_uri::ProxyUri = url
+                                    .parse()
+                                    .map_err(|e| format!("not a Rerun viewer URL `{url}`: {e}"))?;
+                                Box::new(rerun::sink::GrpcSink::new(uri))
+                            }
+                        });
+                    }
+                    let rec = builder.set_sinks(sinks).map_err(err)?;
+                    return Ok(Self::with_stream(rec, sim, options));
+                }
+            };
             let rec = match target {
                 Target::File(path) => {
-                    if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
-                        std::fs::create_dir_all(dir)
-                            .map_err(|e| format!("cannot create {}: {e}", dir.display()))?;
-                    }
+                    create_parent(path)?;
                     builder
                         .save(path)
                         .map_err(|e| format!("cannot write {}: {e}", path.display()))?
@@ -353,15 +444,14 @@ mod imp {
         fn log_static(&self, sim: &StepView) -> RecResult {
             let r = &self.rec;
             let scene = sim.scene();
-            // y up: flip the view, not the data.
-            r.log_static("tank", &rerun::Transform3D::from_scale((1.0, -1.0, 1.0)))
-                .map_err(err)?;
-            let (l, h) = (scene.tank.length as f32, scene.tank.height as f32);
-            let strip: Vec<[f32; 2]> = if scene.tank.closed {
-                vec![[0.0, 0.0], [l, 0.0], [l, h], [0.0, h], [0.0, 0.0]]
+            // y up on screen: the data are logged y-down (see the module docs).
+            let (l, h) = (scene.tank.length, scene.tank.height);
+            let corners: Vec<(f64, f64)> = if scene.tank.closed {
+                vec![(0.0, 0.0), (l, 0.0), (l, h), (0.0, h), (0.0, 0.0)]
             } else {
-                vec![[0.0, h], [0.0, 0.0], [l, 0.0], [l, h]]
+                vec![(0.0, h), (0.0, 0.0), (l, 0.0), (l, h)]
             };
+            let strip: Vec<[f32; 2]> = corners.into_iter().map(|(x, y)| view_y(x, y)).collect();
             r.log_static(
                 "tank/outline",
                 &rerun::LineStrips2D::new([strip])
@@ -370,7 +460,7 @@ mod imp {
             )
             .map_err(err)?;
             let p = sim.particles();
-            let walls: Vec<[f32; 2]> = p.rest.iter().map(|q| [q.x as f32, q.y as f32]).collect();
+            let walls: Vec<[f32; 2]> = p.rest.iter().map(|q| view_y(q.x, q.y)).collect();
             let colors: Vec<rerun::Color> = (0..p.rest.len())
                 .map(|k| {
                     if k < p.n_wall {
@@ -390,14 +480,8 @@ mod imp {
             r.log_static(
                 "tank/fluid",
                 &rerun::AnyValues::default()
-                    .with_component::<rerun::components::Scalar>(
-                        "pressure_scale_min",
-                        [self.scale.p_min],
-                    )
-                    .with_component::<rerun::components::Scalar>(
-                        "pressure_scale_max",
-                        [self.scale.p_max],
-                    )
+                    .with_component_from_data("pressure_scale_min", f64_array([self.scale.p_min]))
+                    .with_component_from_data("pressure_scale_max", f64_array([self.scale.p_max]))
                     .with_component::<rerun::components::Text>(
                         "colour_scale",
                         [format!(
@@ -465,7 +549,7 @@ mod imp {
             self.pressures.clear();
             for i in 0..n {
                 let x = sim.inertial_position(i);
-                self.positions.push([x.x as f32, x.y as f32]);
+                self.positions.push(view_y(x.x, x.y));
                 let pi = p.pressure[i];
                 let [r, g, b] = self.scale.rgb(pi);
                 self.colors.push(rerun::Color::from_rgb(r, g, b));
@@ -474,21 +558,22 @@ mod imp {
             let points = rerun::Points2D::new(self.positions.iter().copied())
                 .with_colors(self.colors.iter().copied())
                 .with_radii([(0.5 * sim.l0()) as f32]);
-            let pressure = rerun::AnyValues::default().with_component::<rerun::components::Scalar>(
-                "pressure",
-                self.pressures.iter().copied(),
-            );
+            // Untyped f64 (no `Scalar` type): one value per point, not a time series.
+            let pressure = rerun::AnyValues::default()
+                .with_component_from_data("pressure", f64_array(self.pressures.iter().copied()));
             self.rec
                 .log("tank/fluid", &[&points as &dyn AsComponents, &pressure])
                 .map_err(err)?;
-            // Tank motion: the image of the tank origin, and the roll angle.
+            // Tank motion: the image of the tank origin, and the roll angle. In the y-down
+            // view (mirror F: y -> -y) x = R(θ) q + o becomes F x = R(−θ) (F q) + F o.
             let k = sim.kinematics();
             let origin = k.to_inertial(slosh::particles::Vec2::zeros(), sim.roll_axis());
+            let [ox, oy] = view_y(origin.x, origin.y);
             let motion = rerun::Transform3D::from_translation_rotation(
-                [origin.x as f32, origin.y as f32, 0.0],
+                [ox, oy, 0.0],
                 rerun::RotationAxisAngle::new(
                     [0.0, 0.0, 1.0],
-                    rerun::Angle::from_radians(k.theta as f32),
+                    rerun::Angle::from_radians(-k.theta as f32),
                 ),
             );
             self.rec.log("tank/walls", &motion).map_err(err)?;

@@ -111,7 +111,6 @@ fn entity_paths_timelines_and_counts() {
     let rows = rows(&run.chunks);
     let paths: BTreeSet<&str> = rows.keys().map(|s| s.as_str()).collect();
     for p in [
-        "tank",
         "tank/outline",
         "tank/walls",
         "tank/fluid",
@@ -137,8 +136,8 @@ fn entity_paths_timelines_and_counts() {
         }
     }
 
-    // Static geometry: the y-up transform, the outline, the wall particles.
-    assert!(rows["tank"].0 >= 1 && rows["tank"].1.is_empty());
+    // Static geometry: the outline, the wall particles (logged y-down: no flip transform on a
+    // parent entity, tests/rerun_view.rs).
     assert!(rows["tank/outline"].0 >= 1);
     assert!(rows["tank/walls"].0 >= 1);
 
