@@ -829,7 +829,13 @@ pub fn plot_pareto(results: &[RunResult], scene: RefScene, path: &Path) -> Resul
     ensure_font();
     let rows: Vec<&RunResult> = results
         .iter()
-        .filter(|r| r.spec.scene == scene && r.status == "ok" && r.error.is_finite())
+        // Finished runs, healthy or not: the health verdict is in the tables; a run that
+        // diverged has no error figure to plot.
+        .filter(|r| {
+            r.spec.scene == scene
+                && (r.status == "ok" || r.status.starts_with(slosh::runner::UNHEALTHY))
+                && r.error.is_finite()
+        })
         .collect();
     if rows.is_empty() {
         return Err(format!("{}: no finished run to plot", scene.as_str()));
