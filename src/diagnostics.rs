@@ -37,8 +37,8 @@ pub struct Diagnostics {
     /// Fluid volume (area) error: l0² (Σ_bulk-and-interior n0/n* + N_surface) / (N l0²) − 1,
     /// i.e. the volume the particles' number density implies against their nominal volume.
     pub volume_error: f64,
-    /// Probes at least [`PROBE_DEPTH`] l0 under the free surface reading below half of
-    /// ρ g(t) × depth.
+    /// Probes at least [`PROBE_DEPTH`] l0 under both the local free surface and the still-water
+    /// level reading below half of ρ g(t) × that depth.
     pub probe_dropouts: usize,
     /// Whether the fluid's vertical load on the tank is below half its weight (−fy < M g / 2).
     pub weight_dropout: bool,
@@ -117,7 +117,12 @@ impl Diagnostics {
             let Some(top) = tops.top_near(at.x, l0) else {
                 continue;
             };
-            let depth = top + 0.5 * l0 - at.y;
+            // Submerged under the local surface and under the still-water level: a run-up
+            // sheet climbing the wall above the still level is a jet whose pressure is far
+            // below hydrostatic (case 2's probe B, 1.7 l0 under the still level at 6 mm, sat
+            // in one 14 % of the time).
+            let still = kin.y + view.fill_depth();
+            let depth = (top + 0.5 * l0).min(still) - at.y;
             if depth >= PROBE_DEPTH * l0 && g > 0.0 && outputs.probes[k] < 0.5 * rho * g * depth {
                 probe_dropouts += 1;
             }

@@ -88,7 +88,7 @@ struct RunArgs {
 
 fn load_scene(arg: &str) -> Result<Scene, String> {
     let path = Path::new(arg);
-    if path.exists() {
+    if path.is_file() {
         return Scene::from_file(path).map_err(|e| e.to_string());
     }
     if BUNDLED.iter().any(|(n, _)| *n == arg) {
