@@ -18,6 +18,7 @@
 //! | `probes/<name>` | `Scalars`: probe pressure [Pa] | every solver step |
 //! | `force/x`, `force/y`, `moment/z` | `Scalars`: wall load [N/m], moment [N] | every solver step |
 //! | `solver/dt`, `solver/ppe_iterations`, `solver/residual` | `Scalars` | every solver step |
+//! | `diagnostics/*` (bulk density and spread, holes, unflagged tops, volume error, dropouts) | `Scalars` | every output time |
 //!
 //! Scalars are buffered and sent as columns (`send_columns`, one chunk per entity) with every
 //! cloud, every 256 steps and at the end: every step is in the file, at a fraction of the cost
@@ -194,6 +195,7 @@ mod imp {
     };
     use rerun::external::arrow::array::{ArrayRef, Float64Array};
     use rerun::{AsComponents, RecordingStream};
+    use slosh::diagnostics::Diagnostics;
     use slosh::recorder::{RecResult, Recorder};
     use slosh::sim::StepView;
     use std::sync::Arc;
@@ -598,6 +600,24 @@ mod imp {
             self.log_scalars(sim)?;
             if self.cloud_due(sim) {
                 self.log_cloud(sim)?;
+            }
+            Ok(())
+        }
+        fn on_output(&mut self, sim: &StepView) -> RecResult {
+            // The health of the state at every output time (src/diagnostics.rs), beside the
+            // per-step scalars: O(N) each, so not every step.
+            self.set_time(sim);
+            let d = Diagnostics::of(sim);
+            for (path, v) in [
+                ("diagnostics/bulk_density", d.bulk_density),
+                ("diagnostics/bulk_density_sd", d.bulk_density_sd),
+                ("diagnostics/holes", d.holes as f64),
+                ("diagnostics/unflagged_top", d.unflagged_top as f64),
+                ("diagnostics/volume_error", d.volume_error),
+                ("diagnostics/probe_dropouts", d.probe_dropouts as f64),
+                ("diagnostics/weight_dropout", d.weight_dropout as u8 as f64),
+            ] {
+                self.rec.log(path, &rerun::Scalars::new([v])).map_err(err)?;
             }
             Ok(())
         }

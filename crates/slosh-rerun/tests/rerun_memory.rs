@@ -34,6 +34,8 @@ struct Run {
     n_rest: usize,
     probe_final: f64,
     t_end: f64,
+    /// Output samples (t = 0 and every output interval).
+    outputs: usize,
 }
 
 fn record(until: f64, cloud_interval: f64) -> Run {
@@ -56,6 +58,7 @@ fn record(until: f64, cloud_interval: f64) -> Run {
         n_rest: sim.particles().rest.len(),
         probe_final: sim.outputs().probes[0],
         t_end: sim.time(),
+        outputs: summary.diagnostics.samples,
     }
 }
 
@@ -121,9 +124,20 @@ fn entity_paths_timelines_and_counts() {
         "solver/dt",
         "solver/ppe_iterations",
         "solver/residual",
+        "diagnostics/holes",
+        "diagnostics/bulk_density",
+        "diagnostics/volume_error",
+        "diagnostics/probe_dropouts",
     ] {
         assert!(paths.contains(p), "missing {p}; logged: {paths:?}");
     }
+    // The diagnostics at every output time, not every step.
+    assert_eq!(
+        rows["diagnostics/holes"].1.len(),
+        run.outputs,
+        "one row per output"
+    );
+    assert!(run.outputs < run.steps as usize);
 
     // No wall-clock timeline anywhere: files are reproducible.
     for c in &run.chunks {
