@@ -4,7 +4,7 @@
 //! ([`Mode::Quick`]); `slosh stress` runs them full length ([`Mode::Full`]) and writes
 //! `docs/STRESS.md`.
 
-use slosh::particles::Vec2;
+use slosh::diagnostics::Diagnostics;
 use slosh::recorder::{RecResult, Recorder};
 use slosh::runner::{run, Summary};
 use slosh::scene::{Dof, MotionSpec, Scene, MAX_PARTICLES};
@@ -43,7 +43,7 @@ pub struct Health {
     pub max_drift: f64,
     /// (E − E0) / (M g h) at the last output.
     pub final_drift: f64,
-    /// Largest |⟨n*/n0⟩ − 1| over the fluid particles off the free surface (after the first
+    /// Largest |⟨n*/n0⟩ − 1| over the bulk, `slosh::diagnostics` (after the first
     /// step; the number density is computed by the step).
     pub max_density_error: f64,
     /// Largest number of wall clamps per fluid particle and step over one output interval.
@@ -58,9 +58,9 @@ pub struct Health {
 }
 
 /// Above this bulk density error the fluid is compressed or torn beyond any use. Measured
-/// maxima of the healthy quick stress runs: 0.057 (resonant sway at 3× case 2) and 0.082 (the
-/// four-row shallow fill, where unflagged top-row particles count as bulk); a blow-up or a
-/// torn fill goes far beyond.
+/// maxima of the quick stress runs (`cargo test -p slosh-lab --test stability -- --nocapture`):
+/// 0.060 (resonant sway at 3× case 2), 0.037 (C = 0.5 dam break), 0.031 (30° roll); a
+/// blow-up or a torn fill goes far beyond.
 pub const DENSITY_ERROR_LIMIT: f64 = 0.15;
 /// Above this many clamps per particle and step over an output interval the walls are being
 /// crossed wholesale. Measured maxima of healthy runs: 0.022 (resonant sway at 3× case 2)
@@ -77,40 +77,10 @@ impl Health {
     }
 }
 
-/// Depth below the free surface that counts as bulk, in l0 (beyond the kernel's reach of the
-/// surface and of the truncated neighbourhoods there).
-pub const BULK_DEPTH: f64 = 4.0;
-
-/// ⟨n*/n0⟩ − 1 over the bulk: fluid particles farther than [`BULK_DEPTH`] l0 from every
-/// free-surface fluid particle. None before the first step (the step computes n*) and when
-/// the fill has no bulk (fewer than about eight rows).
-pub fn bulk_density_error(sim: &StepView) -> Option<f64> {
-    if sim.stats().steps == 0 {
-        return None;
-    }
-    let p = sim.particles();
-    let nf = p.n_fluid;
-    let (n, surface) = (sim.number_density(), sim.surface_flags());
-    let surf: Vec<Vec2> = (0..nf).filter(|&i| surface[i]).map(|i| p.pos[i]).collect();
-    let d2 = (BULK_DEPTH * sim.l0()).powi(2);
-    let (sum, count) = (0..nf)
-        .filter(|&i| !surface[i] && surf.iter().all(|q| (p.pos[i] - q).norm_squared() > d2))
-        .fold((0.0, 0usize), |(s, c), i| (s + n[i], c + 1));
-    (count > 0).then(|| sum / (count as f64 * sim.n0()) - 1.0)
-}
-
 /// A recorder that checks the state at every output time.
 #[derive(Debug, Default)]
 pub struct Watch {
     pub health: Health,
-}
-
-fn roll_axis(scene: &Scene) -> Vec2 {
-    scene
-        .tank
-        .roll_axis
-        .map(|a| Vec2::new(a[0], a[1]))
-        .unwrap_or(Vec2::new(scene.tank.length / 2.0, 0.0))
 }
 
 /// Fluid energy relative to the tank, per metre of breadth, with the scene's mean gravity.
@@ -120,7 +90,7 @@ pub fn fluid_energy(sim: &StepView) -> f64 {
     let m = scene.fluid.density * sim.l0() * sim.l0();
     let g = scene.gravity.g;
     let kin = *sim.kinematics();
-    let c = roll_axis(scene);
+    let c = sim.roll_axis();
     let inertial = sim.frame() == slosh::scene::Frame::Inertial;
     (0..p.n_fluid)
         .map(|i| {
@@ -166,7 +136,11 @@ impl Recorder for Watch {
         if !all_finite(sim) {
             h.non_finite += 1;
         }
-        if let Some(e) = bulk_density_error(sim) {
+        // The core's diagnostics: bulk = deeper than 4 l0 below the local surface (NaN
+        // before the first step and in fills without bulk).
+        let d = Diagnostics::of(sim);
+        if sim.stats().steps > 0 && d.bulk_particles > 0 {
+            let e = d.bulk_density - 1.0;
             h.max_density_error = h.max_density_error.max(if e.is_finite() {
                 e.abs()
             } else {
