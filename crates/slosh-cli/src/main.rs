@@ -220,6 +220,17 @@ fn bench(until: Option<f64>, cholesky: bool, l0s: Vec<f64>) -> Result<(), String
     Ok(())
 }
 
+/// The exit status of a run: ok, finished over unhealthy output, or stopped.
+fn judge(s: Summary) -> Result<(), String> {
+    if s.status == "ok" {
+        Ok(())
+    } else if let Some(why) = s.status.strip_prefix(slosh::runner::UNHEALTHY) {
+        Err(format!("the run finished, but its output failed the health check: {why}"))
+    } else {
+        Err(format!("run stopped: {}", s.status))
+    }
+}
+
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
@@ -234,18 +245,8 @@ fn main() -> ExitCode {
             quiet: false,
             rerun: Default::default(),
         })
-        .and_then(|s| {
-            if s.status == "ok" {
-                Ok(())
-            } else {
-                Err(format!("run stopped: {}", s.status))
-            }
-        }),
-        Some(Command::Run(a)) => match run_scene(a) {
-            Ok(s) if s.status == "ok" => Ok(()),
-            Ok(s) => Err(format!("run stopped: {}", s.status)),
-            Err(e) => Err(e),
-        },
+        .and_then(judge),
+        Some(Command::Run(a)) => run_scene(a).and_then(judge),
         Some(Command::Bench {
             until,
             cholesky,
