@@ -292,7 +292,10 @@ mod tests {
         sim.advance_to(0.05, &mut NoRecorder).unwrap();
         let d = Diagnostics::of(&sim.view());
         // 10 rows, 20 columns: bulk = rows deeper than 4 l0 below the top row: 5 rows, a
-        // sixth where settling puts the top row a little above its lattice place.
+        // sixth where settling puts the top row a little above its lattice place. Measured
+        // (t = 50 ms): 100 bulk particles, ⟨n*/n0⟩ − 1 = −0.14 %, volume error −0.28 %; the
+        // 2 % bounds are the still-water scatter of the wall probes (README, 2–3 % of ρgh),
+        // which a settled bulk must not exceed.
         assert!((100..=120).contains(&d.bulk_particles), "{d:?}");
         assert!((d.bulk_density - 1.0).abs() < 0.02, "{d:?}");
         assert_eq!(d.holes, 0, "{d:?}");
