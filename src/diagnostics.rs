@@ -305,6 +305,25 @@ mod tests {
     }
 
     #[test]
+    fn the_view_computes_once_per_state() {
+        let mut scene = Scene::bundled("hydrostatic").unwrap();
+        scene.l0 = 0.01;
+        let mut sim = Simulation::new(scene).unwrap();
+        sim.advance_to(0.01, &mut NoRecorder).unwrap();
+        let a: *const Diagnostics = sim.view().diagnostics();
+        let b: *const Diagnostics = sim.view().diagnostics();
+        assert_eq!(a, b, "a second observer gets the same computation");
+        assert_eq!(sim.view().diagnostics(), &Diagnostics::of(&sim.view()));
+        sim.advance_to(0.02, &mut NoRecorder).unwrap();
+        assert_eq!(
+            sim.view().diagnostics().time,
+            0.02,
+            "a new state, new diagnostics"
+        );
+        assert_eq!(sim.view().diagnostics(), &Diagnostics::of(&sim.view()));
+    }
+
+    #[test]
     fn a_run_with_dropouts_is_not_ok() {
         let mut s = DiagnosticsSummary::default();
         let calm = Diagnostics {

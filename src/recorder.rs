@@ -168,7 +168,7 @@ impl Recorder for DiagnosticsCsvRecorder {
         writeln!(self.out, "{}", Diagnostics::CSV_HEADER).map_err(|e| e.to_string())
     }
     fn on_output(&mut self, view: &StepView) -> RecResult {
-        writeln!(self.out, "{}", Diagnostics::of(view).csv_row()).map_err(|e| e.to_string())?;
+        writeln!(self.out, "{}", view.diagnostics().csv_row()).map_err(|e| e.to_string())?;
         self.out.flush().map_err(|e| e.to_string())
     }
     fn on_finish(&mut self, _view: &StepView) -> RecResult {

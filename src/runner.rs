@@ -1,6 +1,6 @@
 //! Runs a simulation to its end time with output at the scene's interval, and summarises it.
 
-use crate::diagnostics::{Diagnostics, DiagnosticsSummary};
+use crate::diagnostics::DiagnosticsSummary;
 use crate::recorder::Recorder;
 use crate::sim::Simulation;
 use serde::Serialize;
@@ -106,7 +106,7 @@ pub fn run(
     let started = Instant::now();
     let mut rec_error = None;
     let mut health = DiagnosticsSummary::default();
-    health.add(&Diagnostics::of(&sim.view()));
+    health.add(sim.view().diagnostics());
     if let Err(e) = recorder
         .on_start(&sim.view())
         .and_then(|_| recorder.on_output(&sim.view()))
@@ -122,7 +122,7 @@ pub fn run(
         }
         match sim.advance_to(target, recorder) {
             Ok(()) => {
-                health.add(&Diagnostics::of(&sim.view()));
+                health.add(sim.view().diagnostics());
                 if let Err(e) = recorder.on_output(&sim.view()) {
                     rec_error = Some(e);
                 }
@@ -132,7 +132,7 @@ pub fn run(
             }
             Err(_) => {
                 // The last good state is an output too: nothing computed is lost.
-                health.add(&Diagnostics::of(&sim.view()));
+                health.add(sim.view().diagnostics());
                 let _ = recorder.on_output(&sim.view());
                 break;
             }

@@ -34,6 +34,7 @@ pub use counters::{Stage, StageTimes, Stats};
 pub use status::{Divergence, SearchPoint, Status, StepFailure};
 pub use view::StepView;
 
+use crate::diagnostics::Diagnostics;
 use crate::error::SloshError;
 use crate::motion::{Kinematics, Motion};
 use crate::neighbours::NeighbourList;
@@ -44,6 +45,7 @@ use crate::recorder::Recorder;
 use crate::scene::{Frame, Gravity, MotionSpec, Scene};
 use config::Config;
 use counters::StageTimer;
+use std::cell::OnceCell;
 use std::sync::Arc;
 use workers::Workers;
 
@@ -88,6 +90,9 @@ pub struct Simulation {
     surface: Vec<bool>,
     number_density: Vec<f64>,
     scratch: Scratch,
+    /// The diagnostics of the current state, computed on first request (observers at an
+    /// output time share one computation); cleared whenever the outputs are recomputed.
+    diagnostics: OnceCell<Diagnostics>,
 }
 
 impl Simulation {
@@ -143,6 +148,7 @@ impl Simulation {
             surface: vec![false; np],
             number_density: vec![0.0; np],
             scratch: Scratch::default(),
+            diagnostics: OnceCell::new(),
         };
         sim.kin = sim.motion.at(0.0);
         sim.initial_state()?;
@@ -309,6 +315,7 @@ impl Simulation {
             fill_depth: self.fill_depth(),
             solver_name: self.solver.name(),
             threads: self.workers.threads(),
+            diagnostics: &self.diagnostics,
         }
     }
 

@@ -7,6 +7,8 @@ use crate::probes::{wall_load, Outputs};
 impl Simulation {
     /// Probe pressures, force and moment on the tank from the current state.
     pub(crate) fn compute_outputs(&mut self) {
+        // A new state: its diagnostics are computed again when asked for.
+        self.diagnostics.take();
         let size = (self.cfg.length, self.cfg.height);
         let l0 = self.cfg.l0;
         let probes: Vec<f64> = self

@@ -3,10 +3,12 @@
 
 use super::counters::Stats;
 use super::status::Status;
+use crate::diagnostics::Diagnostics;
 use crate::motion::Kinematics;
 use crate::particles::{Particles, Vec2};
 use crate::probes::{Outputs, Probe};
 use crate::scene::{Frame, Gravity, Scene};
+use std::cell::OnceCell;
 
 /// The state of a simulation at one time, as observers see it.
 #[derive(Clone, Copy)]
@@ -29,6 +31,7 @@ pub struct StepView<'a> {
     pub(super) fill_depth: f64,
     pub(super) solver_name: &'static str,
     pub(super) threads: usize,
+    pub(super) diagnostics: &'a OnceCell<Diagnostics>,
 }
 
 impl<'a> StepView<'a> {
@@ -103,6 +106,11 @@ impl<'a> StepView<'a> {
     /// The probes (for the diagnostics).
     pub(crate) fn probes(&self) -> &'a [Probe] {
         self.probes
+    }
+    /// The diagnostics of this state (src/diagnostics.rs), computed once however many
+    /// observers ask.
+    pub fn diagnostics(&self) -> &'a Diagnostics {
+        self.diagnostics.get_or_init(|| Diagnostics::of(self))
     }
     /// Probe names in scene order (the order of [`Outputs::probes`]).
     pub fn probe_names(&self) -> Vec<&'a str> {

@@ -225,7 +225,9 @@ fn judge(s: Summary) -> Result<(), String> {
     if s.status == "ok" {
         Ok(())
     } else if let Some(why) = s.status.strip_prefix(slosh::runner::UNHEALTHY) {
-        Err(format!("the run finished, but its output failed the health check: {why}"))
+        Err(format!(
+            "the run finished, but its output failed the health check: {why}"
+        ))
     } else {
         Err(format!("run stopped: {}", s.status))
     }

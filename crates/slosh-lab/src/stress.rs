@@ -4,7 +4,6 @@
 //! ([`Mode::Quick`]); `slosh stress` runs them full length ([`Mode::Full`]) and writes
 //! `docs/STRESS.md`.
 
-use slosh::diagnostics::Diagnostics;
 use slosh::recorder::{RecResult, Recorder};
 use slosh::runner::{run, Summary};
 use slosh::scene::{Dof, MotionSpec, Scene, MAX_PARTICLES};
@@ -138,7 +137,7 @@ impl Recorder for Watch {
         }
         // The core's diagnostics: bulk = deeper than 4 l0 below the local surface (NaN
         // before the first step and in fills without bulk).
-        let d = Diagnostics::of(sim);
+        let d = sim.diagnostics();
         if sim.stats().steps > 0 && d.bulk_particles > 0 {
             let e = d.bulk_density - 1.0;
             h.max_density_error = h.max_density_error.max(if e.is_finite() {

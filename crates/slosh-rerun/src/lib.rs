@@ -195,7 +195,6 @@ mod imp {
     };
     use rerun::external::arrow::array::{ArrayRef, Float64Array};
     use rerun::{AsComponents, RecordingStream};
-    use slosh::diagnostics::Diagnostics;
     use slosh::recorder::{RecResult, Recorder};
     use slosh::sim::StepView;
     use std::sync::Arc;
@@ -607,7 +606,7 @@ mod imp {
             // The health of the state at every output time (src/diagnostics.rs), beside the
             // per-step scalars: O(N) each, so not every step.
             self.set_time(sim);
-            let d = Diagnostics::of(sim);
+            let d = sim.diagnostics();
             for (path, v) in [
                 ("diagnostics/bulk_density", d.bulk_density),
                 ("diagnostics/bulk_density_sd", d.bulk_density_sd),
