@@ -305,9 +305,6 @@ impl Instance {
             threads: Some(p.threads as usize),
             method: None,
         };
-        overrides
-            .apply(&mut scene)
-            .map_err(|e| (Fmi2Status::Error, format!("parameters: {e}")))?;
         let mut index = HashMap::new();
         for v in &self.vars {
             if let Slot::Probe(name) = &v.slot {
@@ -328,11 +325,13 @@ impl Instance {
             }
         }
         let name = scene.name.clone();
-        let session = HostSession::new(scene, &Overrides::default()).map_err(|e| {
-            (
+        // The session applies the parameters (and validates once).
+        let session = HostSession::new(scene, &overrides).map_err(|e| match e {
+            SloshError::Scene(e) => (Fmi2Status::Error, format!("parameters: {e}")),
+            e => (
                 Fmi2Status::Error,
                 format!("cannot build scene `{name}`: {e}"),
-            )
+            ),
         })?;
         let sim = session.sim();
         self.info(
