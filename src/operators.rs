@@ -4,6 +4,7 @@
 use crate::kernel::{weight, LatticeConstants};
 use crate::neighbours::NeighbourList;
 use crate::particles::Vec2;
+use nalgebra::Matrix2;
 use crate::scene::GradientForm;
 
 /// The Laplacian model of the PPE and of the viscous term.
@@ -205,6 +206,73 @@ pub fn pressure_gradient(
     g * (2.0 / c.n0)
 }
 
+/// The moment matrix of the MPS gradient, M_i = (2/n0) Σ w_ij r_ij⊗r_ij / r², over the
+/// pressure-carrying neighbours j < `upto`: the identity for a full lattice neighbourhood.
+#[inline]
+pub fn gradient_moment(
+    i: usize,
+    pos: &[Vec2],
+    nl: &NeighbourList,
+    c: &LatticeConstants,
+    upto: usize,
+) -> Matrix2<f64> {
+    let pi = pos[i];
+    let mut m = Matrix2::zeros();
+    for &j in nl.of(i) {
+        let j = j as usize;
+        if j >= upto {
+            continue;
+        }
+        let rij = pos[j] - pi;
+        let r2 = rij.norm_squared();
+        let w = weight(r2.sqrt(), c.re);
+        if w > 0.0 {
+            m += (w / r2) * rij * rij.transpose();
+        }
+    }
+    m * (2.0 / c.n0)
+}
+
+/// Smallest eigenvalue of M_i below which the gradient correction falls back to the plain
+/// gradient: a flat top row measures 0.5, a single-row sheet or a lone pair 0.
+pub const GC_MIN_EIGENVALUE: f64 = 0.2;
+
+/// GC (Khayyer & Gotoh 2011): M_i⁻¹ g, or `g` itself where M_i is ill-conditioned.
+#[inline]
+pub fn corrected_gradient(m: &Matrix2<f64>, g: Vec2) -> Vec2 {
+    // M is symmetric: its smallest eigenvalue in closed form.
+    let (a, b, d) = (m[(0, 0)], m[(0, 1)], m[(1, 1)]);
+    let half_trace = 0.5 * (a + d);
+    let det = a * d - b * b;
+    let lambda_min = half_trace - (half_trace * half_trace - det).max(0.0).sqrt();
+    if lambda_min < GC_MIN_EIGENVALUE {
+        return g;
+    }
+    Vec2::new(d * g.x - b * g.y, a * g.y - b * g.x) / det
+}
+
+/// Outward unit normal at a free-surface particle: minus the direction of Σ w_ij r_ij (the
+/// neighbourhood lies inward) with the linear weight of [`centroid_offset`]; zero with no
+/// neighbour or a symmetric neighbourhood.
+#[inline]
+pub fn surface_normal(i: usize, pos: &[Vec2], nl: &NeighbourList, re: f64) -> Vec2 {
+    let pi = pos[i];
+    let mut sum = Vec2::zeros();
+    for &j in nl.of(i) {
+        let rij = pos[j as usize] - pi;
+        let w = 1.0 - rij.norm() / re;
+        if w > 0.0 {
+            sum += w * rij;
+        }
+    }
+    let n = sum.norm();
+    if n > 0.0 {
+        -sum / n
+    } else {
+        Vec2::zeros()
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -324,6 +392,68 @@ mod tests {
                 );
             }
         }
+    }
+
+    #[test]
+    fn corrected_gradient_is_exact_for_linear_fields_on_jittered_and_one_sided_neighbourhoods() {
+        // Jittered block cut at y = 0 (a free top): the plain gradient is off at the top rows
+        // and under jitter, GC is exact for linear p wherever it applies.
+        let (a, b) = (3.0, -7.5);
+        let re = 2.1 * L0;
+        let c = LatticeConstants::new(L0, re);
+        let (mut pos, _) = lattice(8);
+        pos.retain(|q| q.y <= 1e-12);
+        let mut s = 11u64;
+        let mut rnd = || {
+            s = s
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (s >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+        };
+        for q in pos.iter_mut() {
+            *q += Vec2::new(rnd(), rnd()) * 0.3 * L0;
+        }
+        let n = pos.len();
+        let p: Vec<f64> = pos.iter().map(|q| 100.0 + a * q.x + b * q.y).collect();
+        let nl = neighbours::build(&pos, n, re).unwrap();
+        let (mut worst_plain, mut worst_gc, mut corrected_top) = (0.0f64, 0.0f64, 0);
+        for i in 0..n {
+            if pos[i].x.abs() > 5.0 * L0 {
+                continue; // keep the side edges out
+            }
+            // The bracket p_j − p_i (the symmetric form of p − p_i, which is 0 at i).
+            let pi: Vec<f64> = p.iter().map(|v| v - p[i]).collect();
+            let g = pressure_gradient(i, &pos, &pi, &[], &nl, &c, GradientForm::Symmetric, n);
+            let m = gradient_moment(i, &pos, &nl, &c, n);
+            let gc = corrected_gradient(&m, g);
+            let err = |v: Vec2| ((v.x - a).powi(2) + (v.y - b).powi(2)).sqrt();
+            worst_plain = worst_plain.max(err(g));
+            if gc != g {
+                worst_gc = worst_gc.max(err(gc));
+                if pos[i].y > -0.5 * L0 {
+                    corrected_top += 1;
+                }
+            }
+        }
+        assert!(corrected_top >= 5, "GC applied to {corrected_top} top-row particles");
+        assert!(worst_gc < 1e-9, "GC error {worst_gc}");
+        assert!(worst_plain > 0.3 * b.abs(), "plain error only {worst_plain}");
+    }
+
+    #[test]
+    fn gradient_correction_falls_back_on_a_single_row() {
+        let re = 2.1 * L0;
+        let c = LatticeConstants::new(L0, re);
+        let pos: Vec<Vec2> = (0..7).map(|k| Vec2::new(k as f64 * L0, 0.0)).collect();
+        let nl = neighbours::build(&pos, pos.len(), re).unwrap();
+        let m = gradient_moment(3, &pos, &nl, &c, pos.len());
+        let g = Vec2::new(1.0, 2.0);
+        assert_eq!(corrected_gradient(&m, g), g);
+        // On a full lattice M is the identity.
+        let (pos, centre) = lattice(4);
+        let nl = neighbours::build(&pos, pos.len(), re).unwrap();
+        let m = gradient_moment(centre, &pos, &nl, &c, pos.len());
+        assert!((m - Matrix2::identity()).norm() < 1e-12, "{m}");
     }
 
     #[test]

@@ -148,6 +148,10 @@ pub enum SourceTerm {
     Hs,
     /// Standard MPS: −(ρ/Δt²)(n* − n0)/n0.
     Standard,
+    /// HS plus the error-compensating source (ECS, Khayyer & Gotoh 2011):
+    /// −(ρ/(n0 Δt)) [|α| (Dn/Dt)^k + |(Dn/Dt)^k| α], α = (n^k − n0)/n0, which acts only while
+    /// the density error grows (compressed and compressing, or expanded and expanding).
+    HsEcs,
 }
 
 /// Pressure-gradient form (METHOD.md "CMPS pressure gradient").
@@ -175,6 +179,19 @@ pub enum SurfaceTest {
     Density,
     /// The neighbourhood's weighted centroid is off by more than `surface_centroid` l0.
     Centroid,
+}
+
+/// Where the free surface's p = 0 holds (see [`Physics::surface_condition`]).
+#[derive(Debug, Clone, Copy, Serialize, Deserialize, PartialEq, Eq, Default)]
+#[serde(rename_all = "kebab-case")]
+pub enum SurfaceCondition {
+    /// p = 0 at the centres of the flagged particles (the paper; a level bias of l0/2).
+    #[default]
+    Particle,
+    /// p = 0 at the physical surface, half a spacing outside each flagged particle along its
+    /// outward normal: the flagged particle becomes an unknown whose PPE row is the
+    /// boundary condition (an equivalent of Tsuruta et al. 2015's space potential particles).
+    Physical,
 }
 
 /// Frame of reference for tank motion (METHOD.md "Frames of reference").
@@ -229,6 +246,21 @@ pub struct Physics {
     /// jittered by ±0.2 l0 at r = 2.1 l0 the top row measured ≥ 0.36, the second row and the
     /// bulk ≤ 0.23, a clumped top-row pair 0.48).
     pub surface_centroid: f64,
+    /// Where p = 0 holds on the free surface: `particle` (at the flagged particles' centres,
+    /// the paper) or `physical` (half a spacing outside them, see [`SurfaceCondition`]).
+    pub surface_condition: SurfaceCondition,
+    /// Gradient correction (Khayyer & Gotoh 2011, "GC"): the pressure gradient is multiplied by
+    /// the inverse of its moment matrix (2/n0) Σ w r_ij⊗r_ij / r², which makes it exact for
+    /// linear fields on any neighbourhood, one-sided ones included; where that matrix is
+    /// ill-conditioned (smallest eigenvalue below 0.2 of the lattice value, e.g. a lone
+    /// particle or a single-row sheet) the uncorrected gradient is kept.
+    pub gradient_correction: bool,
+    /// Particle shifting coefficient A (0 = off): after each step every fluid particle moves by
+    /// δr = −A l0 |u_rel| Δt ∇C (Skillen et al. 2013, with the MPS concentration gradient
+    /// ∇C = (2/n0) Σ w r_ij / r² and u_rel the velocity relative to the tank), at most 0.1 l0,
+    /// with the component along the surface normal removed at and next to the free surface
+    /// (Lind et al. 2012) so the surface is not smeared.
+    pub shifting: f64,
     /// Viscous term on/off (off: no viscous sweep at all).
     pub viscosity: bool,
     /// Frame of computation: `inertial` or `tank` (default `inertial`).
@@ -248,6 +280,10 @@ pub struct Physics {
     /// Default 0.005: pure HS lost 7 % of the fluid volume in 4.5 s of free sloshing (no
     /// feedback on accumulated compression); with 0.005 the volume stayed within 0.6 %.
     pub density_correction: f64,
+    /// The density-error term as a relaxation time τ [s] instead of a share per step: γ =
+    /// min(1, Δt/τ) replaces `density_correction`, so the error relaxes at the same rate in
+    /// simulated time whatever Δt is (unset: `density_correction` applies).
+    pub density_relaxation_time: Option<f64>,
 }
 
 /// Normalisation of the higher-order Laplacian.
@@ -276,6 +312,9 @@ impl Default for Physics {
             surface_test: SurfaceTest::Density,
             re_surface: 2.1,
             surface_centroid: 0.3,
+            surface_condition: SurfaceCondition::Particle,
+            gradient_correction: false,
+            shifting: 0.0,
             viscosity: true,
             frame: Frame::Inertial,
             frozen: false,
@@ -284,6 +323,7 @@ impl Default for Physics {
             clamp_negative_pressure: true,
             hl_normalisation: HlNormalisation::Consistent,
             density_correction: 0.005,
+            density_relaxation_time: None,
         }
     }
 }
@@ -804,6 +844,20 @@ impl Scene {
             return bad(
                 "physics.restitution",
                 format!("must lie in [0, 1], got {}", p.restitution),
+            );
+        }
+        if let Some(tau) = p.density_relaxation_time {
+            if !(tau.is_finite() && tau > 0.0) {
+                return bad(
+                    "physics.density_relaxation_time",
+                    format!("must be a positive time [s], got {tau}"),
+                );
+            }
+        }
+        if !(p.shifting.is_finite() && (0.0..=20.0).contains(&p.shifting)) {
+            return bad(
+                "physics.shifting",
+                format!("must lie in [0, 20] (Skillen et al. use 1–6), got {}", p.shifting),
             );
         }
         if !p.density_correction.is_finite() || !(0.0..=1.0).contains(&p.density_correction) {

@@ -3,7 +3,9 @@
 use crate::kernel::LatticeConstants;
 use crate::operators::Laplacian;
 use crate::particles::Vec2;
-use crate::scene::{Frame, GradientForm, HlNormalisation, Scene, SourceTerm, SurfaceTest, Variant};
+use crate::scene::{
+    Frame, GradientForm, HlNormalisation, Scene, SourceTerm, SurfaceCondition, SurfaceTest, Variant,
+};
 
 /// Constants of the step (METHOD.md names: HS source, HL/SL Laplacian, CMPS gradient forms).
 #[derive(Debug, Clone)]
@@ -21,6 +23,9 @@ pub(crate) struct Config {
     pub re_surface: f64,
     /// Centroid offset that marks the free surface [m].
     pub surface_centroid: f64,
+    pub surface_condition: SurfaceCondition,
+    pub gradient_correction: bool,
+    pub shifting: f64,
     pub viscosity: bool,
     pub frame: Frame,
     pub frozen: bool,
@@ -30,6 +35,7 @@ pub(crate) struct Config {
     pub restitution: f64,
     pub clamp_negative: bool,
     pub density_correction: f64,
+    pub density_relaxation_time: Option<f64>,
     pub courant: f64,
     pub dt_max: f64,
     pub dt_fixed: Option<f64>,
@@ -86,6 +92,9 @@ impl Config {
             surface_test: p.surface_test,
             re_surface: p.re_surface * l0,
             surface_centroid: p.surface_centroid * l0,
+            surface_condition: p.surface_condition,
+            gradient_correction: p.gradient_correction,
+            shifting: p.shifting,
             viscosity: p.viscosity && scene.fluid.viscosity > 0.0,
             frame: p.frame,
             frozen,
@@ -95,6 +104,7 @@ impl Config {
             restitution: p.restitution,
             clamp_negative: p.clamp_negative_pressure,
             density_correction: p.density_correction,
+            density_relaxation_time: p.density_relaxation_time,
             courant: scene.time.courant,
             dt_max: scene.time.dt_max,
             dt_fixed: scene.time.dt_fixed,

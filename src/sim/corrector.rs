@@ -1,5 +1,6 @@
 //! Stage 5, the corrector: u = u* − (Δt/ρ)∇p, r = r* + Δt (u − u*), with the gradient form of
-//! the scene (CMPS family: symmetric, Koshizuka, symmetric-minus-min, CMPS; METHOD.md).
+//! the scene (CMPS family: symmetric, Koshizuka, symmetric-minus-min, CMPS; METHOD.md), times
+//! the inverse moment matrix when the gradient correction (GC) is on.
 
 use super::counters::{Stage, StageTimer};
 use super::Simulation;
@@ -44,6 +45,11 @@ impl Simulation {
                 cfg.form,
                 np,
             );
+            if cfg.gradient_correction {
+                // GC: the form's sum times the inverse moment matrix (exact for linear p).
+                let m = operators::gradient_moment(i, pos, nl, &cfg.gradient, np);
+                *g = operators::corrected_gradient(&m, *g);
+            }
         });
         let grad = &*grad;
         let (rho, frozen) = (cfg.rho, cfg.frozen);

@@ -19,6 +19,8 @@ pub struct StageTimes {
     pub corrector: f64,
     /// Close-pair collisions.
     pub collision: f64,
+    /// Particle shifting.
+    pub shifting: f64,
     /// Probes, force and moment.
     pub outputs: f64,
 }
@@ -40,6 +42,8 @@ pub enum Stage {
     Corrector,
     /// See [`StageTimes::collision`].
     Collision,
+    /// See [`StageTimes::shifting`].
+    Shifting,
     /// See [`StageTimes::outputs`].
     Outputs,
 }
@@ -54,6 +58,7 @@ impl StageTimes {
             Stage::Solve => &mut self.solve,
             Stage::Corrector => &mut self.corrector,
             Stage::Collision => &mut self.collision,
+            Stage::Shifting => &mut self.shifting,
             Stage::Outputs => &mut self.outputs,
         }
     }

@@ -1,6 +1,7 @@
 //! Stage 3: number density n*, the PPE source and the free-surface test, at r*, u*.
 //! HS source: (ρ/(n0 Δt)) Σ (r_e/r³)(r_ij·u_ij)*, plus γ × the standard density-error
-//! source −(ρ/Δt²)(n* − n0)/n0 (METHOD.md). Free surface (`physics.surface_test`): n* < β n0,
+//! source −(ρ/Δt²)(n* − n0)/n0 (METHOD.md), γ a share per step or Δt/τ; with `hs-ecs` also
+//! Khayyer & Gotoh's error-compensating source (ECS). Free surface (`physics.surface_test`): n* < β n0,
 //! or fewer neighbours than β_count × the lattice count (n alone misses clumped surface
 //! particles); or a lopsided neighbourhood (the centroid test).
 
@@ -19,6 +20,13 @@ impl Simulation {
         let (pos, vel, nl) = (&self.particles.pos, &self.particles.vel, &self.neighbours);
         let re = cfg.density.re;
         let n0 = cfg.density.n0;
+        // γ of the density-error term: a share per step, or Δt/τ for a relaxation time τ.
+        let gamma = match cfg.density_relaxation_time {
+            Some(tau) => (dt / tau).min(1.0),
+            None => cfg.density_correction,
+        };
+        // ECS needs n and Dn/Dt at the start of the step (r^k, u^k: the step's backup).
+        let (pos_k, vel_k) = (&self.scratch.backup_pos, &self.scratch.backup_vel);
         let source = &mut self.scratch.source;
         source.resize(np, 0.0);
         self.number_density
@@ -29,11 +37,18 @@ impl Simulation {
             .for_each(|(i, ((nd_out, s_out), surface))| {
                 let nd = operators::number_density(i, pos, nl, re);
                 let density_error = -cfg.rho / (dt * dt) * (nd - n0) / n0;
+                let hs = || {
+                    cfg.rho / (n0 * dt)
+                        * operators::hs_sum(i, pos, vel, nl, re, cfg.density.r_floor)
+                        + gamma * density_error
+                };
                 *s_out = match cfg.source {
-                    SourceTerm::Hs => {
-                        cfg.rho / (n0 * dt)
-                            * operators::hs_sum(i, pos, vel, nl, re, cfg.density.r_floor)
-                            + cfg.density_correction * density_error
+                    SourceTerm::Hs => hs(),
+                    SourceTerm::HsEcs => {
+                        let alpha = (operators::number_density(i, pos_k, nl, re) - n0) / n0;
+                        let dndt =
+                            -operators::hs_sum(i, pos_k, vel_k, nl, re, cfg.density.r_floor);
+                        hs() - cfg.rho / (n0 * dt) * (alpha.abs() * dndt + dndt.abs() * alpha)
                     }
                     SourceTerm::Standard => density_error,
                 };

@@ -9,6 +9,7 @@
 //! | pressure | `pressure.rs` | PPE (SL or HL) assembled over the unknowns and solved |
 //! | corrector | `corrector.rs` | u = u* − (Δt/ρ)∇p with the chosen gradient form (CMPS family) |
 //! | collisions | `collision.rs` | close approaching pairs |
+//! | shifting | `shifting.rs` | particles moved down the concentration gradient, tangentially at the surface |
 //! | checks | `checks.rs` | particles confined to the tank; NaN, blow-up, escape |
 //! | outputs | `outputs.rs` | probe pressures, force and moment |
 //!
@@ -25,6 +26,7 @@ mod outputs;
 mod predictor;
 mod pressure;
 mod search;
+mod shifting;
 pub mod state;
 mod status;
 mod view;
@@ -67,6 +69,8 @@ struct Scratch {
     grad: Vec<Vec2>,
     /// Collision velocity changes.
     impulse: Vec<Vec2>,
+    /// Shifting displacements.
+    shift: Vec<Vec2>,
 }
 
 /// A running 2D MPS simulation of one tank.
@@ -468,7 +472,13 @@ impl Simulation {
             self.collide(dt);
             timer.stop(&mut self.stats.times);
         }
-        // 7. Checks at t_{k+1}.
+        // 7. Shifting (keeps the distribution regular).
+        if !frozen && self.cfg.shifting > 0.0 {
+            let timer = StageTimer::start(Stage::Shifting);
+            self.shift(dt, &kin1);
+            timer.stop(&mut self.stats.times);
+        }
+        // 8. Checks at t_{k+1}.
         self.kin = kin1;
         if !frozen {
             self.confine_to_tank()?;

@@ -1,13 +1,18 @@
 //! Stage 4: the pressure Poisson equation −L p = −source over the unknowns (fluid and first
 //! wall layer not on the free surface; dummies count in n and the HS sum only), L the SL or HL
-//! Laplacian of the variant, p = 0 on the free surface.
+//! Laplacian of the variant, p = 0 on the free surface (at the flagged particles, or half a
+//! spacing outside them with `surface_condition = "physical"`).
 
 use super::counters::{Stage, StageTimer};
 use super::status::StepFailure;
 use super::Simulation;
 use crate::neighbours::build_rows;
+use crate::operators;
+use crate::particles::Vec2;
 use crate::ppe::{order_unknowns_spatially, PpeMatrix};
+use crate::scene::SurfaceCondition;
 use faer::Par;
+use rayon::prelude::*;
 
 /// Marks a particle that is not a PPE unknown.
 const NOT_UNKNOWN: u32 = u32::MAX;
@@ -59,6 +64,55 @@ impl Simulation {
         Ok(())
     }
 
+    /// The boundary coefficient a_g of each free-surface particle under
+    /// `surface_condition = "physical"` (0 for the others, and where the condition falls back to
+    /// p = 0 at the particle). The particle's PPE row becomes Σ_j c_ij (p_i − p_j) + a_g p_i = 0
+    /// with a_g = Σ_j c_ij (−r_ij·n̂_i) / δ, δ = l0/2, n̂_i the outward normal: exact for any
+    /// pressure that is linear along n̂_i and vanishes δ outside the particle (the physical
+    /// surface of a lattice top row), symmetric in (i, j), and strictly diagonally dominant.
+    /// A particle whose neighbourhood gives less than a fifth of that support (a spray droplet,
+    /// a lone pair) keeps p = 0 at its centre.
+    fn surface_boundary_coefficients(&self) -> Vec<f64> {
+        let np = self.particles.n_pressure();
+        let mut coeff = vec![0.0; np];
+        if self.cfg.surface_condition != SurfaceCondition::Physical {
+            return coeff;
+        }
+        let pos = &self.particles.pos;
+        let nl = &self.neighbours;
+        let lap = self.cfg.laplacian;
+        let (re, l0) = (lap.re(), self.cfg.l0);
+        let delta = 0.5 * l0;
+        let surface = &self.surface;
+        coeff.par_iter_mut().enumerate().for_each(|(i, a)| {
+            if !surface[i] {
+                return;
+            }
+            let normal = operators::surface_normal(i, pos, nl, re);
+            if normal == Vec2::zeros() {
+                return;
+            }
+            let (mut along, mut total) = (0.0, 0.0);
+            for &j in nl.of(i) {
+                let j = j as usize;
+                if j >= np {
+                    continue;
+                }
+                let rij = pos[j] - pos[i];
+                let r = rij.norm();
+                if r < re {
+                    let c = lap.coeff(r);
+                    along += c * (-rij.dot(&normal));
+                    total += c * l0;
+                }
+            }
+            if along > 0.2 * total {
+                *a = along / delta;
+            }
+        });
+        coeff
+    }
+
     /// Assembles A = −L and b = −source over the unknowns; returns the particle→unknown map.
     fn assemble(&self) -> (PpeMatrix, Vec<f64>, Vec<u32>) {
         let np = self.particles.n_pressure();
@@ -67,7 +121,12 @@ impl Simulation {
         let pos = &self.particles.pos;
         let nl = &self.neighbours;
         let lap = self.cfg.laplacian;
-        let mut rows: Vec<usize> = (0..np).filter(|&i| !self.surface[i]).collect();
+        let boundary = self.surface_boundary_coefficients();
+        // Unknowns: every particle off the free surface, and the free-surface particles that
+        // carry the physical-surface condition.
+        let mut rows: Vec<usize> = (0..np)
+            .filter(|&i| !self.surface[i] || boundary[i] > 0.0)
+            .collect();
         order_unknowns_spatially(&mut rows, pos, lap.re());
         for (k, &i) in rows.iter().enumerate() {
             unknown_of[i] = k as u32;
@@ -77,7 +136,7 @@ impl Simulation {
             let i = rows[k];
             let pi = pos[i];
             let start = out.len();
-            let mut diag = 0.0;
+            let mut diag = boundary[i];
             for &j in nl.of(i) {
                 let j = j as usize;
                 if j >= np {
@@ -98,7 +157,12 @@ impl Simulation {
             out[start..].sort_unstable_by_key(|e| e.0);
         });
         let (col, val): (Vec<usize>, Vec<f64>) = entries.into_iter().unzip();
-        let b = rows.iter().map(|&i| -source[i]).collect();
+        // A boundary row has no source: it is the surface condition, not the PPE (the HS sum
+        // over a one-sided neighbourhood measures no divergence).
+        let b = rows
+            .iter()
+            .map(|&i| if self.surface[i] { 0.0 } else { -source[i] })
+            .collect();
         let threads = self.workers.threads();
         let a = PpeMatrix {
             n: rows.len(),
