@@ -4,8 +4,8 @@
 use crate::kernel::{weight, LatticeConstants};
 use crate::neighbours::NeighbourList;
 use crate::particles::Vec2;
-use nalgebra::Matrix2;
 use crate::scene::GradientForm;
+use nalgebra::Matrix2;
 
 /// The Laplacian model of the PPE and of the viscous term.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -435,9 +435,15 @@ mod tests {
                 }
             }
         }
-        assert!(corrected_top >= 5, "GC applied to {corrected_top} top-row particles");
+        assert!(
+            corrected_top >= 5,
+            "GC applied to {corrected_top} top-row particles"
+        );
         assert!(worst_gc < 1e-9, "GC error {worst_gc}");
-        assert!(worst_plain > 0.3 * b.abs(), "plain error only {worst_plain}");
+        assert!(
+            worst_plain > 0.3 * b.abs(),
+            "plain error only {worst_plain}"
+        );
     }
 
     #[test]

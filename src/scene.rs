@@ -25,8 +25,8 @@ pub struct Scene {
     pub fluid: Fluid,
     /// Initial particle spacing l0 [m].
     pub l0: f64,
-    /// Method options, `[physics]` (every key has a default).
-    #[serde(default)]
+    /// Method options, `[physics]` (every key has a default, taken from its `preset`).
+    #[serde(default, deserialize_with = "physics_with_preset")]
     pub physics: Physics,
     /// Gravity, `[gravity]` (default constant 9.81 m/s²).
     #[serde(default)]
@@ -205,15 +205,50 @@ pub enum Frame {
     Tank,
 }
 
-/// `[physics]`: the method's options; every key has a default.
+/// A named set of `[physics]` defaults: the keys a scene gives override it.
+#[derive(Debug, Clone, Copy, Serialize, Deserialize, PartialEq, Eq, Default)]
+#[serde(rename_all = "kebab-case")]
+pub enum Preset {
+    /// The paper's method as this project first built it (CMPS-family gradient, HS, HL-HV or
+    /// SL-SV, p = 0 at flagged particles, no correction, no shifting): kept so the paper's
+    /// claims can still be checked.
+    Paper,
+    /// The paper's method with the convergence remedies whose measurements earned them a
+    /// place (docs/ACCURACY.md "Remedies"): the default.
+    #[default]
+    Converged,
+}
+
+/// `[physics]` as a table: the preset's values, overlaid with the keys the scene gives.
+fn physics_with_preset<'de, D: serde::Deserializer<'de>>(d: D) -> Result<Physics, D::Error> {
+    use serde::de::Error;
+    let given = toml::Table::deserialize(d)?;
+    let preset = match given.get("preset") {
+        None => Preset::default(),
+        Some(v) => Preset::deserialize(v.clone()).map_err(|e| {
+            D::Error::custom(format!(
+                "physics.preset: {e} (expected \"paper\" or \"converged\")"
+            ))
+        })?,
+    };
+    let mut table = toml::Table::try_from(Physics::preset(preset)).map_err(D::Error::custom)?;
+    table.extend(given);
+    Physics::deserialize(table).map_err(D::Error::custom)
+}
+
+/// `[physics]`: the method's options; every key has a default, from `preset`.
 #[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields, default)]
 pub struct Physics {
+    /// The set of defaults the other keys start from: `converged` (the default) or `paper`.
+    pub preset: Preset,
     /// Laplacian of PPE and viscosity: `sl-sv` or `hl-hv` (default `hl-hv`).
     pub variant: Variant,
     /// PPE source term: `hs` or `standard` (default `hs`).
     pub source: SourceTerm,
-    /// Pressure-gradient form (default `symmetric-minus-min`).
+    /// Pressure-gradient form (paper preset `symmetric-minus-min`; converged `koshizuka`,
+    /// whose p̂ term is the one GC leaves least biased: mode-1 period −1.0 % against −2.5 %
+    /// with `symmetric-minus-min` at 20 rows, decay 0.13 against 0.17 1/s).
     pub gradient: GradientForm,
     /// Influence radius of the number density and the HS source, in units of l0.
     pub re_density: f64,
@@ -231,14 +266,14 @@ pub struct Physics {
     /// unanchored PPE unknowns; case 2 at l0 = 3 mm blew up at t = 1.58 s without it.
     pub surface_count_beta: f64,
     /// Which free-surface test marks Dirichlet (p = 0) particles: `density` (n* < β n0 or the
-    /// neighbour-count test, the default) or `centroid` (the neighbourhood is lopsided: the
-    /// weighted centroid of r_ij lies more than `surface_centroid` l0 from the particle), which
-    /// never flags a particle with a symmetric neighbourhood however thin. Measured (release,
-    /// deep fill 0.4 × 0.3 m, 0.2 m): at 80 rows under forced sway it removes every hole (505 →
-    /// 0 at worst) and cuts probe dropouts from 61 % to 25 % of the samples, but at 20 rows the
-    /// mode-1 period goes from −6 % to −12 %: with every top particle flagged, the one-sided
-    /// gradient there needs the gradient correction and a surface condition at the physical
-    /// surface (the convergence issue's next step) before this can be the default.
+    /// neighbour-count test; the paper preset) or `centroid` (the neighbourhood is lopsided:
+    /// the weighted centroid of r_ij lies more than `surface_centroid` l0 from the particle;
+    /// converged), which never flags a particle with a symmetric neighbourhood however thin.
+    /// Measured (release, deep fill 0.4 × 0.3 m, 0.2 m): at 80 rows under forced sway it
+    /// removes every hole (505 → 0 at worst) and cuts probe dropouts from 61 % to 25 % of the
+    /// samples; alone it moves the 20-row mode-1 period from −6 % to −12 % (every top particle
+    /// flagged, one-sided gradient there): it needs `gradient_correction` and
+    /// `surface_condition = "physical"` beside it, as in the converged preset.
     pub surface_test: SurfaceTest,
     /// Influence radius of the centroid test, in l0 (default 2.1).
     pub re_surface: f64,
@@ -280,10 +315,14 @@ pub struct Physics {
     /// Default 0.005: pure HS lost 7 % of the fluid volume in 4.5 s of free sloshing (no
     /// feedback on accumulated compression); with 0.005 the volume stayed within 0.6 %.
     pub density_correction: f64,
-    /// The density-error term as a relaxation time τ [s] instead of a share per step: γ =
+    /// The density-error term as a relaxation time τ [s] instead of a share per step (paper
+    /// preset 0, converged 0.03 s: GC's gradient is not the PPE Laplacian's adjoint, so the
+    /// projection leaves a drift per step that γ = 0.005 per step let grow into a 25 %
+    /// expansion at C = 0.3; τ = 0.03 s holds the still-water level within 1 % from C = 0.05
+    /// to 0.3, τ = 0.1 s within 2.6 % but with a faster mode-1 decay). γ =
     /// min(1, Δt/τ) replaces `density_correction`, so the error relaxes at the same rate in
-    /// simulated time whatever Δt is (unset: `density_correction` applies).
-    pub density_relaxation_time: Option<f64>,
+    /// simulated time whatever Δt is (0: `density_correction` applies, the paper preset).
+    pub density_relaxation_time: f64,
 }
 
 /// Normalisation of the higher-order Laplacian.
@@ -300,7 +339,32 @@ pub enum HlNormalisation {
 
 impl Default for Physics {
     fn default() -> Self {
+        Physics::preset(Preset::default())
+    }
+}
+
+impl Physics {
+    /// The defaults of a preset.
+    pub fn preset(preset: Preset) -> Physics {
+        let paper = Physics::paper();
+        match preset {
+            Preset::Paper => paper,
+            Preset::Converged => Physics {
+                preset,
+                surface_test: SurfaceTest::Centroid,
+                surface_condition: SurfaceCondition::Physical,
+                gradient_correction: true,
+                gradient: GradientForm::Koshizuka,
+                shifting: 6.0,
+                density_relaxation_time: 0.03,
+                ..paper
+            },
+        }
+    }
+
+    fn paper() -> Physics {
         Physics {
+            preset: Preset::Paper,
             variant: Variant::HlHv,
             source: SourceTerm::Hs,
             gradient: GradientForm::SymmetricMinusMin,
@@ -323,7 +387,7 @@ impl Default for Physics {
             clamp_negative_pressure: true,
             hl_normalisation: HlNormalisation::Consistent,
             density_correction: 0.005,
-            density_relaxation_time: None,
+            density_relaxation_time: 0.0,
         }
     }
 }
@@ -846,18 +910,20 @@ impl Scene {
                 format!("must lie in [0, 1], got {}", p.restitution),
             );
         }
-        if let Some(tau) = p.density_relaxation_time {
-            if !(tau.is_finite() && tau > 0.0) {
-                return bad(
-                    "physics.density_relaxation_time",
-                    format!("must be a positive time [s], got {tau}"),
-                );
-            }
+        let tau = p.density_relaxation_time;
+        if !(tau.is_finite() && tau >= 0.0) {
+            return bad(
+                "physics.density_relaxation_time",
+                format!("must be a time ≥ 0 [s] (0: per-step share), got {tau}"),
+            );
         }
         if !(p.shifting.is_finite() && (0.0..=20.0).contains(&p.shifting)) {
             return bad(
                 "physics.shifting",
-                format!("must lie in [0, 20] (Skillen et al. use 1–6), got {}", p.shifting),
+                format!(
+                    "must lie in [0, 20] (Skillen et al. use 1–6), got {}",
+                    p.shifting
+                ),
             );
         }
         if !p.density_correction.is_finite() || !(0.0..=1.0).contains(&p.density_correction) {

@@ -53,8 +53,9 @@ fn case1_errors(variant: Variant, norm: HlNormalisation) -> (f64, f64) {
 
 #[test]
 fn case1_oscillating_gravity_both_variants_follow_theory() {
-    // Measured: SL-SV 0.47 % RMS / 1.24 % max; HL-HV (consistent) 0.78 % / 1.96 %;
-    // HL-HV (paper normalisation) 2.28 % / 5.63 %. METHOD.md's frozen prototype: 2–6 %.
+    // Measured (converged preset): SL-SV 0.51 % RMS / 1.18 % max; HL-HV (consistent) 0.36 % /
+    // 0.90 %; HL-HV (paper normalisation) 1.85 % / 4.46 %. The paper preset measured 0.47 /
+    // 1.24, 0.78 / 1.96 and 2.28 / 5.63 %; METHOD.md's frozen prototype 2–6 %.
     let cases = [
         (Variant::SlSv, HlNormalisation::Consistent, 0.007, 0.018),
         (Variant::HlHv, HlNormalisation::Consistent, 0.011, 0.028),
@@ -78,7 +79,9 @@ fn hydrostatic_pressure_settles_to_rho_g_h() {
     // Measured (l0 = 5 mm, depth 0.1 m, β = 0.9, count test 0.8): HL-HV bottom −0.05 %,
     // side +1.1 %, fy +1.7 %; SL-SV bottom +1.5 %, side +2.7 %, fy +4.3 %. After the PPE
     // unknowns were ordered spatially (same physics, other round-off, other particle noise):
-    // HL-HV +0.63 / +1.35 / +2.2 %, SL-SV +0.90 / +1.65 / +3.3 %.
+    // HL-HV +0.63 / +1.35 / +2.2 %, SL-SV +0.90 / +1.65 / +3.3 %. Converged preset (GC, p = 0
+    // at the physical surface, shifting, relaxation time): HL-HV −0.42 / +1.41 / +1.57 %,
+    // SL-SV −0.35 / +0.98 / +1.78 %.
     for (variant, tol_bottom, tol_side, tol_force) in [
         (Variant::HlHv, 0.02, 0.025, 0.03),
         (Variant::SlSv, 0.08, 0.06, 0.09),
@@ -181,11 +184,11 @@ output_interval = 0.005
     let err = measured / theory - 1.0;
     eprintln!("linear sloshing: T = {measured:.4} s over {crossings} crossings, theory {theory:.4} s, error {:.2} %", 100.0 * err);
     assert!(crossings >= 4, "only {crossings} zero crossings");
-    // At 20 particle rows the period is short by a few per cent, and how much depends on the
-    // particle-scale noise: the same physics sampled every 5 ms or every 50 ms (different
-    // sub-steps) measured −8.5 % and −5.3 %; other defaults measured: symmetric gradient −17 %,
-    // no neighbour-count surface test −13 %. The bound sits above the noise and below those.
-    assert!(err.abs() < 0.11, "period {measured} vs {theory}");
+    // Measured at 20 particle rows: −0.62 % with the converged preset; the paper preset
+    // measured −6.4 % (−8.5 % or −5.3 % sampled every 5 or 50 ms), its symmetric gradient
+    // −17 %. The bound is the convergence issue's target at 20 rows, which the paper preset
+    // misses by a factor of three.
+    assert!(err.abs() < 0.02, "period {measured} vs {theory}");
     std::fs::remove_dir_all(&dir).ok();
 }
 
@@ -222,7 +225,7 @@ fn inertial_and_tank_frames_give_the_same_wall_pressure() {
     let dc = rms(&com[0], &com[1]) / swing;
     eprintln!("frames: 0.1 s-averaged probe differs {:.2} % RMS; centre of mass differs {:.1} % of its swing", 100.0 * dp, 100.0 * dc);
     // Measured: probe 6.3 %, centre of mass 14.8 %; after the spatial PPE ordering 5.3 % and
-    // 13.2 %.
+    // 13.2 %; converged preset 5.0 % and 2.5 %.
     assert!(dp < 0.10, "probe pressure differs by {dp} of its mean");
     assert!(dc < 0.2, "centre of mass differs by {dc} of its swing");
 }
@@ -234,8 +237,8 @@ fn case2_coarse_runs_clean_for_three_periods() {
     let mut sim = Simulation::new(scene).unwrap();
     let n0 = sim.particles().n_fluid;
     let summary = run(&mut sim, Some(4.5), &mut NoRecorder, |_, _| {});
-    // Finished without a divergence. The health check reports submerged-probe dropouts at
-    // 10 mm (66 of 901 samples, 7 %: the issue-10 defect), printed here.
+    // Finished without a divergence. The paper preset's health check reported submerged-probe
+    // dropouts at 10 mm (66 of 901 samples, 7 %); the converged preset reports none (printed).
     assert_eq!(sim.status(), &slosh::Status::Ok, "{}", summary.status);
     eprintln!("case 2 at 10 mm: {}", summary.status);
     assert!((sim.time() - 4.5).abs() < 1e-9);

@@ -1,5 +1,6 @@
 //! Stage 7, the checks at t_{k+1}: fluid particles that crossed a wall are put back on it
-//! (counted), and a step is refused when a value is not finite, a particle escaped or the
+//! (counted), and a step is refused when a value is not finite, a particle escaped, a tenth
+//! of the fluid crossed a wall at once, or the
 //! fluid speed is far beyond anything the forcing can produce.
 
 use super::status::StepFailure;
@@ -71,6 +72,15 @@ impl Simulation {
                     }
                 }
             }
+        }
+        // A few particles per step cross a wall in violent flow (case 2 at 10 mm: 3 in 5 305
+        // steps); a tenth of the fluid at once means the walls went through it.
+        let limit = (nf / 10).max(10);
+        if clamps as usize > limit {
+            return Err(StepFailure::LeftTheTank {
+                clamped: clamps as usize,
+                limit,
+            });
         }
         self.stats.wall_clamps += clamps;
         Ok(())

@@ -35,7 +35,7 @@ pub(crate) struct Config {
     pub restitution: f64,
     pub clamp_negative: bool,
     pub density_correction: f64,
-    pub density_relaxation_time: Option<f64>,
+    pub density_relaxation_time: f64,
     pub courant: f64,
     pub dt_max: f64,
     pub dt_fixed: Option<f64>,

@@ -21,9 +21,11 @@ impl Simulation {
         let re = cfg.density.re;
         let n0 = cfg.density.n0;
         // γ of the density-error term: a share per step, or Δt/τ for a relaxation time τ.
-        let gamma = match cfg.density_relaxation_time {
-            Some(tau) => (dt / tau).min(1.0),
-            None => cfg.density_correction,
+        let tau = cfg.density_relaxation_time;
+        let gamma = if tau > 0.0 {
+            (dt / tau).min(1.0)
+        } else {
+            cfg.density_correction
         };
         // ECS needs n and Dn/Dt at the start of the step (r^k, u^k: the step's backup).
         let (pos_k, vel_k) = (&self.scratch.backup_pos, &self.scratch.backup_vel);
@@ -46,8 +48,7 @@ impl Simulation {
                     SourceTerm::Hs => hs(),
                     SourceTerm::HsEcs => {
                         let alpha = (operators::number_density(i, pos_k, nl, re) - n0) / n0;
-                        let dndt =
-                            -operators::hs_sum(i, pos_k, vel_k, nl, re, cfg.density.r_floor);
+                        let dndt = -operators::hs_sum(i, pos_k, vel_k, nl, re, cfg.density.r_floor);
                         hs() - cfg.rho / (n0 * dt) * (alpha.abs() * dndt + dndt.abs() * alpha)
                     }
                     SourceTerm::Standard => density_error,

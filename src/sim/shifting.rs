@@ -63,3 +63,72 @@ impl Simulation {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use crate::particles::Vec2;
+    use crate::Simulation;
+
+    /// Still water 0.2 × 0.1 m at l0 = 10 mm, every fluid particle moving at 0.1 m/s along x
+    /// relative to the still tank, one bulk particle pushed 0.3 l0 toward its right neighbour.
+    fn displaced(shifting: f64) -> (Simulation, usize) {
+        let mut sim = Simulation::from_toml_str(&format!(
+            "l0 = 0.01\n[tank]\nlength = 0.2\nheight = 0.15\n[fluid]\ndepth = 0.1\n[time]\nend = 1.0\n[physics]\nshifting = {shifting}"
+        ))
+        .unwrap();
+        let nf = sim.particles.n_fluid;
+        let centre = Vec2::new(0.105, 0.045);
+        let i = (0..nf)
+            .min_by(|&a, &b| {
+                (sim.particles.pos[a] - centre)
+                    .norm()
+                    .total_cmp(&(sim.particles.pos[b] - centre).norm())
+            })
+            .unwrap();
+        sim.particles.pos[i].x += 0.003;
+        for u in &mut sim.particles.vel[..nf] {
+            *u = Vec2::new(0.1, 0.0);
+        }
+        sim.rebuild_neighbours().unwrap();
+        sim.density_and_source(1e-3);
+        (sim, i)
+    }
+
+    #[test]
+    fn shifting_moves_a_crowded_particle_back_and_keeps_the_surface_in_place() {
+        let (mut sim, i) = displaced(6.0);
+        let kin = sim.kin;
+        let before = sim.particles.pos.clone();
+        sim.shift(1e-3, &kin);
+        let d: Vec<Vec2> = (0..sim.particles.n_fluid)
+            .map(|k| sim.particles.pos[k] - before[k])
+            .collect();
+        // Back toward its lattice place (−x), by a bounded step.
+        assert!(
+            d[i].x < 0.0 && d[i].x.abs() > 10.0 * d[i].y.abs(),
+            "{:?}",
+            d[i]
+        );
+        assert!(d.iter().all(|v| v.norm() <= 0.1 * 0.01 + 1e-15));
+        // Flagged top-row particles move only along the surface.
+        let mut top = 0;
+        for k in 0..sim.particles.n_fluid {
+            if sim.surface[k] && before[k].y > 0.09 && before[k].x > 0.03 && before[k].x < 0.17 {
+                top += 1;
+                assert!(
+                    d[k].y.abs() <= 1e-9 * 0.01,
+                    "top particle {k} moved {:?}",
+                    d[k]
+                );
+            }
+        }
+        assert!(top >= 10, "{top} top-row particles checked");
+        // Off: nothing moves.
+        let (mut sim, _) = displaced(0.0);
+        let before = sim.particles.pos.clone();
+        let kin = sim.kin;
+        sim.cfg.shifting = 0.0;
+        sim.shift(1e-3, &kin);
+        assert_eq!(sim.particles.pos, before);
+    }
+}

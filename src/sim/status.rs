@@ -35,6 +35,14 @@ pub enum StepFailure {
         /// Its tank coordinates [m].
         y: f64,
     },
+    /// Many fluid particles crossed a wall in one step: the walls moved through the fluid
+    /// (tank kinematics that jump, or that contradict each other).
+    LeftTheTank {
+        /// Fluid particles put back inside in this step.
+        clamped: usize,
+        /// The most one step may put back.
+        limit: usize,
+    },
     /// A fluid speed far beyond what gravity, the forcing and the tank size allow.
     VelocityBlowUp {
         /// The speed [m/s].
@@ -93,6 +101,11 @@ impl fmt::Display for StepFailure {
             StepFailure::Escaped { particle, x, y } => write!(
                 f,
                 "fluid particle {particle} escaped the tank (tank coordinates {x:.4}, {y:.4})"
+            ),
+            StepFailure::LeftTheTank { clamped, limit } => write!(
+                f,
+                "{clamped} fluid particles crossed a wall in one step (at most {limit} may): the \
+                 walls moved through the fluid"
             ),
             StepFailure::VelocityBlowUp {
                 speed,

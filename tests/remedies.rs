@@ -1,0 +1,143 @@
+//! The convergence remedies of the `converged` preset, each against the same run without it
+//! (docs/ACCURACY.md "Remedies"). Every bound quotes the figure measured when it was set.
+
+use slosh::recorder::SeriesRecorder;
+use slosh::runner::run;
+use slosh::scene::{Scene, SurfaceCondition};
+use slosh::Simulation;
+use slosh_lab::signal::mean;
+
+/// Still water, 0.1 m deep in a 0.2 m tank, l0 = 10 mm (10 rows), probes at the physical
+/// bottom (centre) and on the left wall 0.05 m up; `extra` goes into `[physics]`/`[time]`.
+fn still_water(time: &str, physics: &str) -> Scene {
+    Scene::from_toml_str(&format!(
+        r#"
+name = "still"
+l0 = 0.01
+[tank]
+length = 0.2
+height = 0.15
+[fluid]
+depth = 0.1
+[time]
+output_interval = 0.005
+{time}
+[physics]
+{physics}
+[[probes]]
+name = "bottom"
+wall = "bottom"
+position = 0.1
+[[probes]]
+name = "side"
+wall = "left"
+position = 0.05
+"#
+    ))
+    .unwrap()
+}
+
+/// Mean bottom and side probe pressures over t ≥ `from`, as shares of ρ g (h − y) minus 1.
+fn settled_errors(scene: Scene, from: f64) -> (f64, f64) {
+    let mut sim = Simulation::new(scene).unwrap();
+    let mut rec = SeriesRecorder::default();
+    let summary = run(&mut sim, None, &mut rec, |_, _| {});
+    assert_eq!(sim.status(), &slosh::Status::Ok, "{}", summary.status);
+    let late: Vec<usize> = (0..rec.t.len()).filter(|&k| rec.t[k] >= from).collect();
+    let avg = |p: usize| mean(&late.iter().map(|&k| rec.probes[k][p]).collect::<Vec<_>>());
+    let rho_g = 1000.0 * 9.81;
+    (
+        avg(sim.probe_index("bottom").unwrap()) / (rho_g * 0.1) - 1.0,
+        avg(sim.probe_index("side").unwrap()) / (rho_g * 0.05) - 1.0,
+    )
+}
+
+#[test]
+fn p_zero_at_the_physical_surface_removes_the_half_spacing_level_bias() {
+    // Frozen lattice, gravity only, GC on: the pressure is the PPE's answer for the geometry
+    // alone. With p = 0 at the top particles' centres the level sits l0/2 (5 % of h here) low.
+    let run_with = |condition: &str| {
+        settled_errors(
+            still_water(
+                "end = 0.2\ndt_fixed = 0.001",
+                &format!(
+                    "frozen = true\ngradient_correction = true\nsurface_condition = \"{condition}\""
+                ),
+            ),
+            0.1,
+        )
+    };
+    let (bottom_particle, side_particle) = run_with("particle");
+    let (bottom_physical, side_physical) = run_with("physical");
+    eprintln!(
+        "frozen still water: p = 0 at particles: bottom {:+.2} %, side {:+.2} %; at the physical surface: {:+.2} %, {:+.2} %",
+        100.0 * bottom_particle,
+        100.0 * side_particle,
+        100.0 * bottom_physical,
+        100.0 * side_physical
+    );
+    // Measured: at the particles −4.88 % (bottom) and −9.66 % (side: l0/2 of a 5 cm head);
+    // at the physical surface −0.41 % and −1.33 %.
+    assert!(bottom_particle < -0.04, "bottom {bottom_particle}");
+    assert!(side_particle < -0.08, "side {side_particle}");
+    assert!(bottom_physical.abs() < 0.01, "bottom {bottom_physical}");
+    assert!(side_physical.abs() < 0.02, "side {side_physical}");
+    // The condition is what changed: the scene key round-trips.
+    let s = still_water("end = 0.1", "surface_condition = \"physical\"");
+    assert_eq!(s.physics.surface_condition, SurfaceCondition::Physical);
+}
+
+#[test]
+fn a_relaxation_time_keeps_the_hydrostatic_level_at_large_steps() {
+    // Converged preset at C = 0.3 with the Δt cap lifted (Δt ≈ 5 ms): with γ = 0.005 per step
+    // the corrected gradient's small inconsistency with the PPE Laplacian accumulates into an
+    // expansion of the fluid (bulk n/n0 0.75 after 2 s) and a bottom pressure 21 % high;
+    // with τ = 0.03 s it stays at 0.99 and −0.9 % (release figures).
+    let time = "end = 2.0\ncourant = 0.3\ndt_max = 1.0";
+    let (with_tau, _) = settled_errors(still_water(time, ""), 1.0);
+    let (per_step, _) = settled_errors(
+        still_water(
+            time,
+            "density_relaxation_time = 0\ndensity_correction = 0.005",
+        ),
+        1.0,
+    );
+    eprintln!(
+        "C = 0.3: bottom {:+.2} % with τ = 0.03 s, {:+.2} % with γ = 0.005 per step",
+        100.0 * with_tau,
+        100.0 * per_step
+    );
+    assert!(with_tau.abs() < 0.02, "with τ: {with_tau}");
+    assert!(per_step > 0.1, "per step: {per_step}");
+}
+
+#[test]
+fn the_paper_preset_is_the_method_as_first_built() {
+    let paper = Scene::from_toml_str(
+        "l0 = 0.01\n[tank]\nlength = 0.2\nheight = 0.1\n[fluid]\ndepth = 0.05\n[time]\nend = 0.1\n[physics]\npreset = \"paper\"\nvariant = \"sl-sv\"",
+    )
+    .unwrap();
+    let p = &paper.physics;
+    assert!(!p.gradient_correction && p.shifting == 0.0);
+    assert_eq!(p.surface_condition, SurfaceCondition::Particle);
+    assert_eq!(p.density_relaxation_time, 0.0);
+    assert_eq!(
+        p.variant,
+        slosh::Variant::SlSv,
+        "a key given beside the preset wins"
+    );
+    let default = still_water("end = 0.1", "");
+    assert!(default.physics.gradient_correction && default.physics.shifting > 0.0);
+    let err = Scene::from_toml_str(
+        "l0 = 0.01\n[tank]\nlength = 0.2\nheight = 0.1\n[fluid]\ndepth = 0.05\n[time]\nend = 0.1\n[physics]\npreset = \"fast\"",
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(err.contains("physics.preset"), "{err}");
+    let err = Scene::from_toml_str(
+        "l0 = 0.01\n[tank]\nlength = 0.2\nheight = 0.1\n[fluid]\ndepth = 0.05\n[time]\nend = 0.1\n[physics]\nshiftin = 2",
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(err.contains("shiftin"), "{err}");
+}
