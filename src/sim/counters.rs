@@ -104,6 +104,9 @@ pub struct Stats {
     pub wall_clamps: u64,
     /// Steps rolled back and retried with a smaller Δt.
     pub rejected_steps: u64,
+    /// Sub-steps that held the previous pressure field (slivers shorter than half the step
+    /// before them).
+    pub held_pressure_steps: u64,
     /// Dirichlet (free-surface) particles of the last step.
     pub last_surface_particles: usize,
     /// Sub-steps taken by the last `advance_to`.

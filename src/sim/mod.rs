@@ -73,6 +73,11 @@ struct Scratch {
     shift: Vec<Vec2>,
 }
 
+/// A sub-step shorter than this share of the previous one keeps that step's pressure field
+/// (see `advance_to`). Sub-steps of one `advance_to` are equal, so only a whole interval
+/// shorter than half the last step is held.
+const HOLD_SHARE: f64 = 0.5;
+
 /// A running 2D MPS simulation of one tank.
 pub struct Simulation {
     scene: Scene,
@@ -349,7 +354,9 @@ impl Simulation {
     // ---- time stepping ---------------------------------------------------------------
 
     /// Advances to exactly `target` in equal sub-steps no longer than [`Self::dt_limit`],
-    /// calling `recorder.on_step` after each. A diverged run stops at its last good state
+    /// calling `recorder.on_step` after each. An interval shorter than half the previous
+    /// sub-step is taken as one sub-step with the previous pressure field held (no PPE solve):
+    /// loads do not depend on how short a host's last step was. A diverged run stops at its last good state
     /// and returns [`SloshError::Diverged`]; calling again after that is an error too.
     pub fn advance_to(
         &mut self,
@@ -389,7 +396,12 @@ impl Simulation {
             let n = (remaining / dt_lim - 1e-9).ceil().max(1.0);
             let dt = remaining / n;
             let last = n == 1.0;
-            if let Err(failure) = self.step(dt) {
+            // A sliver of a step after a longer one (a host's remainder, event alignment): the
+            // PPE source scales with 1/Δt, so its solve would turn the previous step's
+            // residual divergence into pressures larger by Δt_prev/Δt (1 µs after 10 ms: ×1e4).
+            // Such a step keeps the last pressure field instead of solving for one.
+            let hold = last && shrink == 1.0 && dt < HOLD_SHARE * self.stats.last_dt;
+            if let Err(failure) = self.step(dt, hold) {
                 if shrink > 0.25f64.powi(RETRIES as i32) * 1.5 {
                     shrink *= 0.25;
                     self.stats.rejected_steps += 1;
@@ -419,11 +431,12 @@ impl Simulation {
         SloshError::Diverged(d)
     }
 
-    /// One projection step of length dt. On failure the state is restored to before the step.
-    fn step(&mut self, dt: f64) -> Result<(), StepFailure> {
+    /// One projection step of length dt (with the last pressure field held instead of a PPE
+    /// solve when `hold_pressure`). On failure the state is restored to before the step.
+    fn step(&mut self, dt: f64, hold_pressure: bool) -> Result<(), StepFailure> {
         self.save_backup();
         let workers = self.workers.clone();
-        match workers.install(|| self.run_stages(dt)) {
+        match workers.install(|| self.run_stages(dt, hold_pressure)) {
             Ok(()) => {
                 self.stats.steps += 1;
                 self.stats.last_dt = dt;
@@ -444,7 +457,7 @@ impl Simulation {
     }
 
     /// The method, stage by stage (METHOD.md "Time step (projection)").
-    fn run_stages(&mut self, dt: f64) -> Result<(), StepFailure> {
+    fn run_stages(&mut self, dt: f64, hold_pressure: bool) -> Result<(), StepFailure> {
         let t1 = self.t + dt;
         let kin1 = self.motion.at(t1);
         let frozen = self.cfg.frozen;
@@ -462,8 +475,12 @@ impl Simulation {
         }
         // 3. Number density, HS source and free surface at r*, u*.
         self.density_and_source(dt);
-        // 4. PPE over the unknowns (non-surface fluid and wall layer).
-        self.solve_pressure()?;
+        // 4. PPE over the unknowns (non-surface fluid and wall layer), or the held field.
+        if hold_pressure {
+            self.stats.held_pressure_steps += 1;
+        } else {
+            self.solve_pressure()?;
+        }
         // 5. Corrector: u = u* − (Δt/ρ)∇p; r = r* + Δt (u − u*).
         self.correct(dt);
         // 6. Close pairs.

@@ -10,7 +10,7 @@ use crate::sim::{Simulation, Status};
 
 const MAGIC: &[u8; 8] = b"SLOSHST1";
 /// 2: the counters `rejected_steps`, `wall_clamps` and `last_substeps` are saved too.
-const VERSION: u32 = 2;
+const VERSION: u32 = 3;
 
 /// The offset basis of 64-bit FNV-1a.
 pub const FNV_BASIS: u64 = 0xcbf29ce484222325;
@@ -106,6 +106,8 @@ impl Simulation {
         p.extend_from_slice(&self.stats.rejected_steps.to_le_bytes());
         p.extend_from_slice(&self.stats.wall_clamps.to_le_bytes());
         p.extend_from_slice(&self.stats.last_substeps.to_le_bytes());
+        // The last sub-step decides whether a sliver of a step holds its pressure (v3).
+        put(&mut p, self.stats.last_dt);
         for v in self.kin.to_array() {
             put(&mut p, v);
         }
@@ -167,6 +169,7 @@ impl Simulation {
         let rejected_steps = r.u64()?;
         let wall_clamps = r.u64()?;
         let last_substeps = r.u64()?;
+        let last_dt = r.f64()?;
         let mut k = [0.0; 9];
         for v in k.iter_mut() {
             *v = r.f64()?;
@@ -192,7 +195,7 @@ impl Simulation {
             pressure.push(r.f64()?);
         }
         let finite = |v: &[f64]| v.iter().all(|x| x.is_finite());
-        if !(t.is_finite() && t0.is_finite() && dt_sum.is_finite())
+        if !(t.is_finite() && t0.is_finite() && dt_sum.is_finite() && last_dt.is_finite())
             || !finite(&k)
             || !finite(&ext)
             || !finite(&pressure)
@@ -220,6 +223,7 @@ impl Simulation {
         self.stats.rejected_steps = rejected_steps;
         self.stats.wall_clamps = wall_clamps;
         self.stats.last_substeps = last_substeps;
+        self.stats.last_dt = last_dt;
         self.kin = Kinematics::from_array(k);
         if let Motion::External { .. } = self.motion {
             self.motion = Motion::External {

@@ -1,0 +1,72 @@
+//! Loads must not depend on the length of a host's communication step (issue 13, item 1): a
+//! master with step control, event alignment or a final remainder ends on a sliver of a step.
+
+use slosh::recorder::NoRecorder;
+use slosh::Simulation;
+
+/// The 0.4 × 0.3 m tank, 0.1 m fill at l0 = 10 mm, probe on the left wall 0.05 m up; at rest
+/// or swaying (A = 5 mm, T = 1.2 s).
+fn scene(sway: bool) -> String {
+    let motion = if sway {
+        "[motion]\ntype = \"sinusoidal\"\ndof = \"sway\"\namplitude = 0.005\nperiod = 1.2\n"
+    } else {
+        ""
+    };
+    format!(
+        "name = \"steps\"\nl0 = 0.01\n[tank]\nlength = 0.4\nheight = 0.3\n[fluid]\ndepth = 0.1\n\
+         [time]\nend = 10.0\n{motion}[[probes]]\nname = \"B\"\nwall = \"left\"\nposition = 0.05\n"
+    )
+}
+
+/// (probe, fx, fy) after advancing from the state at `t0` by `h`.
+fn loads_after(text: &str, state: &[u8], t0: f64, h: f64) -> (f64, f64, f64) {
+    let mut sim = Simulation::from_toml_str(text).unwrap();
+    sim.restore_state(state).unwrap();
+    assert_eq!(sim.time(), t0);
+    sim.advance_to(t0 + h, &mut NoRecorder).unwrap();
+    let o = sim.outputs();
+    (o.probes[0], o.force[0], o.force[1])
+}
+
+#[test]
+fn a_sliver_of_a_step_keeps_the_loads_at_rest_and_in_sway() {
+    for sway in [false, true] {
+        let text = scene(sway);
+        let mut sim = Simulation::from_toml_str(&text).unwrap();
+        // Regular 10 ms communication steps to 0.3 s; their spread over the last 0.2 s is the
+        // scene's own noise.
+        let (mut fy, mut pb) = (Vec::new(), Vec::new());
+        let mut t = 0.0;
+        for _ in 0..30 {
+            t += 0.01;
+            sim.advance_to(t, &mut NoRecorder).unwrap();
+            if t > 0.1 {
+                fy.push(sim.outputs().force[1]);
+                pb.push(sim.outputs().probes[0]);
+            }
+        }
+        let spread = |v: &[f64]| {
+            let m = v.iter().sum::<f64>() / v.len() as f64;
+            (m, v.iter().map(|x| (x - m).abs()).fold(0.0, f64::max))
+        };
+        let (fy_mean, fy_dev) = spread(&fy);
+        let (pb_mean, pb_dev) = spread(&pb);
+        let state = sim.save_state();
+        for h in [1e-7, 1e-6, 1e-5, 1e-4, 1e-3, 3e-3, 0.01, 0.05] {
+            let (p, _fx, f) = loads_after(&text, &state, t, h);
+            eprintln!(
+                "sway {sway}, h = {h:e}: p.B {p:.1} (regular {pb_mean:.1} ± {pb_dev:.1}), fy {f:.1} ({fy_mean:.1} ± {fy_dev:.1})"
+            );
+            // Within twice the largest deviation of the regular steps (at rest: a few per cent
+            // of the weight); before the fix a 1 µs step gave fy ×1e4.
+            assert!(
+                (f - fy_mean).abs() <= 2.0 * fy_dev + 0.02 * fy_mean.abs(),
+                "sway {sway}, h = {h}: fy {f} against {fy_mean} ± {fy_dev}"
+            );
+            assert!(
+                (p - pb_mean).abs() <= 2.0 * pb_dev + 0.05 * pb_mean.abs(),
+                "sway {sway}, h = {h}: p.B {p} against {pb_mean} ± {pb_dev}"
+            );
+        }
+    }
+}
