@@ -117,10 +117,21 @@ pub struct Outputs {
     pub moment: f64,
 }
 
-/// F = −Σ p_k n_k s_k over the wall layer (n inward), in tank axes, and the moment about `reference`
-/// of the same forces applied at the physical wall.
-pub fn wall_load(particles: &Particles, l0: f64, reference: Vec2) -> (Vec2, f64) {
+/// F = −Σ p_k n_k s_k over the wall layer (n inward), in tank axes, and the moment about
+/// `reference` of the same forces applied at the physical wall. p_k is the pressure at the
+/// physical wall in front of wall particle k: the mean of p_k (l0/2 behind the face) and of the
+/// fluid particles within l0 in front of it (l0/2 before the face on a lattice), as the probes
+/// take it; p_k alone where no fluid is that close. With p_k alone the still-water weight came
+/// out l0/(2h) high (+5 % at 10 rows). `tank_pos(i)` gives particle i's tank coordinates.
+pub fn wall_load(
+    particles: &Particles,
+    nl: &NeighbourList,
+    tank_pos: impl Fn(usize) -> Vec2,
+    l0: f64,
+    reference: Vec2,
+) -> (Vec2, f64) {
     let nf = particles.n_fluid;
+    let p = &particles.pressure;
     let mut f = Vec2::zeros();
     let mut m = 0.0;
     for k in 0..particles.n_wall {
@@ -129,8 +140,28 @@ pub fn wall_load(particles: &Particles, l0: f64, reference: Vec2) -> (Vec2, f64)
             continue;
         }
         let n = particles.wall_normal[k];
-        let fk = -particles.pressure[nf + k] * s * n;
-        let at = particles.rest[k] + 0.5 * l0 * n - reference;
+        let face = particles.rest[k] + 0.5 * l0 * n;
+        let (mut sum, mut count) = (0.0, 0usize);
+        for &j in nl.of(nf + k) {
+            let j = j as usize;
+            if j >= nf {
+                continue;
+            }
+            let d = tank_pos(j) - face;
+            let normal = d.dot(&n);
+            let along = d.x * n.y - d.y * n.x;
+            if normal > -0.5 * l0 && normal < l0 && along.abs() <= l0 {
+                sum += p[j];
+                count += 1;
+            }
+        }
+        let pk = if count > 0 {
+            0.5 * (p[nf + k] + sum / count as f64)
+        } else {
+            p[nf + k]
+        };
+        let fk = -pk * s * n;
+        let at = face - reference;
         f += fk;
         m += at.x * fk.y - at.y * fk.x;
     }

@@ -167,6 +167,7 @@ impl Simulation {
     /// Particles at rest in the tank as the kinematics place it, hydrostatic pressure,
     /// neighbours and outputs: the state at t = 0.
     fn initial_state(&mut self) -> Result<(), SloshError> {
+        self.level_fill_in_tilted_tank();
         self.place_walls_and_fluid_at_start();
         self.initial_hydrostatic_pressure();
         self.rebuild_neighbours()?;
@@ -174,10 +175,73 @@ impl Simulation {
         Ok(())
     }
 
-    /// p = ρ g(0) (h(x) − y) over the initial fill (0 above it): the outputs at t = 0 are the
-    /// still-water loads rather than zero, and the first PPE solve starts from a good guess.
+    /// A tank that starts heeled (θ ≠ 0 at t = 0) holds its water level, not parallel to its
+    /// floor: of all lattice sites inside the tank the n_fluid lowest under gravity are filled
+    /// (same particle count, same volume). Column fills (dam breaks) keep their column.
+    fn level_fill_in_tilted_tank(&mut self) {
+        if self.kin.theta == 0.0 || self.scene.fluid.column.is_some() {
+            return;
+        }
+        let nf = self.particles.n_fluid;
+        for (k, (_, q)) in self.sites_by_height().into_iter().take(nf).enumerate() {
+            self.particles.pos[k] = q;
+        }
+    }
+
+    /// Every lattice site inside the tank (tank coordinates) with its height along gravity at
+    /// t = 0, lowest first; ties (a level row) broken by position so the fill is deterministic.
+    fn sites_by_height(&self) -> Vec<(f64, Vec2)> {
+        let l0 = self.cfg.l0;
+        let nx = (self.cfg.length / l0).round() as i64;
+        let ny = (self.cfg.height / l0).round() as i64;
+        let c = self.cfg.roll_axis;
+        let kin = self.kin;
+        let mut sites: Vec<(f64, Vec2)> = (0..ny)
+            .flat_map(|j| (0..nx).map(move |i| (i, j)))
+            .map(|(i, j)| {
+                let q = Vec2::new((i as f64 + 0.5) * l0, (j as f64 + 0.5) * l0);
+                (kin.rotate(q - c).y, q)
+            })
+            .collect();
+        sites.sort_by(|a, b| {
+            a.0.total_cmp(&b.0)
+                .then(a.1.y.total_cmp(&b.1.y))
+                .then(a.1.x.total_cmp(&b.1.x))
+        });
+        sites
+    }
+
+    /// p = ρ g(0) (h(x) − y) over the initial fill (0 above it), h measured along gravity in a
+    /// heeled tank: the outputs at t = 0 are the still-water loads rather than zero, and the
+    /// first PPE solve starts from a good guess.
     fn initial_hydrostatic_pressure(&mut self) {
+        if self.kin.theta != 0.0 && self.scene.fluid.column.is_none() {
+            // The level between the highest filled site and the lowest empty one (each site
+            // stands for l0² of water: upright, exactly the fill depth).
+            let c = self.cfg.roll_axis;
+            let kin = self.kin;
+            let height = |q: Vec2| kin.rotate(q - c).y;
+            let nf = self.particles.n_fluid;
+            let sites = self.sites_by_height();
+            let level = match (sites.get(nf.wrapping_sub(1)), sites.get(nf)) {
+                (Some(a), Some(b)) => 0.5 * (a.0 + b.0),
+                (Some(a), None) => a.0 + 0.5 * self.cfg.l0,
+                _ => f64::NEG_INFINITY,
+            };
+            let rho_g = self.cfg.rho * self.gravity.at(0.0);
+            for i in 0..self.particles.n_pressure() {
+                let y = height(self.tank_position(i));
+                self.particles.pressure[i] = (rho_g * (level - y)).max(0.0);
+            }
+            return;
+        }
         let (width, _) = self.scene.fill_rect();
+        // A full-length fill wets both side walls: the right wall layer sits at x = L + l0/2.
+        let width = if self.scene.fluid.column.is_none() {
+            f64::INFINITY
+        } else {
+            width
+        };
         let depth = self.fill_depth();
         let g = self.gravity.at(0.0);
         let rho = self.cfg.rho;

@@ -24,7 +24,13 @@ impl Simulation {
                 )
             })
             .collect();
-        let (f_tank, m) = wall_load(&self.particles, l0, self.cfg.moment_ref);
+        let (f_tank, m) = wall_load(
+            &self.particles,
+            &self.neighbours,
+            |i| self.tank_position(i),
+            l0,
+            self.cfg.moment_ref,
+        );
         let f = self.kin.rotate(f_tank) * self.cfg.breadth;
         self.outputs = Outputs {
             probes,
