@@ -1307,3 +1307,38 @@ fn guid_changes_with_the_binary() {
     let m = log.lock().last().unwrap().1.clone();
     assert!(m.contains("binary"), "{m}");
 }
+
+#[test]
+fn a_position_without_its_velocity_and_acceleration_is_warned_once() {
+    let f = fmu();
+    // Consistent kinematics (x, v, a of one sway): no warning.
+    let i = Inst::new(f);
+    i.init(0.02);
+    i.run(0.0, 150, 0.01);
+    let warnings = |i: &Inst| {
+        i.log
+            .lock()
+            .iter()
+            .filter(|m| m.0 == Fmi2Status::Warning)
+            .map(|m| m.1.clone())
+            .collect::<Vec<_>>()
+    };
+    assert!(warnings(&i).is_empty(), "{:?}", warnings(&i));
+    // Only tank.x connected (v = a = 0): the walls jump every step (by up to 3 mm once the
+    // 1.5 s ramp is through; the check ignores mismatches under 0.02 l0 = 0.4 mm). Warned, once.
+    let j = Inst::new(f);
+    j.init(0.02);
+    let step: Symbol<DoStep> = f.sym("fmi2DoStep");
+    for k in 0..150 {
+        let t = k as f64 * 0.01;
+        assert_eq!(j.set(&["tank.x"], &[sway(t).x]), Fmi2Status::Ok);
+        assert_eq!(unsafe { step(j.c, t, 0.01, 0) }, Fmi2Status::Ok);
+    }
+    let w = warnings(&j);
+    assert_eq!(w.len(), 1, "{w:?}");
+    assert!(
+        w[0].contains("inconsistent inputs") && w[0].contains("tank.x") && w[0].contains("tank.vx"),
+        "{}",
+        w[0]
+    );
+}

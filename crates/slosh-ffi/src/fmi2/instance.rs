@@ -67,6 +67,11 @@ pub struct Instance {
     pub applied_inputs: Option<[f64; 9]>,
     /// Storage behind the pointers fmi2GetString returns (valid until the next call).
     pub strings: Vec<CString>,
+    /// The communication point and inputs of the last step, to check the next step's
+    /// position against the velocity and acceleration (see `inconsistent_inputs`).
+    pub last_step_inputs: Option<(f64, [f64; 9])>,
+    /// The inconsistent-inputs warning is logged once per instance.
+    pub warned_inconsistent: bool,
 }
 
 impl Instance {
@@ -110,6 +115,8 @@ impl Instance {
             restored: None,
             applied_inputs: None,
             strings: Vec::new(),
+            last_step_inputs: None,
+            warned_inconsistent: false,
         };
         inst.reset();
         inst
@@ -147,6 +154,8 @@ impl Instance {
         self.restored = None;
         self.applied_inputs = None;
         self.strings.clear();
+        self.last_step_inputs = None;
+        self.warned_inconsistent = false;
     }
 
     /// Logs an informational message when logging is on for `category`.
@@ -349,6 +358,42 @@ impl Instance {
 
     fn kinematics(&self) -> Kinematics {
         Kinematics::from_array(self.inputs)
+    }
+
+    /// Whether the position inputs at `tc` contradict the velocity and acceleration inputs
+    /// since the last step: the change of x, y and θ against the cubic Hermite prediction
+    /// ½(v₀ + v₁)Δ + (a₀ − a₁)Δ²/12 (exact for any motion whose x, v, a come from one smooth
+    /// trajectory, up to O(Δ⁵)). Inconsistent when the mismatch exceeds both 0.02 l0 and a
+    /// quarter of the observed change (θ as the arc at the tank's size): a host that connects
+    /// only `tank.x` (v = a = 0) makes the walls jump every step while the fluid feels no
+    /// acceleration, and its loads are wrong by more than their own size.
+    fn inconsistent_inputs(&self, tc: f64, l0: f64, size: f64) -> Option<String> {
+        let (t0, prev) = self.last_step_inputs?;
+        let dt = tc - t0;
+        if !(dt > 0.0) {
+            return None;
+        }
+        let now = self.inputs;
+        // (position, velocity, acceleration) indices and the length scale of each dof.
+        for (name, (ip, iv, ia), scale) in [
+            ("tank.x", (0, 3, 6), 1.0),
+            ("tank.y", (1, 4, 7), 1.0),
+            ("tank.theta", (2, 5, 8), size),
+        ] {
+            let moved = now[ip] - prev[ip];
+            let predicted = 0.5 * (prev[iv] + now[iv]) * dt + (prev[ia] - now[ia]) * dt * dt / 12.0;
+            let mismatch = (moved - predicted).abs() * scale;
+            if mismatch > 0.02 * l0 && mismatch > 0.25 * moved.abs() * scale {
+                let (v, a) = (&Kinematics::NAMES[iv], &Kinematics::NAMES[ia]);
+                return Some(format!(
+                    "inconsistent inputs at t = {tc} s: {name} changed by {moved:.6} since t = {t0} s, but \
+                     tank.{v} and tank.{a} predict {predicted:.6}: the walls move unlike the \
+                     motion the fluid feels, and the loads are wrong. Connect the velocity and \
+                     acceleration inputs of every moving degree of freedom (logged once)"
+                ));
+            }
+        }
+        None
     }
 
     /// fmi2ExitInitializationMode: the simulation from the final parameters and inputs, or
@@ -603,6 +648,15 @@ impl Instance {
             self.exit_initialization()?;
         }
         let k = self.kinematics();
+        if !self.warned_inconsistent {
+            let sim = self.session.as_ref().expect("checked above").sim();
+            let size = sim.scene().tank.length.max(sim.scene().tank.height);
+            if let Some(msg) = self.inconsistent_inputs(tc, sim.l0(), size) {
+                self.log.log(Fmi2Status::Warning, "logStatusWarning", &msg);
+                self.warned_inconsistent = true;
+            }
+        }
+        self.last_step_inputs = Some((tc, self.inputs));
         let t_start = self.t_start;
         let session = self.session.as_mut().expect("checked above");
         session
