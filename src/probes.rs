@@ -118,15 +118,15 @@ pub struct Outputs {
 }
 
 /// F = −Σ p_k n_k s_k over the wall layer (n inward), in tank axes, and the moment about
-/// `reference` of the same forces applied at the physical wall. p_k is the pressure at the
-/// physical wall in front of wall particle k: the mean of p_k (l0/2 behind the face) and of the
-/// fluid particles within l0 in front of it (l0/2 before the face on a lattice), as the probes
-/// take it; p_k alone where no fluid is that close. With p_k alone the still-water weight came
-/// out l0/(2h) high (+5 % at 10 rows). `tank_pos(i)` gives particle i's tank coordinates.
+/// `reference` of the same forces applied at the physical wall. p_k is taken at the physical
+/// wall, half a spacing in front of wall particle k, with the normal pressure gradient a
+/// rigid wall imposes, ∂p/∂n = ρ (g − a_wall)·n (no flow through it): p_face = p_k +
+/// (l0/2) ∂p/∂n, never below 0, and 0 where p_k is (a dry wall). With p_k itself the
+/// still-water weight came out l0/(2h) high (+5 % at 10 rows) and the sway force (L + l0)/L
+/// high. `normal_gradient(k)` gives ρ (g − a_wall)·n for wall particle k.
 pub fn wall_load(
     particles: &Particles,
-    nl: &NeighbourList,
-    tank_pos: impl Fn(usize) -> Vec2,
+    normal_gradient: impl Fn(usize) -> f64,
     l0: f64,
     reference: Vec2,
 ) -> (Vec2, f64) {
@@ -140,28 +140,14 @@ pub fn wall_load(
             continue;
         }
         let n = particles.wall_normal[k];
-        let face = particles.rest[k] + 0.5 * l0 * n;
-        let (mut sum, mut count) = (0.0, 0usize);
-        for &j in nl.of(nf + k) {
-            let j = j as usize;
-            if j >= nf {
-                continue;
-            }
-            let d = tank_pos(j) - face;
-            let normal = d.dot(&n);
-            let along = d.x * n.y - d.y * n.x;
-            if normal > -0.5 * l0 && normal < l0 && along.abs() <= l0 {
-                sum += p[j];
-                count += 1;
-            }
-        }
-        let pk = if count > 0 {
-            0.5 * (p[nf + k] + sum / count as f64)
+        let pk = p[nf + k];
+        let pk = if pk > 0.0 {
+            (pk + 0.5 * l0 * normal_gradient(k)).max(0.0)
         } else {
-            p[nf + k]
+            0.0
         };
         let fk = -pk * s * n;
-        let at = face - reference;
+        let at = particles.rest[k] + 0.5 * l0 * n - reference;
         f += fk;
         m += at.x * fk.y - at.y * fk.x;
     }

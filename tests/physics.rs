@@ -80,9 +80,9 @@ fn hydrostatic_pressure_settles_to_rho_g_h() {
     // side +1.1 %, fy +1.7 %; SL-SV bottom +1.5 %, side +2.7 %, fy +4.3 %. After the PPE
     // unknowns were ordered spatially (same physics, other round-off, other particle noise):
     // HL-HV +0.63 / +1.35 / +2.2 %, SL-SV +0.90 / +1.65 / +3.3 %. Converged preset (GC, p = 0
-    // at the physical surface, shifting, relaxation time): HL-HV −0.46 / +1.41 / −0.14 %,
-    // SL-SV −0.44 / +0.92 / −0.12 % (fy from the pressure at the wall face; from the wall
-    // layer's own pressure it was +1.6 %).
+    // at the physical surface, shifting, relaxation time): HL-HV −0.46 / +1.41 / −0.96 %,
+    // SL-SV −0.44 / +0.92 / −0.78 % (fy from the pressure at the wall face, extrapolated
+    // with the wall's ∂p/∂n; from the wall layer's own pressure it was +1.6 %).
     for (variant, tol_bottom, tol_side, tol_force) in [
         (Variant::HlHv, 0.02, 0.025, 0.03),
         (Variant::SlSv, 0.08, 0.06, 0.09),

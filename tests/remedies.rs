@@ -141,3 +141,48 @@ fn the_paper_preset_is_the_method_as_first_built() {
     .to_string();
     assert!(err.contains("shiftin"), "{err}");
 }
+
+#[test]
+fn the_forced_sway_force_does_not_depend_on_the_time_step() {
+    // The deep fill's forced sway (A = 5 mm, T = 1.2 s) at l0 = 10 mm with the Δt cap lifted,
+    // C = 0.05 and 0.15. The paper preset gave −0.1 % and −19 % against the linear modal
+    // amplitude 14.29 N/m (docs/ACCURACY.md); the converged preset −2.4 % and −2.3 % (phase
+    // 2.5°, −0.8°), fitted over t = 2.4–10 s.
+    let mut amps = Vec::new();
+    for courant in [0.05, 0.15] {
+        let path = concat!(env!("CARGO_MANIFEST_DIR"), "/cases/deep_fill_sway.toml");
+        let mut scene = Scene::from_file(std::path::Path::new(path)).unwrap();
+        scene.time.courant = courant;
+        scene.time.dt_max = 1.0;
+        let mut sim = Simulation::new(scene).unwrap();
+        let mut rec = SeriesRecorder::default();
+        let summary = run(&mut sim, None, &mut rec, |_, _| {});
+        assert_eq!(sim.status(), &slosh::Status::Ok, "{}", summary.status);
+        let (t, fx): (Vec<f64>, Vec<f64>) = rec
+            .t
+            .iter()
+            .zip(&rec.force)
+            .filter(|(t, _)| **t >= 2.4)
+            .map(|(t, f)| (*t, f[0]))
+            .unzip();
+        let w = 2.0 * std::f64::consts::PI / 1.2;
+        let w1 = 2.0 * std::f64::consts::PI / 0.7474;
+        let (amp, phase) = slosh_lab::study::fit_harmonic(&t, &fx, w, w1).unwrap();
+        eprintln!(
+            "forced sway, C = {courant}: amplitude {amp:.3} N/m ({:+.2} %), phase {:.1}°",
+            100.0 * (amp / 14.29 - 1.0),
+            phase.to_degrees()
+        );
+        amps.push(amp);
+    }
+    for a in &amps {
+        assert!(
+            (a / 14.29 - 1.0).abs() < 0.05,
+            "amplitude {a} against 14.29 N/m"
+        );
+    }
+    assert!(
+        (amps[0] / amps[1] - 1.0).abs() < 0.03,
+        "C changes the force: {amps:?}"
+    );
+}

@@ -2,6 +2,7 @@
 //! on the tank (inertial axes, per breadth unless the scene gives one).
 
 use super::Simulation;
+use crate::particles::Vec2;
 use crate::probes::{wall_load, Outputs};
 
 impl Simulation {
@@ -24,13 +25,19 @@ impl Simulation {
                 )
             })
             .collect();
-        let (f_tank, m) = wall_load(
-            &self.particles,
-            &self.neighbours,
-            |i| self.tank_position(i),
-            l0,
-            self.cfg.moment_ref,
-        );
+        // ρ (g − a_wall)·n at each wall particle, in tank axes: gravity (inertial, down) and
+        // the wall's rigid-body acceleration a_O + α × r − ω² r about the roll axis.
+        let kin = self.kin;
+        let c = self.cfg.roll_axis;
+        let g = Vec2::new(0.0, -self.gravity.at(self.t));
+        let rho = self.cfg.rho;
+        let normal_gradient = |k: usize| {
+            let r = kin.rotate(self.particles.rest[k] - c);
+            let a = Vec2::new(kin.ax, kin.ay) + kin.alpha * Vec2::new(-r.y, r.x)
+                - kin.omega * kin.omega * r;
+            rho * kin.unrotate(g - a).dot(&self.particles.wall_normal[k])
+        };
+        let (f_tank, m) = wall_load(&self.particles, normal_gradient, l0, self.cfg.moment_ref);
         let f = self.kin.rotate(f_tank) * self.cfg.breadth;
         self.outputs = Outputs {
             probes,
