@@ -8,7 +8,7 @@
 //! runs), or on a Dask cluster through `tools/dask_study.py`, which calls
 //! `slosh study --run-one SPEC` per run on the workers.
 
-use crate::signal::{dominant_period, mean, period_from_crossings, smooth};
+use crate::signal::{fit_damped_sine, mean, period_from_crossings, smooth};
 use serde::{Deserialize, Serialize};
 use slosh::recorder::{NoRecorder, SeriesRecorder};
 use slosh::runner::run;
@@ -30,7 +30,8 @@ pub enum RefScene {
     Case1,
     /// Still water: settled (0.5–1 s mean) bottom and side pressure against ρ g (h − y).
     Hydrostatic,
-    /// Free mode-1 sloshing after a pulse: period against ω² = g k tanh(kh).
+    /// Free mode-1 sloshing after a pulse: period against ω² = g k tanh(kh), and the decay
+    /// rate against the laminar Stokes-layer estimate (damped-sine fit, 0.6–7 s: 8.5 periods).
     Linear,
     /// Dam break: surge-front position against Koshizuka et al. 1995 and Martin & Moyce 1952.
     Dambreak,
@@ -112,11 +113,28 @@ pub struct RunResult {
     pub metric2: String,
     #[serde(deserialize_with = "nan_if_null")]
     pub error2: f64,
+    /// Linear scene: decay rate σ [1/s] of the damped-sine fit whose period is `error`'s.
+    /// NaN for the other scenes (and in results written before the field existed).
+    #[serde(default = "nan", deserialize_with = "nan_if_null")]
+    pub decay: f64,
+    /// Linear scene: σ / σ_laminar ([`laminar_decay_rate`] of the run's tank, fill and ν).
+    #[serde(default = "nan", deserialize_with = "nan_if_null")]
+    pub decay_over_laminar: f64,
+    /// Linear scene: periods the fit covers.
+    #[serde(default = "nan", deserialize_with = "nan_if_null")]
+    pub fit_periods: f64,
+    /// Linear scene: RMS residual of the fit over its amplitude.
+    #[serde(default = "nan", deserialize_with = "nan_if_null")]
+    pub fit_rms_rel: f64,
 }
 
 /// serde_json writes NaN as null; read it back as NaN.
 fn nan_if_null<'de, D: serde::Deserializer<'de>>(d: D) -> Result<f64, D::Error> {
     Ok(Option::<f64>::deserialize(d)?.unwrap_or(f64::NAN))
+}
+
+fn nan() -> f64 {
+    f64::NAN
 }
 
 /// Size of a sweep.
@@ -205,6 +223,11 @@ pub const DAM_L: f64 = 0.146;
 const KOSHIZUKA: &str = include_str!("../../../cases/data/dambreak_front_koshizuka_1995.csv");
 const MARTIN_MOYCE: &str = include_str!("../../../cases/data/dambreak_front_martin_moyce_1952.csv");
 
+/// Linear scene: end of the run and start of the fit [s]. The pulse ends at 0.4 s; 0.6–7 s
+/// is 8.56 periods of T1 = 0.7474 s (more if the solver's period is short).
+const LINEAR_END: f64 = 7.0;
+const LINEAR_FIT_FROM: f64 = 0.6;
+
 /// Forced sway: tank length, fill depth, tank height, amplitude, period, ramp, end.
 const FS: (f64, f64, f64, f64, f64, f64, f64) = (0.4, 0.2, 0.3, 0.005, 1.2, 1.2, 7.2);
 
@@ -277,7 +300,7 @@ depth = 0.2
 type = "table"
 file = "{}"
 [time]
-end = 4.5
+end = {LINEAR_END}
 output_interval = 0.005
 "#,
                 table.display()
@@ -390,14 +413,92 @@ pub fn fit_harmonic(t: &[f64], f: &[f64], omega: f64, omega1: f64) -> Option<(f6
     Some((c[0].hypot(c[1]), c[1].atan2(c[0])))
 }
 
-/// Fluid front x (tank coordinates) of the surge: the third-largest particle x plus l0/2
-/// (robust to one or two spray particles ahead of the front).
+/// Laminar decay rate σ [1/s] of the amplitude of free mode-n sloshing in a 2D rectangular
+/// tank (length L, still-water depth h, kinematic viscosity ν; no end walls, clean free
+/// surface), from the dissipation in the Stokes layers on the floor and the two side walls:
+///
+/// σ_n = sqrt(ν ω_n / 2) · [1 + k_n (L − 2h) / sinh(2 k_n h)] / L,   k_n = nπ/L,
+///
+/// with ω_n from [`omega_n`]. For the study's tank (L 0.4 m, h 0.2 m, water) L = 2h and
+/// σ_1 = sqrt(ν ω_1/2)/L = 5.13e-3 1/s (damping ratio σ/ω = 6.1e-4).
+///
+/// Derivation. The potential-flow mode (x from the left wall, z up from the floor) is
+/// φ = B cosh(kz) cos(kx) cos ωt, so u = −Bk cosh(kz) sin(kx) and w = Bk sinh(kz) cos(kx)
+/// (times cos ωt); u vanishes on the side walls, w on the floor. A no-slip wall under a
+/// tangential outer velocity U cos ωt carries a Stokes layer of thickness δ = sqrt(2ν/ω),
+/// u = U [cos ωt − e^{−η} cos(ωt − η)], η = ζ/δ (ζ the distance from the wall); its
+/// time-averaged dissipation per unit area is ρν ∫ ⟨(∂u/∂ζ)²⟩ dζ = ρν (U²/δ²)(δ/2)
+/// = ½ ρ U² sqrt(νω/2). Per unit breadth, summed
+/// over the wetted walls, D = ½ ρ sqrt(νω/2) ∮ U² ds with
+///   floor:       ∫₀ᴸ B²k² sin²(kx) dx = B²k² L/2,
+///   side walls:  2 ∫₀ʰ B²k² sinh²(kz) dz = B²k² (sinh(2kh)/(2k) − h).
+/// The mode's energy (kinetic at the velocity maximum) is
+///   E = ½ ρ ∫∫ |∇φ|² dA = ½ ρ B²k² (L/2) ∫₀ʰ (cosh² + sinh²)(kz) dz = ρ B² k L sinh(2kh)/8.
+/// The energy decays at 2σ (amplitude e^{−σt}), so σ = D/(2E)
+///   = 2 sqrt(νω/2) k [L/2 + sinh(2kh)/(2k) − h] / (L sinh(2kh)),
+/// which is the formula above. The floor term alone, sqrt(νω/2) k / sinh(2kh), is the classic
+/// bottom-friction decay of a progressive wave. Left out: the interior (bulk) dissipation, an
+/// amplitude decay of 2νk² (1.2e-4 1/s for the study's mode 1: 2.4 % of σ_1), the meniscus and
+/// contact line, and the free-surface layer.
+pub fn laminar_decay_rate(n: usize, length: f64, depth: f64, nu: f64) -> f64 {
+    let k = n as f64 * PI / length;
+    let w = omega_n(n, length, depth);
+    (nu * w / 2.0).sqrt() * (1.0 + k * (length - 2.0 * depth) / (2.0 * k * depth).sinh()) / length
+}
+
+/// Surge front x [m] (tank coordinates: left wall x = 0, floor y = 0) of a dam break: the
+/// leading edge of the contiguous bed of fluid at least 2 l0 thick. `positions` are the fluid
+/// particles' (x, y).
+///
+/// The floor is cut into columns [j l0, (j + 1) l0). A column is *wet* when it holds a
+/// particle of the floor layer (y < l0: that layer's centres sit at l0/2) and one of the
+/// second layer (l0 ≤ y < 2.5 l0: centres at 1.5 l0, with room for disorder), i.e. fluid over
+/// 2 l0 of height from the floor up. A sheet one particle thick is dry however dense, and so
+/// is a droplet, on the floor or above it. Walking from the first wet column towards +x, the
+/// front is the right edge of the last wet column before the first *gap*: two or more dry
+/// columns in a row. One dry column between wet ones is bridged: with the particle spacing
+/// 5 % above l0 (a stretching flow), one column of l0 in 20 misses its floor particle though
+/// the fluid is continuous; a real break in the fluid leaves 2 l0 without a particle. Fluid
+/// beyond the gap (spray, a detached blob) does not count. 0 when no column is wet.
+pub fn bed_front(positions: impl IntoIterator<Item = (f64, f64)>, l0: f64) -> f64 {
+    // Per column: (has a floor-layer particle, has a second-layer particle). A map, not a
+    // vector: a particle flung far away must not allocate the columns up to it.
+    let mut cols = std::collections::BTreeMap::<i64, (bool, bool)>::new();
+    for (x, y) in positions {
+        if !(x.is_finite() && y < 2.5 * l0) {
+            continue;
+        }
+        let c = cols.entry((x.max(0.0) / l0).floor() as i64).or_default();
+        if y < l0 {
+            c.0 = true;
+        } else {
+            c.1 = true;
+        }
+    }
+    let wet = |j: i64| cols.get(&j).is_some_and(|c| c.0 && c.1);
+    let Some(first) = cols.keys().copied().find(|&j| wet(j)) else {
+        return 0.0;
+    };
+    let mut last = first;
+    let mut j = first + 1;
+    while wet(j) || wet(j + 1) {
+        if wet(j) {
+            last = j;
+        }
+        j += 1;
+    }
+    (last + 1) as f64 * l0
+}
+
+/// [`bed_front`] of a simulation's fluid.
 fn surge_front(sim: &Simulation) -> f64 {
-    let mut xs: Vec<f64> = (0..sim.particles().n_fluid)
-        .map(|i| sim.tank_position(i).x)
-        .collect();
-    xs.sort_by(|a, b| b.total_cmp(a));
-    xs.get(2).or(xs.first()).copied().unwrap_or(0.0) + 0.5 * sim.l0()
+    bed_front(
+        (0..sim.particles().n_fluid).map(|i| {
+            let p = sim.tank_position(i);
+            (p.x, p.y)
+        }),
+        sim.l0(),
+    )
 }
 
 /// Runs one spec and measures its errors.
@@ -416,6 +517,10 @@ pub fn run_one(s: &RunSpec) -> RunResult {
         error: f64::NAN,
         metric2: m2.into(),
         error2: f64::NAN,
+        decay: f64::NAN,
+        decay_over_laminar: f64::NAN,
+        fit_periods: f64::NAN,
+        fit_rms_rel: f64::NAN,
     };
     let out = measure(s);
     r.wall_s = started.elapsed().as_secs_f64();
@@ -428,6 +533,12 @@ pub fn run_one(s: &RunSpec) -> RunResult {
             r.particle_steps = m.steps as f64 * m.total as f64;
             r.error = m.e1;
             r.error2 = m.e2;
+            if let Some(f) = m.fit {
+                r.decay = f.decay;
+                r.decay_over_laminar = f.decay_over_laminar;
+                r.fit_periods = f.periods;
+                r.fit_rms_rel = f.rms_rel;
+            }
         }
         Err(e) => r.status = format!("error: {e}"),
     }
@@ -441,6 +552,15 @@ struct Measured {
     total: usize,
     e1: f64,
     e2: f64,
+    fit: Option<DecayFit>,
+}
+
+/// The linear scene's damped-sine figures.
+struct DecayFit {
+    decay: f64,
+    decay_over_laminar: f64,
+    periods: f64,
+    rms_rel: f64,
 }
 
 fn measure(s: &RunSpec) -> Result<Measured, String> {
@@ -455,6 +575,7 @@ fn measure(s: &RunSpec) -> Result<Measured, String> {
         let _ = std::fs::remove_file(t);
     }
     let mut sim = sim?;
+    let mut fit = None;
     let (e1, e2, status) = match s.scene {
         RefScene::Case1 => {
             let mut rec = SeriesRecorder::default();
@@ -504,13 +625,24 @@ fn measure(s: &RunSpec) -> Result<Measured, String> {
                 k += 1;
             }
             let len = sim.scene().tank.length;
-            let theory = 2.0 * PI / omega_n(1, len, sim.fill_depth());
-            // The spectral peak, not zero crossings: at coarse resolution particle-scale
-            // jitter adds or removes crossings (tests/physics.rs measured both).
-            let w = 2.0 * PI / theory;
-            let crossings = period_from_crossings(&t, &smooth(&cx, 10), 0.6).map_or(0, |c| c.1);
-            match dominant_period(&t, &cx, 0.6, 0.5 * w, 1.5 * w) {
-                Some(p) => (p / theory - 1.0, crossings as f64, status),
+            let h = sim.fill_depth();
+            let w = omega_n(1, len, h);
+            // A damped-sine fit (period and decay together) over 8.5 periods: the spectral
+            // peak of a decaying record is biased and its bin width is what a 1 % figure
+            // needs resolved; zero crossings gain or lose one to particle-scale jitter.
+            let crossings =
+                period_from_crossings(&t, &smooth(&cx, 10), LINEAR_FIT_FROM).map_or(0, |c| c.1);
+            match fit_damped_sine(&t, &cx, LINEAR_FIT_FROM, w) {
+                Some(f) => {
+                    let laminar = laminar_decay_rate(1, len, h, sim.scene().fluid.viscosity);
+                    fit = Some(DecayFit {
+                        decay: f.decay,
+                        decay_over_laminar: f.decay / laminar,
+                        periods: f.periods,
+                        rms_rel: f.rms_rel,
+                    });
+                    (f.period * w / (2.0 * PI) - 1.0, crossings as f64, status)
+                }
                 None => (f64::NAN, crossings as f64, status),
             }
         }
@@ -571,6 +703,7 @@ fn measure(s: &RunSpec) -> Result<Measured, String> {
         total: p.len(),
         e1,
         e2,
+        fit,
     })
 }
 
@@ -662,7 +795,7 @@ pub fn parse_results(text: &str) -> Result<Vec<RunResult>, String> {
 
 // ---- reports ---------------------------------------------------------------------------
 
-pub const CSV_HEADER: &str = "scene,l0,variant,tolerance,courant,dt_max,status,wall_s,steps,particle_steps,fluid,total,us_per_particle_step,metric,error,metric2,error2";
+pub const CSV_HEADER: &str = "scene,l0,variant,tolerance,courant,dt_max,status,wall_s,steps,particle_steps,fluid,total,us_per_particle_step,metric,error,metric2,error2,decay,decay_over_laminar,fit_periods,fit_rms_rel";
 
 fn csv_field(s: &str) -> String {
     if s.contains(',') || s.contains('"') {
@@ -684,7 +817,7 @@ pub fn to_csv(results: &[RunResult]) -> String {
         };
         let _ = writeln!(
             out,
-            "{},{},{},{:e},{},{},{},{:.3},{},{:.0},{},{},{:.3},{},{:.6e},{},{:.6e}",
+            "{},{},{},{:e},{},{},{},{:.3},{},{:.0},{},{},{:.3},{},{:.6e},{},{:.6e},{:.6e},{:.6e},{:.3},{:.6e}",
             s.scene.as_str(),
             s.l0,
             s.variant.as_str(),
@@ -701,7 +834,11 @@ pub fn to_csv(results: &[RunResult]) -> String {
             r.metric,
             r.error,
             r.metric2,
-            r.error2
+            r.error2,
+            r.decay,
+            r.decay_over_laminar,
+            r.fit_periods,
+            r.fit_rms_rel
         );
     }
     out
@@ -743,18 +880,47 @@ pub fn to_markdown(results: &[RunResult]) -> String {
                 .unwrap_or(std::cmp::Ordering::Equal)
         });
         let (m1, m2) = scene.metrics();
+        // The linear scene's decay figures (RunResult::decay …).
+        let decay = scene == RefScene::Linear;
         let _ = writeln!(md, "\n#### {}\n", scene.as_str());
         let _ = writeln!(
             md,
-            "| l0 [m] | variant | PPE tol | C | fluid | steps | wall [s] | µs/particle-step | {m1} | {m2} | status |"
+            "| l0 [m] | variant | PPE tol | C | fluid | steps | wall [s] | µs/particle-step | {m1} | {m2} |{} status |",
+            if decay {
+                " σ [1/s] | σ/σ_laminar | fit periods | fit rms/amplitude |"
+            } else {
+                ""
+            }
         );
-        let _ = writeln!(md, "|---|---|---|---|---|---|---|---|---|---|---|");
+        let _ = writeln!(
+            md,
+            "|---|---|---|---|---|---|---|---|---|---|{}---|",
+            if decay { "---|---|---|---|" } else { "" }
+        );
         for r in rows {
+            let extra = if decay {
+                let f = |v: f64, p: usize| {
+                    if v.is_finite() {
+                        format!(" {v:.p$} |")
+                    } else {
+                        " – |".to_string()
+                    }
+                };
+                format!(
+                    "{}{}{}{}",
+                    f(r.decay, 4),
+                    f(r.decay_over_laminar, 1),
+                    f(r.fit_periods, 1),
+                    f(r.fit_rms_rel, 3)
+                )
+            } else {
+                String::new()
+            };
             let s = &r.spec;
             let us = 1e6 * r.wall_s / r.particle_steps.max(1.0);
             let _ = writeln!(
                 md,
-                "| {:.5} | {} | {:.0e} | {} | {} | {} | {:.1} | {:.2} | {} | {} | {} |",
+                "| {:.5} | {} | {:.0e} | {} | {} | {} | {:.1} | {:.2} | {} | {} |{extra} {} |",
                 s.l0,
                 s.variant.as_str(),
                 s.tolerance,
@@ -1194,6 +1360,185 @@ mod tests {
         assert!(
             (a - 3.0).abs() < 1e-9 && (ph - 0.2).abs() < 1e-9,
             "{a} {ph}"
+        );
+    }
+
+    #[test]
+    fn laminar_decay_rate_of_the_study_tank_matches_the_hand_computation() {
+        // By hand: k = π/0.4 = 7.853982 1/m, kh = π/2, tanh = 0.917152, ω1² = 9.81 · 7.853982 ·
+        // 0.917152 = 70.6644, ω1 = 8.40621 rad/s; L = 2h cancels the k(L − 2h) term, so
+        // σ = sqrt(1e-6 · 8.40621 / 2) / 0.4 = 2.050148e-3 / 0.4 = 5.12537e-3 1/s.
+        let s = laminar_decay_rate(1, 0.4, 0.2, 1e-6);
+        assert!((s - 5.12537e-3).abs() < 1e-8, "{s}");
+        // Stokes layers scale with sqrt(ν).
+        assert!((laminar_decay_rate(1, 0.4, 0.2, 4e-6) / s - 2.0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn laminar_decay_rate_matches_a_quadrature_of_dissipation_and_energy() {
+        // Independent of the closed form: D and E summed over the potential-flow mode
+        // φ = cosh(kz) cos(kx) (B = 1) by the midpoint rule, σ = D/(2E), for a shallow and a
+        // deep fill and mode 3.
+        for (n, l, h) in [(1, 0.6, 0.06), (1, 0.4, 0.2), (3, 0.4, 0.2), (1, 0.3, 0.5)] {
+            let (nu, m) = (1e-6, 2000);
+            let k = n as f64 * PI / l;
+            let w = omega_n(n, l, h);
+            let u = |x: f64, z: f64| -k * (k * z).cosh() * (k * x).sin();
+            let v = |x: f64, z: f64| k * (k * z).sinh() * (k * x).cos();
+            let (dx, dz) = (l / m as f64, h / m as f64);
+            let mid = |i: usize, d: f64| (i as f64 + 0.5) * d;
+            let wall_u2: f64 = (0..m).map(|i| u(mid(i, dx), 0.0).powi(2) * dx).sum::<f64>()
+                + (0..m)
+                    .map(|i| (v(0.0, mid(i, dz)).powi(2) + v(l, mid(i, dz)).powi(2)) * dz)
+                    .sum::<f64>();
+            let d = 0.5 * RHO * (nu * w / 2.0).sqrt() * wall_u2;
+            let mut e = 0.0;
+            for i in 0..m {
+                for j in 0..m {
+                    let (x, z) = (mid(i, dx), mid(j, dz));
+                    e += 0.5 * RHO * (u(x, z).powi(2) + v(x, z).powi(2)) * dx * dz;
+                }
+            }
+            let s = laminar_decay_rate(n, l, h, nu);
+            assert!(
+                (d / (2.0 * e) / s - 1.0).abs() < 1e-5,
+                "{n} {l} {h}: {} vs {s}",
+                d / (2.0 * e)
+            );
+        }
+    }
+
+    /// (x, y) of a lattice block of particles: columns i0..i1, rows 0..rows, spacing l0.
+    fn block(i0: usize, i1: usize, rows: usize, l0: f64) -> Vec<(f64, f64)> {
+        (i0..i1)
+            .flat_map(|i| (0..rows).map(move |j| ((i as f64 + 0.5) * l0, (j as f64 + 0.5) * l0)))
+            .collect()
+    }
+
+    #[test]
+    fn bed_front_is_the_edge_of_the_two_layer_bed_not_the_sheet_or_spray() {
+        let l0 = 0.01;
+        // A proper 3-row bed over 30 columns.
+        let bed = block(0, 30, 3, l0);
+        assert!((bed_front(bed.iter().copied(), l0) - 0.30).abs() < 1e-12);
+        // A thin sheet (1 particle thick, here even 2 particles per column) ahead of it, and
+        // a detached droplet (2 × 2 particles) resting on the floor 5 columns further, and
+        // spray in the air above the sheet: the front stays at the bed's edge.
+        let mut all = bed.clone();
+        all.extend((0..30).map(|i| (0.30 + (i as f64 + 0.25) * 0.5 * l0, 0.4 * l0)));
+        all.extend(block(50, 52, 2, l0));
+        all.extend(block(35, 45, 1, l0).iter().map(|p| (p.0, p.1 + 4.0 * l0)));
+        assert!((bed_front(all.iter().copied(), l0) - 0.30).abs() < 1e-12);
+        // A particle flung far off changes nothing (and allocates nothing).
+        all.push((1e12, 0.5 * l0));
+        assert!((bed_front(all.iter().copied(), l0) - 0.30).abs() < 1e-12);
+        // The third-largest x of that set (the former measure) was the droplet's.
+        let mut xs: Vec<f64> = all.iter().map(|p| p.0).collect();
+        xs.sort_by(|a, b| b.total_cmp(a));
+        assert!(xs[2] > 0.5);
+        // A sheet alone is no bed; nor a 2-layer blob that does not touch the floor.
+        assert_eq!(bed_front(block(0, 20, 1, l0), l0), 0.0);
+        let lifted = block(0, 20, 2, l0)
+            .into_iter()
+            .map(|p| (p.0, p.1 + 0.6 * l0));
+        assert_eq!(bed_front(lifted, l0), 0.0);
+        // Two rows are enough; the walk starts at the first wet column.
+        assert!((bed_front(block(3, 12, 2, l0), l0) - 0.12).abs() < 1e-12);
+        // One dry column inside the bed is bridged, two are a gap.
+        let one: Vec<(f64, f64)> = bed
+            .iter()
+            .copied()
+            .filter(|p| (p.0 / l0) as usize != 12)
+            .collect();
+        assert!((bed_front(one, l0) - 0.30).abs() < 1e-12);
+        let two = bed
+            .iter()
+            .copied()
+            .filter(|p| !(12..14).contains(&((p.0 / l0) as usize)));
+        assert!((bed_front(two, l0) - 0.12).abs() < 1e-12);
+    }
+
+    #[test]
+    fn bed_front_of_a_disordered_stretched_bed_is_within_a_particle_of_its_end() {
+        // Three rows spaced 1.08 l0 along x with ±0.15 l0 deterministic jitter in x and y: some
+        // columns (6, 19 and 21) miss a particle of a layer, none two in a row; the last
+        // particle sits at 26.56 l0, the front at 27 l0.
+        let l0 = 0.01;
+        let mut p = Vec::new();
+        for i in 0..25 {
+            for j in 0..3 {
+                let jit = |a: usize| {
+                    0.15 * ((((i * 7 + j * 13 + a) * 2654435761) % 1000) as f64 / 500.0 - 1.0)
+                };
+                p.push((
+                    ((i as f64 + 0.5) * 1.08 + jit(0)) * l0,
+                    ((j as f64 + 0.5) + jit(1)) * l0,
+                ));
+            }
+        }
+        let end = p.iter().fold(0.0f64, |m, q| m.max(q.0));
+        let f = bed_front(p, l0);
+        assert!(f <= end + l0 && f >= end - l0, "{f} vs {end}");
+        assert!((f - 0.27).abs() < 1e-12, "{f}");
+    }
+
+    #[test]
+    fn surge_front_of_the_dam_break_column_at_rest_is_its_width() {
+        for s in sweep(Sweep::Full, &[RefScene::Dambreak]).iter().take(4) {
+            let sim = Simulation::new(build_scene(s, &std::env::temp_dir()).unwrap()).unwrap();
+            let f = surge_front(&sim);
+            assert!((f / DAM_L - 1.0).abs() < 1e-9, "l0 {}: {f}", s.l0);
+        }
+    }
+
+    #[test]
+    fn results_round_trip_with_the_decay_columns_and_read_old_files() {
+        let mut r = RunResult {
+            spec: spec(
+                RefScene::Linear,
+                0.01,
+                Variant::HlHv,
+                DEFAULT_TOL,
+                DEFAULT_C,
+            ),
+            status: "ok".into(),
+            wall_s: 1.5,
+            steps: 10,
+            particle_steps: 1e4,
+            fluid: 800,
+            total: 1000,
+            metric: "period_rel".into(),
+            error: -0.05,
+            metric2: "crossings".into(),
+            error2: 9.0,
+            decay: 0.1234,
+            decay_over_laminar: 24.1,
+            fit_periods: 8.9,
+            fit_rms_rel: 0.05,
+        };
+        let line = serde_json::to_string(&r).unwrap();
+        assert_eq!(parse_results(&line).unwrap(), vec![r.clone()]);
+        // Another scene: NaN → null → NaN.
+        r.spec.scene = RefScene::Case1;
+        (r.decay, r.decay_over_laminar, r.fit_periods, r.fit_rms_rel) =
+            (f64::NAN, f64::NAN, f64::NAN, f64::NAN);
+        let back = &parse_results(&format!("[{}]", serde_json::to_string(&r).unwrap())).unwrap()[0];
+        assert!(back.decay.is_nan() && back.fit_rms_rel.is_nan() && back.error == r.error);
+        // A line written before the decay columns existed.
+        let old = line.split(",\"decay\"").next().unwrap().to_string() + "}";
+        let back = &parse_results(&old).unwrap()[0];
+        assert!(back.decay.is_nan() && back.decay_over_laminar.is_nan() && back.error == -0.05);
+        // CSV and markdown carry them.
+        r.spec.scene = RefScene::Linear;
+        r.decay = 0.1234;
+        let csv = to_csv(&[r.clone()]);
+        let row: Vec<&str> = csv.lines().nth(1).unwrap().split(',').collect();
+        assert_eq!(row.len(), CSV_HEADER.split(',').count());
+        assert_eq!(row[17].parse::<f64>().unwrap(), 0.1234);
+        let md = to_markdown(&[r]);
+        assert!(
+            md.contains("σ/σ_laminar") && md.contains("| 0.1234 |"),
+            "{md}"
         );
     }
 
