@@ -182,8 +182,45 @@ pub fn pressure_gradient(
     form: GradientForm,
     upto: usize,
 ) -> Vec2 {
+    gradient_sums::<false>(i, pos, p, p_min, nl, c, form, upto).0
+}
+
+/// The pressure gradient with GC (Khayyer & Gotoh 2011): [`pressure_gradient`] and its moment
+/// matrix from one pass over the neighbours, then [`corrected_gradient`].
+#[inline]
+#[allow(clippy::too_many_arguments)]
+pub fn corrected_pressure_gradient(
+    i: usize,
+    pos: &[Vec2],
+    p: &[f64],
+    p_min: &[f64],
+    nl: &NeighbourList,
+    c: &LatticeConstants,
+    form: GradientForm,
+    upto: usize,
+) -> Vec2 {
+    let (g, m) = gradient_sums::<true>(i, pos, p, p_min, nl, c, form, upto);
+    corrected_gradient(&m, g)
+}
+
+/// One pass over the pressure-carrying neighbours j < `upto`: the gradient (2/n0) Σ B_ij w r_ij
+/// / r² and, when `MOMENT`, its moment matrix M_i = (2/n0) Σ w_ij r_ij⊗r_ij / r² (the
+/// identity for a full lattice neighbourhood; zero otherwise).
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+fn gradient_sums<const MOMENT: bool>(
+    i: usize,
+    pos: &[Vec2],
+    p: &[f64],
+    p_min: &[f64],
+    nl: &NeighbourList,
+    c: &LatticeConstants,
+    form: GradientForm,
+    upto: usize,
+) -> (Vec2, Matrix2<f64>) {
     let pi = pos[i];
     let mut g = Vec2::zeros();
+    let mut m = Matrix2::zeros();
     for &j in nl.of(i) {
         let j = j as usize;
         if j >= upto {
@@ -202,35 +239,24 @@ pub fn pressure_gradient(
             GradientForm::Cmps => p[i] + p[j] - p_min[i] - p_min[j],
         };
         g += (b * w / r2) * rij;
+        if MOMENT {
+            m += (w / r2) * rij * rij.transpose();
+        }
     }
-    g * (2.0 / c.n0)
+    (g * (2.0 / c.n0), m * (2.0 / c.n0))
 }
 
-/// The moment matrix of the MPS gradient, M_i = (2/n0) Σ w_ij r_ij⊗r_ij / r², over the
-/// pressure-carrying neighbours j < `upto`: the identity for a full lattice neighbourhood.
-#[inline]
-pub fn gradient_moment(
+/// The moment matrix M_i alone (the lattice tests).
+#[cfg(test)]
+fn gradient_moment(
     i: usize,
     pos: &[Vec2],
     nl: &NeighbourList,
     c: &LatticeConstants,
     upto: usize,
 ) -> Matrix2<f64> {
-    let pi = pos[i];
-    let mut m = Matrix2::zeros();
-    for &j in nl.of(i) {
-        let j = j as usize;
-        if j >= upto {
-            continue;
-        }
-        let rij = pos[j] - pi;
-        let r2 = rij.norm_squared();
-        let w = weight(r2.sqrt(), c.re);
-        if w > 0.0 {
-            m += (w / r2) * rij * rij.transpose();
-        }
-    }
-    m * (2.0 / c.n0)
+    let zeros = vec![0.0; upto];
+    gradient_sums::<true>(i, pos, &zeros, &[], nl, c, GradientForm::Symmetric, upto).1
 }
 
 /// Smallest eigenvalue of M_i below which the gradient correction falls back to the plain

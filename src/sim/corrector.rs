@@ -34,22 +34,13 @@ impl Simulation {
         let pmin = &*pmin;
         let grad = &mut self.scratch.grad;
         grad.resize(nf, Vec2::zeros());
+        let gradient = if cfg.gradient_correction {
+            operators::corrected_pressure_gradient
+        } else {
+            operators::pressure_gradient
+        };
         grad.par_iter_mut().enumerate().for_each(|(i, g)| {
-            *g = operators::pressure_gradient(
-                i,
-                pos,
-                pressure,
-                pmin,
-                nl,
-                &cfg.gradient,
-                cfg.form,
-                np,
-            );
-            if cfg.gradient_correction {
-                // GC: the form's sum times the inverse moment matrix (exact for linear p).
-                let m = operators::gradient_moment(i, pos, nl, &cfg.gradient, np);
-                *g = operators::corrected_gradient(&m, *g);
-            }
+            *g = gradient(i, pos, pressure, pmin, nl, &cfg.gradient, cfg.form, np);
         });
         let grad = &*grad;
         let (rho, frozen) = (cfg.rho, cfg.frozen);
