@@ -7,34 +7,13 @@ use slosh::scene::{Scene, SurfaceCondition};
 use slosh::Simulation;
 use slosh_lab::signal::mean;
 
-/// Still water, 0.1 m deep in a 0.2 m tank, l0 = 10 mm (10 rows), probes at the physical
-/// bottom (centre) and on the left wall 0.05 m up; `extra` goes into `[physics]`/`[time]`.
-fn still_water(time: &str, physics: &str) -> Scene {
-    Scene::from_toml_str(&format!(
-        r#"
-name = "still"
-l0 = 0.01
-[tank]
-length = 0.2
-height = 0.15
-[fluid]
-depth = 0.1
-[time]
-output_interval = 0.005
-{time}
-[physics]
-{physics}
-[[probes]]
-name = "bottom"
-wall = "bottom"
-position = 0.1
-[[probes]]
-name = "side"
-wall = "left"
-position = 0.05
-"#
-    ))
-    .unwrap()
+/// The bundled still-water scene (0.1 m deep in a 0.2 m tank, probes at the physical bottom
+/// centre and on the left wall 0.05 m up) at l0 = 10 mm (10 rows), edited by `edit`.
+fn still_water(edit: impl FnOnce(&mut Scene)) -> Scene {
+    let mut scene = Scene::bundled("hydrostatic").unwrap();
+    scene.l0 = 0.01;
+    edit(&mut scene);
+    scene
 }
 
 /// Mean bottom and side probe pressures over t ≥ `from`, as shares of ρ g (h − y) minus 1.
@@ -56,19 +35,20 @@ fn settled_errors(scene: Scene, from: f64) -> (f64, f64) {
 fn p_zero_at_the_physical_surface_removes_the_half_spacing_level_bias() {
     // Frozen lattice, gravity only, GC on: the pressure is the PPE's answer for the geometry
     // alone. With p = 0 at the top particles' centres the level sits l0/2 (5 % of h here) low.
-    let run_with = |condition: &str| {
+    let run_with = |condition: SurfaceCondition| {
         settled_errors(
-            still_water(
-                "end = 0.2\ndt_fixed = 0.001",
-                &format!(
-                    "frozen = true\ngradient_correction = true\nsurface_condition = \"{condition}\""
-                ),
-            ),
+            still_water(|s| {
+                s.time.end = 0.2;
+                s.time.dt_fixed = Some(0.001);
+                s.physics.frozen = true;
+                s.physics.gradient_correction = true;
+                s.physics.surface_condition = condition;
+            }),
             0.1,
         )
     };
-    let (bottom_particle, side_particle) = run_with("particle");
-    let (bottom_physical, side_physical) = run_with("physical");
+    let (bottom_particle, side_particle) = run_with(SurfaceCondition::Particle);
+    let (bottom_physical, side_physical) = run_with(SurfaceCondition::Physical);
     eprintln!(
         "frozen still water: p = 0 at particles: bottom {:+.2} %, side {:+.2} %; at the physical surface: {:+.2} %, {:+.2} %",
         100.0 * bottom_particle,
@@ -83,7 +63,10 @@ fn p_zero_at_the_physical_surface_removes_the_half_spacing_level_bias() {
     assert!(bottom_physical.abs() < 0.01, "bottom {bottom_physical}");
     assert!(side_physical.abs() < 0.02, "side {side_physical}");
     // The condition is what changed: the scene key round-trips.
-    let s = still_water("end = 0.1", "surface_condition = \"physical\"");
+    let s = Scene::from_toml_str(
+        "l0 = 0.01\n[tank]\nlength = 0.2\nheight = 0.1\n[fluid]\ndepth = 0.05\n[time]\nend = 0.1\n[physics]\nsurface_condition = \"physical\"",
+    )
+    .unwrap();
     assert_eq!(s.physics.surface_condition, SurfaceCondition::Physical);
 }
 
@@ -93,13 +76,18 @@ fn a_relaxation_time_keeps_the_hydrostatic_level_at_large_steps() {
     // the corrected gradient's small inconsistency with the PPE Laplacian accumulates into an
     // expansion of the fluid (bulk n/n0 0.75 after 2 s) and a bottom pressure 21 % high;
     // with τ = 0.03 s it stays at 0.99 and −0.9 % (release figures).
-    let time = "end = 2.0\ncourant = 0.3\ndt_max = 1.0";
-    let (with_tau, _) = settled_errors(still_water(time, ""), 1.0);
+    let large_steps = |s: &mut Scene| {
+        s.time.end = 2.0;
+        s.time.courant = 0.3;
+        s.time.dt_max = 1.0;
+    };
+    let (with_tau, _) = settled_errors(still_water(large_steps), 1.0);
     let (per_step, _) = settled_errors(
-        still_water(
-            time,
-            "density_relaxation_time = 0\ndensity_correction = 0.005",
-        ),
+        still_water(|s| {
+            large_steps(s);
+            s.physics.density_relaxation_time = 0.0;
+            s.physics.density_correction = 0.005;
+        }),
         1.0,
     );
     eprintln!(
@@ -126,7 +114,7 @@ fn the_paper_preset_is_the_method_as_first_built() {
         slosh::Variant::SlSv,
         "a key given beside the preset wins"
     );
-    let default = still_water("end = 0.1", "");
+    let default = still_water(|_| {});
     assert!(default.physics.gradient_correction && default.physics.shifting > 0.0);
     let err = Scene::from_toml_str(
         "l0 = 0.01\n[tank]\nlength = 0.2\nheight = 0.1\n[fluid]\ndepth = 0.05\n[time]\nend = 0.1\n[physics]\npreset = \"fast\"",
