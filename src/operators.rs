@@ -49,6 +49,18 @@ pub fn number_density(i: usize, pos: &[Vec2], nl: &NeighbourList, re: f64) -> f6
 /// surface pairs (0.29 l0 against 0.48 with the linear weight). Infinite with no neighbour.
 #[inline]
 pub fn centroid_offset(i: usize, pos: &[Vec2], nl: &NeighbourList, re: f64) -> f64 {
+    let (sum, wsum) = weighted_offset_sum(i, pos, nl, re);
+    if wsum > 0.0 {
+        sum.norm() / wsum
+    } else {
+        f64::INFINITY
+    }
+}
+
+/// (Σ w_ij r_ij, Σ w_ij) with the linear weight w = 1 − r/r_e: the centroid test's sums and
+/// the surface normal's direction.
+#[inline]
+fn weighted_offset_sum(i: usize, pos: &[Vec2], nl: &NeighbourList, re: f64) -> (Vec2, f64) {
     let pi = pos[i];
     let (mut sum, mut wsum) = (Vec2::zeros(), 0.0);
     for &j in nl.of(i) {
@@ -59,11 +71,7 @@ pub fn centroid_offset(i: usize, pos: &[Vec2], nl: &NeighbourList, re: f64) -> f
             wsum += w;
         }
     }
-    if wsum > 0.0 {
-        sum.norm() / wsum
-    } else {
-        f64::INFINITY
-    }
+    (sum, wsum)
 }
 
 /// Number of neighbours within r_e: unlike n_i it is not inflated by a close pair, so it also
@@ -282,15 +290,7 @@ pub fn corrected_gradient(m: &Matrix2<f64>, g: Vec2) -> Vec2 {
 /// neighbour or a symmetric neighbourhood.
 #[inline]
 pub fn surface_normal(i: usize, pos: &[Vec2], nl: &NeighbourList, re: f64) -> Vec2 {
-    let pi = pos[i];
-    let mut sum = Vec2::zeros();
-    for &j in nl.of(i) {
-        let rij = pos[j as usize] - pi;
-        let w = 1.0 - rij.norm() / re;
-        if w > 0.0 {
-            sum += w * rij;
-        }
-    }
+    let (sum, _) = weighted_offset_sum(i, pos, nl, re);
     let n = sum.norm();
     if n > 0.0 {
         -sum / n
