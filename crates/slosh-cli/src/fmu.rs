@@ -1,6 +1,8 @@
 //! `slosh fmu build`: packages the FMU (`modelDescription.xml`, `binaries/linux64/slosh.so`,
-//! `resources/scene.toml` and `resources/scenes/*.toml`), and `slosh fmu bench`: the cost of
-//! the FMU path against the Rust API on the same run.
+//! `resources/scene.toml`, `resources/scenes/*.toml` and `documentation/`), and
+//! `slosh fmu bench`: the cost of the FMU path against the Rust API on the same run.
+
+mod doc;
 
 use crate::host_logger::{slosh_host_logger, LogSink};
 use slosh::recorder::NoRecorder;
@@ -27,7 +29,8 @@ pub enum FmuCommand {
         /// Output file.
         #[arg(short, long, default_value = "target/fmu/slosh.fmu")]
         output: PathBuf,
-        /// The compiled `libslosh_ffi.so` to package (default: next to this executable).
+        /// The compiled `libslosh_ffi.so` to package (default: next to this executable), e.g.
+        /// the old-glibc build of tools/build-fmu-portable.sh.
         #[arg(long)]
         lib: Option<PathBuf>,
     },
@@ -122,6 +125,12 @@ pub fn build_fmu(
         );
     }
     let lib = match lib {
+        Some(l) if !l.is_file() => {
+            return Err(format!(
+                "--lib {}: no such file (the compiled libslosh_ffi.so to package)",
+                l.display()
+            ))
+        }
         Some(l) => l.to_path_buf(),
         None => default_lib()?,
     };
@@ -133,6 +142,14 @@ pub fn build_fmu(
     let vars = vars::variables(&parsed);
     let generated = generation_date()?;
     let md = xml::model_description(&parsed, &vars, &guid, generated.as_deref());
+    let bundled: Vec<&str> = BUNDLED.iter().map(|(n, _)| *n).collect();
+    let index = doc::index_html(
+        &parsed,
+        &vars,
+        &guid,
+        doc::glibc_requirement(&so).as_deref(),
+        &bundled,
+    );
 
     if let Some(dir) = output.parent() {
         if !dir.as_os_str().is_empty() {
@@ -175,6 +192,8 @@ pub fn build_fmu(
             0o644,
         )?;
     }
+    add(doc::INDEX, index.as_bytes(), 0o644)?;
+    add(doc::LICENSE, doc::license_txt().as_bytes(), 0o644)?;
     zip.finish().map_err(|e| format!("zip: {e}"))?;
     std::fs::rename(&tmp, output)
         .map_err(|e| format!("cannot move {} to {}: {e}", tmp.display(), output.display()))?;
