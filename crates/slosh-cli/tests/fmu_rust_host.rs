@@ -1342,3 +1342,144 @@ fn a_position_without_its_velocity_and_acceleration_is_warned_once() {
         w[0]
     );
 }
+
+/// The `documentation/` folder of a built `.fmu` (FMI 2.0 §2.1): `index.html` is there, has a
+/// table row for every variable of `modelDescription.xml` (each output at least) with the
+/// variable's declared unit, links nowhere, and states the glibc the packaged binary needs
+/// as `objdump -T` reads it; a licence file is beside it.
+fn check_documentation(fmu_path: &std::path::Path) -> Vec<String> {
+    let read = |zip: &mut zip::ZipArchive<std::fs::File>, name: &str| -> Option<Vec<u8>> {
+        let mut f = zip.by_name(name).ok()?;
+        let mut b = Vec::new();
+        std::io::Read::read_to_end(&mut f, &mut b).unwrap();
+        Some(b)
+    };
+    let mut zip = zip::ZipArchive::new(std::fs::File::open(fmu_path).unwrap()).unwrap();
+    let xml = String::from_utf8(read(&mut zip, "modelDescription.xml").unwrap()).unwrap();
+    let html = String::from_utf8(
+        read(&mut zip, "documentation/index.html").expect("documentation/index.html in the .fmu"),
+    )
+    .unwrap();
+    let license = read(&mut zip, "documentation/licenses/license.txt").expect("a licence file");
+    assert!(String::from_utf8(license).unwrap().contains("MIT"));
+    assert!(html.starts_with("<!DOCTYPE html>") && html.trim_end().ends_with("</html>"));
+    for link in [
+        "href", "src=", "<script", "http:", "https:", "@import", "url(",
+    ] {
+        assert!(
+            !html.contains(link),
+            "index.html is a link-free page: found `{link}`"
+        );
+    }
+    let mut outputs = Vec::new();
+    for v in xml.split("<ScalarVariable ").skip(1) {
+        let name = attr(v, "name=\"");
+        let causality = attr(v, "causality=\"");
+        // The row of the variable: from its name cell to the end of the row.
+        let cell = format!("<tr><td><code>{name}</code></td>");
+        let at = html.find(&cell).unwrap_or_else(|| {
+            panic!("documentation/index.html has no row for {causality} `{name}`")
+        });
+        let row = &html[at..at + html[at..].find("</tr>").unwrap()];
+        let unit = v
+            .split("/></ScalarVariable>")
+            .next()
+            .unwrap()
+            .contains(" unit=\"")
+            .then(|| attr(v, " unit=\""));
+        if let Some(u) = unit {
+            assert!(
+                row.contains(&format!("<td>{u}</td>")),
+                "unit {u} of `{name}`: {row}"
+            );
+        }
+        if causality == "output" {
+            outputs.push(name);
+        }
+    }
+    assert!(outputs.iter().any(|n| n == "force.x"), "{outputs:?}");
+    if let Ok(out) = std::process::Command::new("objdump")
+        .arg("-T")
+        .arg(so_of(fmu_path))
+        .output()
+    {
+        let text = String::from_utf8_lossy(&out.stdout);
+        let newest = text
+            .split("GLIBC_")
+            .skip(1)
+            .filter_map(|t| {
+                let v: String = t
+                    .chars()
+                    .take_while(|c| c.is_ascii_digit() || *c == '.')
+                    .collect();
+                let parts: Option<Vec<u32>> = v.split('.').map(|p| p.parse().ok()).collect();
+                parts.map(|p| (p, v))
+            })
+            .max()
+            .expect("objdump -T lists GLIBC_ versions")
+            .1;
+        assert!(
+            html.contains(&format!("GLIBC_{newest}")),
+            "glibc {newest} not stated"
+        );
+    }
+    outputs
+}
+
+/// The packaged binary of `fmu_path`, unzipped next to it.
+fn so_of(fmu_path: &std::path::Path) -> PathBuf {
+    let mut zip = zip::ZipArchive::new(std::fs::File::open(fmu_path).unwrap()).unwrap();
+    let mut f = zip.by_name("binaries/linux64/slosh.so").unwrap();
+    let mut b = Vec::new();
+    std::io::Read::read_to_end(&mut f, &mut b).unwrap();
+    let out = fmu_path.with_extension("so");
+    std::fs::write(&out, b).unwrap();
+    out
+}
+
+#[test]
+fn documentation_names_every_output() {
+    let f = fmu();
+    let outputs = check_documentation(&f.dir.parent().unwrap().join("slosh.fmu"));
+    assert!(outputs.iter().any(|n| n == "p.B"), "{outputs:?}");
+    // Another packaged scene, another set of probes: the page follows the table.
+    let path = f.dir.parent().unwrap().join("hydrostatic.fmu");
+    let scene =
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../cases/hydrostatic.toml");
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_slosh"))
+        .args(["fmu", "build", "--output"])
+        .arg(&path)
+        .arg("--scene")
+        .arg(&scene)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let outputs = check_documentation(&path);
+    for p in ["p.bottom", "p.side"] {
+        assert!(outputs.iter().any(|n| n == p), "{p} in {outputs:?}");
+    }
+}
+
+#[test]
+fn a_missing_lib_is_a_clear_error() {
+    let base = fmu().dir.parent().unwrap();
+    let missing = base.join("no-such-lib.so");
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_slosh"))
+        .args(["fmu", "build", "--output"])
+        .arg(base.join("never.fmu"))
+        .arg("--lib")
+        .arg(&missing)
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("no-such-lib.so") && err.contains("no such file"),
+        "{err}"
+    );
+    assert!(!base.join("never.fmu").exists());
+}
