@@ -194,6 +194,18 @@ pub enum SurfaceCondition {
     Physical,
 }
 
+/// How the first wall layer's pressure is found (see [`Physics::wall_condition`]).
+#[derive(Debug, Clone, Copy, Serialize, Deserialize, PartialEq, Eq, Default)]
+#[serde(rename_all = "kebab-case")]
+pub enum WallCondition {
+    /// The wall particle solves the PPE with its own source, as the fluid does (the paper).
+    #[default]
+    Ppe,
+    /// The wall particle's row is the wall's Neumann condition ∂p/∂n = ρ (g − a_wall)·n
+    /// (no flow through the wall): same matrix row, right-hand side Σ c_ij ∂p/∂n (r_j − r_i)·n.
+    Neumann,
+}
+
 /// Frame of reference for tank motion (METHOD.md "Frames of reference").
 #[derive(Debug, Clone, Copy, Serialize, Deserialize, PartialEq, Eq, Default)]
 #[serde(rename_all = "kebab-case")]
@@ -284,6 +296,10 @@ pub struct Physics {
     /// Where p = 0 holds on the free surface: `particle` (at the flagged particles' centres,
     /// the paper) or `physical` (half a spacing outside them, see [`SurfaceCondition`]).
     pub surface_condition: SurfaceCondition,
+    /// The first wall layer's pressure: `ppe` (it solves the PPE with the source of its own
+    /// one-sided neighbourhood, the paper) or `neumann` (its row is the wall condition
+    /// ∂p/∂n = ρ (g − a_wall)·n, see [`WallCondition`]).
+    pub wall_condition: WallCondition,
     /// Gradient correction (Khayyer & Gotoh 2011, "GC"): the pressure gradient is multiplied by
     /// the inverse of its moment matrix (2/n0) Σ w r_ij⊗r_ij / r², which makes it exact for
     /// linear fields on any neighbourhood, one-sided ones included; where that matrix is
@@ -377,6 +393,7 @@ impl Physics {
             re_surface: 2.1,
             surface_centroid: 0.3,
             surface_condition: SurfaceCondition::Particle,
+            wall_condition: WallCondition::Ppe,
             gradient_correction: false,
             shifting: 0.0,
             viscosity: true,

@@ -3,7 +3,7 @@
 
 use slosh::recorder::SeriesRecorder;
 use slosh::runner::run;
-use slosh::scene::{Scene, SurfaceCondition};
+use slosh::scene::{Scene, SurfaceCondition, WallCondition};
 use slosh::Simulation;
 use slosh_lab::signal::mean;
 
@@ -68,6 +68,42 @@ fn p_zero_at_the_physical_surface_removes_the_half_spacing_level_bias() {
     )
     .unwrap();
     assert_eq!(s.physics.surface_condition, SurfaceCondition::Physical);
+}
+
+#[test]
+fn the_neumann_wall_condition_gives_the_still_water_its_weight() {
+    // Still water at C = 0.15, Δt cap lifted, 4 s: the time mean of the vertical wall load
+    // must be the water's weight (ρ g h L = 196.2 N/m). With the wall layer solving the PPE
+    // on its one-sided neighbourhood its pressure settles low (its head 2 mm under the
+    // first fluid row's), the first row sinks towards the wall and the load comes out
+    // −2.9 %; with the wall row as ∂p/∂n = ρ (g − a)·n, +0.08 % (release figures; the mean's
+    // own scatter over 3 s is ~0.3 %).
+    let weight_error = |condition: WallCondition| {
+        let scene = still_water(|s| {
+            s.time.end = 4.0;
+            s.time.courant = 0.15;
+            s.time.dt_max = 1.0;
+            s.physics.wall_condition = condition;
+        });
+        let mut sim = Simulation::new(scene).unwrap();
+        let mut rec = SeriesRecorder::default();
+        let summary = run(&mut sim, None, &mut rec, |_, _| {});
+        assert_eq!(sim.status(), &slosh::Status::Ok, "{}", summary.status);
+        let fy: Vec<f64> = (0..rec.t.len())
+            .filter(|&k| rec.t[k] >= 1.0)
+            .map(|k| rec.force[k][1])
+            .collect();
+        -mean(&fy) / (1000.0 * 9.81 * 0.1 * 0.2) - 1.0
+    };
+    let neumann = weight_error(WallCondition::Neumann);
+    let ppe = weight_error(WallCondition::Ppe);
+    eprintln!(
+        "still-water weight: Neumann wall {:+.2} %, PPE wall {:+.2} %",
+        100.0 * neumann,
+        100.0 * ppe
+    );
+    assert!(neumann.abs() < 0.01, "Neumann wall: {neumann}");
+    assert!(ppe < -0.02, "PPE wall: {ppe}");
 }
 
 #[test]

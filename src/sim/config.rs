@@ -5,6 +5,7 @@ use crate::operators::Laplacian;
 use crate::particles::Vec2;
 use crate::scene::{
     Frame, GradientForm, HlNormalisation, Scene, SourceTerm, SurfaceCondition, SurfaceTest, Variant,
+    WallCondition,
 };
 
 /// Constants of the step (METHOD.md names: HS source, HL/SL Laplacian, CMPS gradient forms).
@@ -24,6 +25,7 @@ pub(crate) struct Config {
     /// Centroid offset that marks the free surface [m].
     pub surface_centroid: f64,
     pub surface_condition: SurfaceCondition,
+    pub wall_condition: WallCondition,
     pub gradient_correction: bool,
     pub shifting: f64,
     pub viscosity: bool,
@@ -93,6 +95,7 @@ impl Config {
             re_surface: p.re_surface * l0,
             surface_centroid: p.surface_centroid * l0,
             surface_condition: p.surface_condition,
+            wall_condition: p.wall_condition,
             gradient_correction: p.gradient_correction,
             shifting: p.shifting,
             viscosity: p.viscosity && scene.fluid.viscosity > 0.0,

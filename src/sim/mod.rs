@@ -543,7 +543,7 @@ impl Simulation {
         if hold_pressure {
             self.stats.held_pressure_steps += 1;
         } else {
-            self.solve_pressure()?;
+            self.solve_pressure(&kin1, t1)?;
         }
         // 5. Corrector: u = u* − (Δt/ρ)∇p; r = r* + Δt (u − u*).
         self.correct(dt);

@@ -2,10 +2,33 @@
 //! on the tank (inertial axes, per breadth unless the scene gives one).
 
 use super::Simulation;
+use crate::motion::Kinematics;
 use crate::particles::Vec2;
 use crate::probes::{wall_load, Outputs};
 
 impl Simulation {
+    /// ∂p/∂n = ρ (g − a_wall)·n at each wall particle k (n its inward normal, tank axes), the
+    /// normal pressure gradient a rigid wall imposes (no flow through it): gravity (inertial,
+    /// down) and the wall's rigid-body acceleration a_O + α × r − ω² r about the roll axis,
+    /// for the kinematics `kin` at time `t`. (The Coriolis part of a fluid sliding along a
+    /// rotating wall, 2ω u_t, is left out: small against g at ship roll rates.)
+    pub(crate) fn wall_normal_gradient<'a>(
+        &'a self,
+        kin: &'a Kinematics,
+        t: f64,
+    ) -> impl Fn(usize) -> f64 + Sync + 'a {
+        let c = self.cfg.roll_axis;
+        let g = Vec2::new(0.0, -self.gravity.at(t));
+        let rho = self.cfg.rho;
+        let particles = &self.particles;
+        move |k: usize| {
+            let r = kin.rotate(particles.rest[k] - c);
+            let a = Vec2::new(kin.ax, kin.ay) + kin.alpha * Vec2::new(-r.y, r.x)
+                - kin.omega * kin.omega * r;
+            rho * kin.unrotate(g - a).dot(&particles.wall_normal[k])
+        }
+    }
+
     /// Probe pressures, force and moment on the tank from the current state.
     pub(crate) fn compute_outputs(&mut self) {
         // A new state: its diagnostics are computed again when asked for.
@@ -25,18 +48,7 @@ impl Simulation {
                 )
             })
             .collect();
-        // ρ (g − a_wall)·n at each wall particle, in tank axes: gravity (inertial, down) and
-        // the wall's rigid-body acceleration a_O + α × r − ω² r about the roll axis.
-        let kin = self.kin;
-        let c = self.cfg.roll_axis;
-        let g = Vec2::new(0.0, -self.gravity.at(self.t));
-        let rho = self.cfg.rho;
-        let normal_gradient = |k: usize| {
-            let r = kin.rotate(self.particles.rest[k] - c);
-            let a = Vec2::new(kin.ax, kin.ay) + kin.alpha * Vec2::new(-r.y, r.x)
-                - kin.omega * kin.omega * r;
-            rho * kin.unrotate(g - a).dot(&self.particles.wall_normal[k])
-        };
+        let normal_gradient = self.wall_normal_gradient(&self.kin, self.t);
         let (f_tank, m) = wall_load(&self.particles, normal_gradient, l0, self.cfg.moment_ref);
         let f = self.kin.rotate(f_tank) * self.cfg.breadth;
         self.outputs = Outputs {

@@ -10,7 +10,8 @@ use crate::neighbours::build_rows;
 use crate::operators;
 use crate::particles::Vec2;
 use crate::ppe::{order_unknowns_spatially, PpeMatrix};
-use crate::scene::SurfaceCondition;
+use crate::motion::Kinematics;
+use crate::scene::{Frame, SurfaceCondition, WallCondition};
 use faer::Par;
 use rayon::prelude::*;
 
@@ -18,9 +19,10 @@ use rayon::prelude::*;
 const NOT_UNKNOWN: u32 = u32::MAX;
 
 impl Simulation {
-    pub(super) fn solve_pressure(&mut self) -> Result<(), StepFailure> {
+    /// Solves the PPE for the state at t1 (wall kinematics `kin1`).
+    pub(super) fn solve_pressure(&mut self, kin1: &Kinematics, t1: f64) -> Result<(), StepFailure> {
         let timer = StageTimer::start(Stage::Assembly);
-        let (mut a, mut b, mut unknown_of) = self.assemble();
+        let (mut a, mut b, mut unknown_of) = self.assemble(kin1, t1);
         timer.stop(&mut self.stats.times);
         let timer = StageTimer::start(Stage::Solve);
         // Warm start from the last pressures, in the unknowns' order.
@@ -35,7 +37,7 @@ impl Simulation {
             // A cluster of unknowns with no free-surface neighbour makes A singular: pin one
             // particle of each such cluster to p = 0 and solve again.
             if self.anchor_floating_clusters() {
-                (a, b, unknown_of) = self.assemble();
+                (a, b, unknown_of) = self.assemble(kin1, t1);
                 x = vec![0.0; a.n];
                 result = self.solver.solve(&a, &b, &mut x);
             }
@@ -114,7 +116,7 @@ impl Simulation {
     }
 
     /// Assembles A = −L and b = −source over the unknowns; returns the particle→unknown map.
-    fn assemble(&self) -> (PpeMatrix, Vec<f64>, Vec<u32>) {
+    fn assemble(&self, kin1: &Kinematics, t1: f64) -> (PpeMatrix, Vec<f64>, Vec<u32>) {
         let np = self.particles.n_pressure();
         let source = &self.scratch.source;
         let mut unknown_of = vec![NOT_UNKNOWN; np];
@@ -159,9 +161,42 @@ impl Simulation {
         let (col, val): (Vec<usize>, Vec<f64>) = entries.into_iter().unzip();
         // A boundary row has no source: it is the surface condition, not the PPE (the HS sum
         // over a one-sided neighbourhood measures no divergence).
+        // With `wall_condition = "neumann"` a wet wall particle's row is the wall condition:
+        // A p = Σ c_ij (p_i − p_j) = −(∂p/∂n) Σ c_ij (r_j − r_i)·n, exact for a pressure
+        // whose normal gradient is the wall's (the tangential part cancels on a wall's
+        // symmetric neighbourhood).
+        let nf = self.particles.n_fluid;
+        let neumann = self.cfg.wall_condition == WallCondition::Neumann;
+        let normal_gradient = self.wall_normal_gradient(kin1, t1);
+        let inertial = self.cfg.frame == Frame::Inertial;
+        let (surface, wall_normal) = (&self.surface, &self.particles.wall_normal);
         let b = rows
-            .iter()
-            .map(|&i| if self.surface[i] { 0.0 } else { -source[i] })
+            .par_iter()
+            .map(|&i| {
+                if surface[i] {
+                    0.0
+                } else if neumann && i >= nf {
+                    let k = i - nf;
+                    let n = wall_normal[k];
+                    let n = if inertial { kin1.rotate(n) } else { n };
+                    let pi = pos[i];
+                    let mut moment = 0.0;
+                    for &j in nl.of(i) {
+                        let j = j as usize;
+                        if j >= np {
+                            continue;
+                        }
+                        let rij = pos[j] - pi;
+                        let r2 = rij.norm_squared();
+                        if r2 < re2 {
+                            moment += lap.coeff(r2.sqrt()) * rij.dot(&n);
+                        }
+                    }
+                    -normal_gradient(k) * moment
+                } else {
+                    -source[i]
+                }
+            })
             .collect();
         let threads = self.workers.threads();
         let a = PpeMatrix {
