@@ -18,6 +18,12 @@ pub const BULK_DEPTH: f64 = 4.0;
 pub const HOLE_DEPTH: f64 = 3.0;
 /// A probe at least this deep [l0] must read at least half its hydrostatic pressure.
 pub const PROBE_DEPTH: f64 = 2.0;
+/// The dropout checks hold while the apparent gravity g(t) + a_y (the tank's upward
+/// acceleration adds to it) is at least this share of the scene's mean g. Near free fall the
+/// hydrostatic reference vanishes, and after a spell of negative apparent gravity the fluid
+/// has lifted off the floor and rightly loads nothing (case 1 continued to 11 T: zero loads
+/// at g_d = 0.02 g0, six samples flagged as dropouts before this rule).
+pub const FREE_FALL_SHARE: f64 = 0.25;
 
 /// Diagnostics of one state.
 #[derive(Debug, Clone, Copy, PartialEq, Default, serde::Serialize)]
@@ -96,8 +102,9 @@ impl Diagnostics {
 
         let scene = view.scene();
         let rho = scene.fluid.density;
-        let g = view.gravity_at(view.time());
         let kin = view.kinematics();
+        let g = view.gravity_at(view.time()) + kin.ay;
+        let loaded = g >= FREE_FALL_SHARE * scene.gravity.g;
         let axis = view.roll_axis();
         let outputs = view.outputs();
         let mut probe_dropouts = 0;
@@ -123,13 +130,13 @@ impl Diagnostics {
             // in one 14 % of the time).
             let still = kin.y + view.fill_depth();
             let depth = (top + 0.5 * l0).min(still) - at.y;
-            if depth >= PROBE_DEPTH * l0 && g > 0.0 && outputs.probes[k] < 0.5 * rho * g * depth {
+            if loaded && depth >= PROBE_DEPTH * l0 && outputs.probes[k] < 0.5 * rho * g * depth {
                 probe_dropouts += 1;
             }
         }
         let breadth = scene.tank.breadth.unwrap_or(1.0);
         let weight = nf as f64 * rho * l0 * l0 * breadth * g;
-        let weight_dropout = stepped && weight > 0.0 && -outputs.force[1] < 0.5 * weight;
+        let weight_dropout = stepped && loaded && -outputs.force[1] < 0.5 * weight;
         Diagnostics {
             time: view.time(),
             bulk_density,
@@ -360,6 +367,38 @@ mod tests {
         // t = 0 and every 5 ms to 50 ms.
         assert_eq!(s.diagnostics.samples, 11);
         assert_eq!(s.diagnostics.probe_dropout_samples, 0);
+    }
+
+    #[test]
+    fn a_fluid_lifted_off_by_negative_gravity_is_no_dropout() {
+        // Case 1 continued to 11 T: g_d(t) goes negative at 10.69 T; at 10.82 T it is back
+        // to +0.02 g0 while the fluid, frozen in place with its upward velocity, still loads
+        // nothing. That is the physics of a lifted fluid, not a dropout.
+        let mut scene = Scene::bundled("case1_oscillating_gravity").unwrap();
+        scene.l0 = 0.01;
+        let mut sim = Simulation::new(scene).unwrap();
+        let s = crate::runner::run(&mut sim, Some(0.1085), &mut NoRecorder, |_, _| {});
+        let g_now = sim.gravity_at(sim.time());
+        assert!(
+            g_now > 0.0 && g_now < FREE_FALL_SHARE * sim.scene().gravity.g,
+            "g = {g_now}"
+        );
+        assert_eq!(
+            sim.outputs().force[1],
+            0.0,
+            "the lifted fluid loads nothing"
+        );
+        assert_eq!(
+            s.diagnostics.probe_dropout_samples, 0,
+            "{:?}",
+            s.diagnostics
+        );
+        assert_eq!(
+            s.diagnostics.weight_dropout_samples, 0,
+            "{:?}",
+            s.diagnostics
+        );
+        assert_eq!(s.status, "ok");
     }
 
     #[test]

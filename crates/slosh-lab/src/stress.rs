@@ -74,6 +74,30 @@ impl Health {
             && self.max_density_error < DENSITY_ERROR_LIMIT
             && self.max_clamp_rate < CLAMP_RATE_LIMIT
     }
+
+    /// What [`Health::clean`] found wrong, in words; `None` for a clean run.
+    pub fn verdict(&self) -> Option<String> {
+        let mut bad = Vec::new();
+        if self.non_finite > 0 {
+            bad.push(format!(
+                "{} samples with a non-finite value",
+                self.non_finite
+            ));
+        }
+        if self.max_density_error >= DENSITY_ERROR_LIMIT {
+            bad.push(format!(
+                "bulk density error {:.3}, at or above the {DENSITY_ERROR_LIMIT} limit",
+                self.max_density_error
+            ));
+        }
+        if self.max_clamp_rate >= CLAMP_RATE_LIMIT {
+            bad.push(format!(
+                "{:.3} wall clamps per particle and step, at or above the {CLAMP_RATE_LIMIT} limit",
+                self.max_clamp_rate
+            ));
+        }
+        (!bad.is_empty()).then(|| bad.join("; "))
+    }
 }
 
 /// A recorder that checks the state at every output time.
@@ -428,6 +452,12 @@ pub fn run_all(mode: Mode, jobs: usize, only: Option<&str>) -> Result<String, St
             Ok(r) => {
                 let s = &r.summary;
                 let h = &r.health;
+                // The stress check's own verdict beside the run's status: a run can finish
+                // "ok" with a state the stress check calls unusable.
+                let status = match h.verdict() {
+                    Some(v) => format!("{}; stress check failed: {v}", s.status),
+                    None => s.status.clone(),
+                };
                 let _ = writeln!(
                     md,
                     "| {} | {} | {} / {} | {:.3} | {} | {} | {:.1} | {:.3} | {:+.3} | {:.4} | {:.1e} | {} |",
@@ -436,7 +466,7 @@ pub fn run_all(mode: Mode, jobs: usize, only: Option<&str>) -> Result<String, St
                     r.fluid,
                     r.total,
                     s.t_end,
-                    s.status,
+                    status,
                     s.steps,
                     s.wall_seconds,
                     h.max_drift,
@@ -524,4 +554,34 @@ pub fn run_cli(a: StressArgs) -> Result<(), String> {
     std::fs::write(&a.out, md).map_err(|e| format!("{}: {e}", a.out.display()))?;
     eprintln!("stress: wrote {}", a.out.display());
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_verdict_names_what_the_check_refused() {
+        let healthy = Health::default();
+        assert!(healthy.clean());
+        assert_eq!(healthy.verdict(), None);
+        // docs/STRESS.md's resonant sway at 3× case 2 finished "ok" at 0.159.
+        let dense = Health {
+            max_density_error: 0.1592,
+            ..Health::default()
+        };
+        assert!(!dense.clean());
+        let v = dense.verdict().expect("a refused run has a verdict");
+        assert!(v.contains("0.159") && v.contains("0.15 limit"), "{v}");
+        let clamped = Health {
+            max_clamp_rate: 0.3,
+            non_finite: 2,
+            ..Health::default()
+        };
+        let v = clamped.verdict().unwrap();
+        assert!(
+            v.contains("2 samples with a non-finite") && v.contains("0.300 wall clamps"),
+            "{v}"
+        );
+    }
 }
