@@ -4,8 +4,8 @@ use crate::kernel::LatticeConstants;
 use crate::operators::Laplacian;
 use crate::particles::Vec2;
 use crate::scene::{
-    Frame, GradientForm, HlNormalisation, Scene, SourceTerm, SurfaceCondition, SurfaceTest, Variant,
-    WallCondition,
+    Frame, GradientForm, HlNormalisation, Scene, SourceTerm, SurfaceCondition, SurfaceTest,
+    Variant, WallCondition,
 };
 
 /// Constants of the step (METHOD.md names: HS source, HL/SL Laplacian, CMPS gradient forms).

@@ -6,11 +6,11 @@
 use super::counters::{Stage, StageTimer};
 use super::status::StepFailure;
 use super::Simulation;
+use crate::motion::Kinematics;
 use crate::neighbours::build_rows;
 use crate::operators;
 use crate::particles::Vec2;
 use crate::ppe::{order_unknowns_spatially, PpeMatrix};
-use crate::motion::Kinematics;
 use crate::scene::{Frame, SurfaceCondition, WallCondition};
 use faer::Par;
 use rayon::prelude::*;
