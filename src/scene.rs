@@ -320,6 +320,10 @@ pub struct Physics {
     pub frozen: bool,
     /// Collision distance in l0 (0 disables the close-pair treatment).
     pub collision_distance: f64,
+    /// Dynamic stabilisation distance d_DS in l0 (after Tsuruta et al. 2013; 0 = off, both
+    /// presets): a pair closer than d_DS gets the relative normal velocity that takes it back
+    /// to d_DS within the step (momentum-conserving; wall particles take none).
+    pub dynamic_stabilisation: f64,
     /// Coefficient of restitution of the collision step.
     pub restitution: f64,
     /// Negative PPE pressures are set to zero before the gradient (suppresses tensile clumping).
@@ -400,6 +404,7 @@ impl Physics {
             frame: Frame::Inertial,
             frozen: false,
             collision_distance: 0.5,
+            dynamic_stabilisation: 0.0,
             restitution: 0.2,
             clamp_negative_pressure: true,
             hl_normalisation: HlNormalisation::Consistent,
@@ -919,6 +924,12 @@ impl Scene {
             return bad(
                 "physics.collision_distance",
                 format!("must lie in [0, 0.95) l0, got {}", p.collision_distance),
+            );
+        }
+        if !p.dynamic_stabilisation.is_finite() || !(0.0..0.95).contains(&p.dynamic_stabilisation) {
+            return bad(
+                "physics.dynamic_stabilisation",
+                format!("must lie in [0, 0.95) l0, got {}", p.dynamic_stabilisation),
             );
         }
         if !(0.0..=1.0).contains(&p.restitution) {

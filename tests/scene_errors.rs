@@ -75,6 +75,16 @@ fn impossible_values_name_their_key() {
             "[physics]\nsurface_beta = 1.2\n[tank]",
             "`physics.surface_beta`",
         ),
+        (
+            "[tank]",
+            "[physics]\ndynamic_stabilisation = 1.2\n[tank]",
+            "`physics.dynamic_stabilisation`",
+        ),
+        (
+            "[tank]",
+            "[physics]\nwall_condition = \"slip\"\n[tank]",
+            "wall_condition",
+        ),
         ("[tank]", "[gravity]\ng = 1e6\n[tank]", "`gravity`"),
         (
             "[tank]",

@@ -33,7 +33,12 @@ impl Simulation {
             if !(q.x.is_finite() && q.y.is_finite()) {
                 return Err(StepFailure::NonFinitePosition { particle: i });
             }
-            if q.y > h + h.max(1.0) || q.x < -l || q.x > 2.0 * l || q.y < -h {
+            // Above an open tank a particle is spray in ballistic flight (a dam break's
+            // run-up jet leaves at 6.7 m/s and tops out 2.7 m up): gravity brings it back,
+            // and a blow-up is the speed check's and the neighbour grid's to catch. Only a
+            // closed tank has a roof to escape through.
+            let above = closed && q.y > h + h.max(1.0);
+            if above || q.x < -l || q.x > 2.0 * l || q.y < -h {
                 return Err(StepFailure::Escaped {
                     particle: i,
                     x: q.x,

@@ -34,6 +34,8 @@ pub(crate) struct Config {
     pub source: SourceTerm,
     pub form: GradientForm,
     pub collision: f64,
+    /// DS distance d_DS [m] (0: off).
+    pub dynamic_stabilisation: f64,
     pub restitution: f64,
     pub clamp_negative: bool,
     pub density_correction: f64,
@@ -104,6 +106,7 @@ impl Config {
             source: p.source,
             form: p.gradient,
             collision: p.collision_distance * l0,
+            dynamic_stabilisation: p.dynamic_stabilisation * l0,
             restitution: p.restitution,
             clamp_negative: p.clamp_negative_pressure,
             density_correction: p.density_correction,

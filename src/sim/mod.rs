@@ -553,6 +553,11 @@ impl Simulation {
             self.collide(dt);
             timer.stop(&mut self.stats.times);
         }
+        if !frozen && self.cfg.dynamic_stabilisation > 0.0 {
+            let timer = StageTimer::start(Stage::Collision);
+            self.stabilise(dt);
+            timer.stop(&mut self.stats.times);
+        }
         // 7. Shifting (keeps the distribution regular).
         if !frozen && self.cfg.shifting > 0.0 {
             let timer = StageTimer::start(Stage::Shifting);
