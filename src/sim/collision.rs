@@ -9,38 +9,23 @@ use rayon::prelude::*;
 
 impl Simulation {
     pub(super) fn collide(&mut self, dt: f64) {
-        let nf = self.particles.n_fluid;
-        let d = self.cfg.collision;
         let e = self.cfg.restitution;
-        let (pos, vel) = (&self.particles.pos, &self.particles.vel);
-        let nl = &self.neighbours;
-        let dv = &mut self.scratch.impulse;
-        dv.resize(nf, Vec2::zeros());
-        dv.par_iter_mut().enumerate().for_each(|(i, out)| {
-            let mut du = Vec2::zeros();
-            for &j in nl.of(i) {
-                let j = j as usize;
-                let rij = pos[j] - pos[i];
-                let r2 = rij.norm_squared();
-                if r2 >= d * d || r2 == 0.0 {
-                    continue;
-                }
-                let en = rij / r2.sqrt();
-                let vn = (vel[j] - vel[i]).dot(&en);
+        pair_kicks(
+            &self.particles.pos,
+            &self.particles.vel,
+            &self.neighbours,
+            self.particles.n_fluid,
+            self.cfg.collision,
+            &mut self.scratch.impulse,
+            |share, _, vn| {
                 if vn < 0.0 {
-                    let share = if j < nf { 0.5 } else { 1.0 };
-                    du += (1.0 + e) * share * vn * en;
+                    (1.0 + e) * share * vn
+                } else {
+                    0.0
                 }
-            }
-            *out = du;
-        });
-        let (pos, vel) = (&mut self.particles.pos, &mut self.particles.vel);
-        for i in 0..nf {
-            if dv[i] != Vec2::zeros() {
-                vel[i] += dv[i];
-                pos[i] += dt * dv[i];
-            }
-        }
+            },
+        );
+        self.apply_kicks(dt);
     }
 
     /// Dynamic stabilisation (after Tsuruta et al. 2013): every pair closer than d_DS gets
@@ -49,19 +34,23 @@ impl Simulation {
     /// kick equally, so momentum is conserved, a wall particle takes none. Unlike the
     /// collision it acts on distance, not on approach.
     pub(super) fn stabilise(&mut self, dt: f64) {
-        let nf = self.particles.n_fluid;
-        let dv = &mut self.scratch.impulse;
         stabilising_kicks(
             &self.particles.pos,
             &self.particles.vel,
             &self.neighbours,
-            nf,
+            self.particles.n_fluid,
             self.cfg.dynamic_stabilisation,
             dt,
-            dv,
+            &mut self.scratch.impulse,
         );
+        self.apply_kicks(dt);
+    }
+
+    /// u += Δu and r += Δt Δu for every fluid particle with a kick in `scratch.impulse`.
+    fn apply_kicks(&mut self, dt: f64) {
+        let dv = &self.scratch.impulse;
         let (pos, vel) = (&mut self.particles.pos, &mut self.particles.vel);
-        for i in 0..nf {
+        for i in 0..self.particles.n_fluid {
             if dv[i] != Vec2::zeros() {
                 vel[i] += dv[i];
                 pos[i] += dt * dv[i];
@@ -70,19 +59,18 @@ impl Simulation {
     }
 }
 
-/// The DS velocity change of each fluid particle (see [`Simulation::stabilise`]): for a pair
-/// at distance r < d with relative normal velocity v_n (> 0 separating), the deficit
-/// (d − r)/Δt − v_n, when positive, split half and half (fluid pair) or given whole to the
-/// fluid particle (wall pair). Each particle sums its own side, so the result does not depend
-/// on the order of the neighbour list.
-fn stabilising_kicks(
+/// Δu_i = Σ_j c e_n over the neighbours j closer than d (e_n the unit vector from i to j),
+/// c = `kick(share, r, v_n)` with v_n the relative normal velocity (< 0 approaching) and
+/// share ½ for a fluid pair, 1 for a wall particle (it does not move). Each particle sums its
+/// own side, so the result does not depend on the order of the neighbour list.
+fn pair_kicks(
     pos: &[Vec2],
     vel: &[Vec2],
     nl: &NeighbourList,
     nf: usize,
     d: f64,
-    dt: f64,
     out: &mut Vec<Vec2>,
+    kick: impl Fn(f64, f64, f64) -> f64 + Sync,
 ) {
     out.resize(nf, Vec2::zeros());
     out.par_iter_mut().enumerate().for_each(|(i, du)| {
@@ -97,13 +85,32 @@ fn stabilising_kicks(
             let r = r2.sqrt();
             let en = rij / r;
             let vn = (vel[j] - vel[i]).dot(&en);
-            let deficit = (d - r) / dt - vn;
-            if deficit > 0.0 {
-                let share = if j < nf { 0.5 } else { 1.0 };
-                sum -= share * deficit * en;
-            }
+            let share = if j < nf { 0.5 } else { 1.0 };
+            sum += kick(share, r, vn) * en;
         }
         *du = sum;
+    });
+}
+
+/// The DS velocity change of each fluid particle (see [`Simulation::stabilise`]): for a pair
+/// at distance r < d with relative normal velocity v_n (> 0 separating), the deficit
+/// (d − r)/Δt − v_n, when positive, split by the pair's shares, pushing i away from j.
+fn stabilising_kicks(
+    pos: &[Vec2],
+    vel: &[Vec2],
+    nl: &NeighbourList,
+    nf: usize,
+    d: f64,
+    dt: f64,
+    out: &mut Vec<Vec2>,
+) {
+    pair_kicks(pos, vel, nl, nf, d, out, |share, r, vn| {
+        let deficit = (d - r) / dt - vn;
+        if deficit > 0.0 {
+            -(share * deficit)
+        } else {
+            0.0
+        }
     });
 }
 
