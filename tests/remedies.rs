@@ -16,14 +16,29 @@ fn still_water(edit: impl FnOnce(&mut Scene)) -> Scene {
     scene
 }
 
-/// Mean bottom and side probe pressures over t ≥ `from`, as shares of ρ g (h − y) minus 1.
-fn settled_errors(scene: Scene, from: f64) -> (f64, f64) {
+/// Runs `scene` to its end (it must finish `ok`); the simulation and its output series.
+fn run_ok(scene: Scene) -> (Simulation, SeriesRecorder) {
     let mut sim = Simulation::new(scene).unwrap();
     let mut rec = SeriesRecorder::default();
     let summary = run(&mut sim, None, &mut rec, |_, _| {});
     assert_eq!(sim.status(), &slosh::Status::Ok, "{}", summary.status);
-    let late: Vec<usize> = (0..rec.t.len()).filter(|&k| rec.t[k] >= from).collect();
-    let avg = |p: usize| mean(&late.iter().map(|&k| rec.probes[k][p]).collect::<Vec<_>>());
+    (sim, rec)
+}
+
+/// Mean of `value(k)` over the output samples k with t ≥ `from`.
+fn late_mean(rec: &SeriesRecorder, from: f64, value: impl Fn(usize) -> f64) -> f64 {
+    mean(
+        &(0..rec.t.len())
+            .filter(|&k| rec.t[k] >= from)
+            .map(value)
+            .collect::<Vec<_>>(),
+    )
+}
+
+/// Mean bottom and side probe pressures over t ≥ `from`, as shares of ρ g (h − y) minus 1.
+fn settled_errors(scene: Scene, from: f64) -> (f64, f64) {
+    let (sim, rec) = run_ok(scene);
+    let avg = |p: usize| late_mean(&rec, from, |k| rec.probes[k][p]);
     let rho_g = 1000.0 * 9.81;
     (
         avg(sim.probe_index("bottom").unwrap()) / (rho_g * 0.1) - 1.0,
@@ -85,15 +100,8 @@ fn the_neumann_wall_condition_gives_the_still_water_its_weight() {
             s.time.dt_max = 1.0;
             s.physics.wall_condition = condition;
         });
-        let mut sim = Simulation::new(scene).unwrap();
-        let mut rec = SeriesRecorder::default();
-        let summary = run(&mut sim, None, &mut rec, |_, _| {});
-        assert_eq!(sim.status(), &slosh::Status::Ok, "{}", summary.status);
-        let fy: Vec<f64> = (0..rec.t.len())
-            .filter(|&k| rec.t[k] >= 1.0)
-            .map(|k| rec.force[k][1])
-            .collect();
-        -mean(&fy) / (1000.0 * 9.81 * 0.1 * 0.2) - 1.0
+        let (_, rec) = run_ok(scene);
+        -late_mean(&rec, 1.0, |k| rec.force[k][1]) / (1000.0 * 9.81 * 0.1 * 0.2) - 1.0
     };
     let neumann = weight_error(WallCondition::Neumann);
     let ppe = weight_error(WallCondition::Ppe);
@@ -178,10 +186,7 @@ fn the_forced_sway_force_does_not_depend_on_the_time_step() {
         let mut scene = Scene::from_file(std::path::Path::new(path)).unwrap();
         scene.time.courant = courant;
         scene.time.dt_max = 1.0;
-        let mut sim = Simulation::new(scene).unwrap();
-        let mut rec = SeriesRecorder::default();
-        let summary = run(&mut sim, None, &mut rec, |_, _| {});
-        assert_eq!(sim.status(), &slosh::Status::Ok, "{}", summary.status);
+        let (_, rec) = run_ok(scene);
         let (t, fx): (Vec<f64>, Vec<f64>) = rec
             .t
             .iter()

@@ -10,7 +10,9 @@ fn fluid_thrown_high_above_an_open_tank_comes_back_down() {
     // more than a metre above the rim. Before the fix the run stopped at t = 0.17 s with
     // "fluid particle 82 escaped the tank (0.0314, 1.15)", the fixed box h + 1 m above the
     // floor; the same box stopped the bundled dam break at t = 0.65 s on a droplet of the
-    // run-up jet in free flight (6.7 m/s up, decelerating at g).
+    // run-up jet in free flight (6.7 m/s up, decelerating at g). Measured with the fix: the
+    // highest particle reaches 1.63 m by t = 0.3 s, so the bound below (h + 1 m = 1.15 m, the
+    // old box) is crossed and the rule is exercised.
     let scene = Scene::from_toml_str(
         r#"
 name = "jump"
@@ -42,6 +44,7 @@ output_interval = 0.01
             .map(|i| sim.tank_position(i).y)
             .fold(highest, f64::max);
     }
+    eprintln!("highest fluid particle: {highest:.3} m above the floor");
     assert_eq!(sim.status(), &Status::Ok);
     assert!(
         highest > height + 1.0,

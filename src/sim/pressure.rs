@@ -160,8 +160,8 @@ impl Simulation {
         });
         let (col, val): (Vec<usize>, Vec<f64>) = entries.into_iter().unzip();
         // A boundary row has no source: it is the surface condition, not the PPE (the HS sum
-        // over a one-sided neighbourhood measures no divergence).
-        // With `wall_condition = "neumann"` a wet wall particle's row is the wall condition:
+        // over a one-sided neighbourhood measures no divergence). With
+        // `wall_condition = "neumann"` a wet wall particle's row is the wall condition:
         // A p = Σ c_ij (p_i − p_j) = −(∂p/∂n) Σ c_ij (r_j − r_i)·n, exact for a pressure
         // whose normal gradient is the wall's (the tangential part cancels on a wall's
         // symmetric neighbourhood).

@@ -5,7 +5,7 @@
 use libloading::{Library, Symbol};
 use slosh_ffi::fmi2::types::*;
 use std::ffi::{c_char, c_int, c_void, CStr, CString};
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::sync::{Mutex, OnceLock};
 
 type Instantiate = unsafe extern "C" fn(
@@ -93,6 +93,26 @@ fn sway(t: f64) -> slosh::Kinematics {
         ramp: 1.5,
     }
     .at(t)
+}
+
+/// `slosh fmu build --output OUTPUT ARGS…`, run to its end.
+fn fmu_build(output: &Path, args: &[&std::ffi::OsStr]) -> std::process::Output {
+    std::process::Command::new(env!("CARGO_BIN_EXE_slosh"))
+        .args(["fmu", "build", "--output"])
+        .arg(output)
+        .args(args)
+        .output()
+        .expect("running `slosh fmu build`")
+}
+
+/// As [`fmu_build`], which must succeed.
+fn fmu_build_ok(output: &Path, args: &[&std::ffi::OsStr]) {
+    let out = fmu_build(output, args);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
 }
 
 /// Built and unzipped once per test process.
@@ -1250,18 +1270,7 @@ fn guid_changes_with_the_binary() {
         std::fs::write(&other, &b).unwrap();
     }
     let path = base.join("other.fmu");
-    let out = std::process::Command::new(env!("CARGO_BIN_EXE_slosh"))
-        .args(["fmu", "build", "--output"])
-        .arg(&path)
-        .arg("--lib")
-        .arg(&other)
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    fmu_build_ok(&path, &["--lib".as_ref(), other.as_os_str()]);
     let mut zip = zip::ZipArchive::new(std::fs::File::open(&path).unwrap()).unwrap();
     let mut xml = String::new();
     std::io::Read::read_to_string(&mut zip.by_name("modelDescription.xml").unwrap(), &mut xml)
@@ -1446,18 +1455,7 @@ fn documentation_names_every_output() {
     let path = f.dir.parent().unwrap().join("hydrostatic.fmu");
     let scene =
         std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../cases/hydrostatic.toml");
-    let out = std::process::Command::new(env!("CARGO_BIN_EXE_slosh"))
-        .args(["fmu", "build", "--output"])
-        .arg(&path)
-        .arg("--scene")
-        .arg(&scene)
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    fmu_build_ok(&path, &["--scene".as_ref(), scene.as_os_str()]);
     let outputs = check_documentation(&path);
     for p in ["p.bottom", "p.side"] {
         assert!(outputs.iter().any(|n| n == p), "{p} in {outputs:?}");
@@ -1468,13 +1466,10 @@ fn documentation_names_every_output() {
 fn a_missing_lib_is_a_clear_error() {
     let base = fmu().dir.parent().unwrap();
     let missing = base.join("no-such-lib.so");
-    let out = std::process::Command::new(env!("CARGO_BIN_EXE_slosh"))
-        .args(["fmu", "build", "--output"])
-        .arg(base.join("never.fmu"))
-        .arg("--lib")
-        .arg(&missing)
-        .output()
-        .unwrap();
+    let out = fmu_build(
+        &base.join("never.fmu"),
+        &["--lib".as_ref(), missing.as_os_str()],
+    );
     assert!(!out.status.success());
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(

@@ -70,9 +70,7 @@ impl Health {
     /// No non-finite state, bulk density within [`DENSITY_ERROR_LIMIT`], wall clamps below
     /// [`CLAMP_RATE_LIMIT`]. (Energy bounds depend on the forcing; tests set them per case.)
     pub fn clean(&self) -> bool {
-        self.non_finite == 0
-            && self.max_density_error < DENSITY_ERROR_LIMIT
-            && self.max_clamp_rate < CLAMP_RATE_LIMIT
+        self.verdict().is_none()
     }
 
     /// What [`Health::clean`] found wrong, in words; `None` for a clean run.
