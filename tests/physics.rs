@@ -4,7 +4,7 @@
 
 use slosh::recorder::{NoRecorder, SeriesRecorder};
 use slosh::runner::run;
-use slosh::scene::{Frame, HlNormalisation, Scene, Variant};
+use slosh::scene::{Frame, HlNormalisation, Scene, Variant, WallCondition};
 use slosh::Simulation;
 use slosh_lab::signal::{fit_damped_sine, mean, smooth};
 
@@ -29,10 +29,11 @@ fn series(scene: Scene, until: Option<f64>) -> (Simulation, SeriesRecorder) {
 }
 
 /// Case 1 error figures: RMS and maximum of (p_A − ρ g_d h) / (2ρgh) over t ∈ [2T, 10.5T].
-fn case1_errors(variant: Variant, norm: HlNormalisation) -> (f64, f64) {
+fn case1_errors(variant: Variant, norm: HlNormalisation, wall: WallCondition) -> (f64, f64) {
     let mut scene = bundled("case1_oscillating_gravity");
     scene.physics.variant = variant;
     scene.physics.hl_normalisation = norm;
+    scene.physics.wall_condition = wall;
     let (sim, rec) = series(scene, None);
     let (rho, h, g) = (1000.0, sim.fill_depth(), 9.81);
     let period = 0.01;
@@ -62,9 +63,31 @@ fn case1_oscillating_gravity_both_variants_follow_theory() {
         (Variant::HlHv, HlNormalisation::Paper, 0.032, 0.08),
     ];
     for (variant, norm, rms_bound, max_bound) in cases {
-        let (rms, max) = case1_errors(variant, norm);
+        let (rms, max) = case1_errors(variant, norm, WallCondition::Ppe);
         eprintln!(
             "case 1 {variant:?} {norm:?}: RMS {:.2} %, max {:.2} %",
+            100.0 * rms,
+            100.0 * max
+        );
+        assert!(rms < rms_bound, "{variant:?}/{norm:?}: RMS {rms}");
+        assert!(max < max_bound, "{variant:?}/{norm:?}: max {max}");
+    }
+}
+
+#[test]
+fn case1_with_neumann_walls_follows_theory() {
+    // The wall rows carry ∂p/∂n = ρ g_d(t)·n; the walls enter the HS sum with their predicted
+    // velocity. Measured: SL-SV 0.31 % RMS / 0.68 % max, HL-HV 0.66 % / 1.49 %; the bounds are
+    // the wall-PPE ones above. Without the walls' predicted velocity in the source (the
+    // no-penetration imposed twice) SL-SV measured 2.07 % / 4.92 %.
+    let cases = [
+        (Variant::SlSv, HlNormalisation::Consistent, 0.007, 0.018),
+        (Variant::HlHv, HlNormalisation::Consistent, 0.011, 0.028),
+    ];
+    for (variant, norm, rms_bound, max_bound) in cases {
+        let (rms, max) = case1_errors(variant, norm, WallCondition::Neumann);
+        eprintln!(
+            "case 1 Neumann {variant:?} {norm:?}: RMS {:.2} %, max {:.2} %",
             100.0 * rms,
             100.0 * max
         );

@@ -4,20 +4,31 @@
 //! Khayyer & Gotoh's error-compensating source (ECS). Free surface (`physics.surface_test`): n* < β n0,
 //! or fewer neighbours than β_count × the lattice count (n alone misses clumped surface
 //! particles); or a lopsided neighbourhood (the centroid test).
+//! With `wall_condition = "neumann"` the walls enter the HS sum with their predicted velocity
+//! u_w + Δt (g − a_w): the wall rows carry the condition ∂p/∂n = ρ (g − a_w)·n, and a fluid
+//! row must not impose the same no-penetration a second time through the velocity jump
+//! u*_fluid − u_w = Δt (g − a_w) that the predictor leaves at a wall.
 
 use super::counters::{Stage, StageTimer};
 use super::Simulation;
+use crate::motion::Kinematics;
 use crate::operators;
-use crate::scene::{SourceTerm, SurfaceTest};
+use crate::scene::{Frame, SourceTerm, SurfaceTest, WallCondition};
 use rayon::prelude::*;
 
 impl Simulation {
-    pub(super) fn density_and_source(&mut self, dt: f64) {
+    pub(super) fn density_and_source(&mut self, dt: f64, t1: f64, kin1: &Kinematics) {
         let timer = StageTimer::start(Stage::DensitySource);
+        self.fill_source_velocity(dt, t1, kin1);
         let cfg = &self.cfg;
         let np = self.particles.n_pressure();
         let count_threshold = cfg.surface_count_beta * cfg.density.count as f64;
-        let (pos, vel, nl) = (&self.particles.pos, &self.particles.vel, &self.neighbours);
+        let (pos, nl) = (&self.particles.pos, &self.neighbours);
+        let vel = if cfg.wall_condition == WallCondition::Neumann {
+            &self.scratch.source_vel
+        } else {
+            &self.particles.vel
+        };
         let re = cfg.density.re;
         let n0 = cfg.density.n0;
         // γ of the density-error term: a share per step, or Δt/τ for a relaxation time τ.
@@ -68,5 +79,26 @@ impl Simulation {
                 };
             });
         timer.stop(&mut self.stats.times);
+    }
+
+    /// The velocities the HS sum sees with Neumann walls: the fluid's u*, and each wall's
+    /// velocity plus Δt (g − a_w), the share of the predictor the wall condition accounts for.
+    fn fill_source_velocity(&mut self, dt: f64, t1: f64, kin1: &Kinematics) {
+        if self.cfg.wall_condition != WallCondition::Neumann {
+            return;
+        }
+        let mut out = std::mem::take(&mut self.scratch.source_vel);
+        out.clear();
+        out.extend_from_slice(&self.particles.vel);
+        let nf = self.particles.n_fluid;
+        let inertial = self.cfg.frame == Frame::Inertial;
+        {
+            let accel = self.wall_body_acceleration(kin1, t1);
+            out[nf..].par_iter_mut().enumerate().for_each(|(k, u)| {
+                let a = accel(k);
+                *u += dt * if inertial { kin1.rotate(a) } else { a };
+            });
+        }
+        self.scratch.source_vel = out;
     }
 }

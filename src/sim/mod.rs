@@ -63,6 +63,8 @@ struct Scratch {
     viscous: Vec<Vec2>,
     /// PPE source per particle (fluid and wall layer).
     source: Vec<f64>,
+    /// The velocities of the HS sum with Neumann walls (see `density`).
+    source_vel: Vec<Vec2>,
     /// p̂_i, the neighbourhood minimum of the gradient forms that use it.
     pmin: Vec<f64>,
     /// ∇p of the corrector.
@@ -538,7 +540,7 @@ impl Simulation {
             self.refresh_neighbours(SearchPoint::AfterPredictor)?;
         }
         // 3. Number density, HS source and free surface at r*, u*.
-        self.density_and_source(dt);
+        self.density_and_source(dt, t1, &kin1);
         // 4. PPE over the unknowns (non-surface fluid and wall layer), or the held field.
         if hold_pressure {
             self.stats.held_pressure_steps += 1;

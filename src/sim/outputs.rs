@@ -7,26 +7,38 @@ use crate::particles::Vec2;
 use crate::probes::{wall_load, Outputs};
 
 impl Simulation {
+    /// g − a_wall at each wall or dummy particle k, in tank axes: gravity (inertial, down)
+    /// less the wall's rigid-body acceleration a_O + α × r − ω² r about the roll axis, for the
+    /// kinematics `kin` at time `t`. It is the acceleration a rigid wall imposes on the fluid
+    /// touching it. (The Coriolis part of a fluid sliding along a rotating wall, 2ω u_t, is
+    /// left out: small against g at ship roll rates.)
+    pub(crate) fn wall_body_acceleration<'a>(
+        &'a self,
+        kin: &'a Kinematics,
+        t: f64,
+    ) -> impl Fn(usize) -> Vec2 + Sync + 'a {
+        let c = self.cfg.roll_axis;
+        let g = Vec2::new(0.0, -self.gravity.at(t));
+        let rest = &self.particles.rest;
+        move |k: usize| {
+            let r = kin.rotate(rest[k] - c);
+            let a = Vec2::new(kin.ax, kin.ay) + kin.alpha * Vec2::new(-r.y, r.x)
+                - kin.omega * kin.omega * r;
+            kin.unrotate(g - a)
+        }
+    }
+
     /// ∂p/∂n = ρ (g − a_wall)·n at each wall particle k (n its inward normal, tank axes), the
-    /// normal pressure gradient a rigid wall imposes (no flow through it): gravity (inertial,
-    /// down) and the wall's rigid-body acceleration a_O + α × r − ω² r about the roll axis,
-    /// for the kinematics `kin` at time `t`. (The Coriolis part of a fluid sliding along a
-    /// rotating wall, 2ω u_t, is left out: small against g at ship roll rates.)
+    /// normal pressure gradient a rigid wall imposes (no flow through it).
     pub(crate) fn wall_normal_gradient<'a>(
         &'a self,
         kin: &'a Kinematics,
         t: f64,
     ) -> impl Fn(usize) -> f64 + Sync + 'a {
-        let c = self.cfg.roll_axis;
-        let g = Vec2::new(0.0, -self.gravity.at(t));
         let rho = self.cfg.rho;
-        let particles = &self.particles;
-        move |k: usize| {
-            let r = kin.rotate(particles.rest[k] - c);
-            let a = Vec2::new(kin.ax, kin.ay) + kin.alpha * Vec2::new(-r.y, r.x)
-                - kin.omega * kin.omega * r;
-            rho * kin.unrotate(g - a).dot(&particles.wall_normal[k])
-        }
+        let accel = self.wall_body_acceleration(kin, t);
+        let normal = &self.particles.wall_normal;
+        move |k: usize| rho * accel(k).dot(&normal[k])
     }
 
     /// Probe pressures, force and moment on the tank from the current state.

@@ -90,7 +90,8 @@ mod tests {
             *u = Vec2::new(0.1, 0.0);
         }
         sim.rebuild_neighbours().unwrap();
-        sim.density_and_source(1e-3);
+        let kin = sim.kin;
+        sim.density_and_source(1e-3, sim.t, &kin);
         (sim, i)
     }
 
