@@ -33,12 +33,14 @@ fn a_sliver_of_a_step_keeps_the_loads_at_rest_and_in_sway() {
     for sway in [false, true] {
         let text = scene(sway);
         let mut sim = Simulation::from_toml_str(&text).unwrap();
-        // Regular 10 ms communication steps to 0.3 s; their spread over the last 0.2 s is the
-        // scene's own noise.
+        // Regular 1 ms communication steps (one solver step each, Δt_max) to 0.3 s; their
+        // spread over the last 0.2 s is the scene's own step-to-step noise. (Sampled every
+        // 10 ms the spread misses the single-step spikes: at rest fy reached −415.7 N against
+        // −390.0 ± 4.5 N sd at 1 ms, while 20 samples at 10 ms spanned only ±7.5 N.)
         let (mut fy, mut pb) = (Vec::new(), Vec::new());
         let mut t = 0.0;
-        for _ in 0..30 {
-            t += 0.01;
+        for k in 1..=300 {
+            t = k as f64 * 1e-3;
             sim.advance_to(t, &mut NoRecorder).unwrap();
             if t > 0.1 {
                 fy.push(sim.outputs().force[1]);
