@@ -201,8 +201,10 @@ pub enum WallCondition {
     /// The wall particle solves the PPE with its own source, as the fluid does (the paper).
     #[default]
     Ppe,
-    /// The wall particle's row is the wall's Neumann condition ∂p/∂n = ρ (g − a_wall)·n
-    /// (no flow through the wall): same matrix row, right-hand side Σ c_ij ∂p/∂n (r_j − r_i)·n.
+    /// The wall particle's row is the projection's wall condition ∂p/∂n = (ρ/Δt)(ū* − u_w)·n
+    /// (ū* the fluid's predicted velocity beside the wall; ρ (g − a_wall)·n for fluid moving
+    /// with the wall): same matrix row, right-hand side Σ c_ij ∂p/∂n (r_j − r_i)·n; the walls
+    /// enter the fluid's HS sum with ū*, so the no-penetration is imposed once.
     Neumann,
 }
 
@@ -298,7 +300,7 @@ pub struct Physics {
     pub surface_condition: SurfaceCondition,
     /// The first wall layer's pressure: `ppe` (it solves the PPE with the source of its own
     /// one-sided neighbourhood, the paper) or `neumann` (its row is the wall condition
-    /// ∂p/∂n = ρ (g − a_wall)·n, see [`WallCondition`]).
+    /// ∂p/∂n = (ρ/Δt)(ū* − u_w)·n, see [`WallCondition`]).
     pub wall_condition: WallCondition,
     /// Gradient correction (Khayyer & Gotoh 2011, "GC"): the pressure gradient is multiplied by
     /// the inverse of its moment matrix (2/n0) Σ w r_ij⊗r_ij / r², which makes it exact for

@@ -76,10 +76,10 @@ fn case1_oscillating_gravity_both_variants_follow_theory() {
 
 #[test]
 fn case1_with_neumann_walls_follows_theory() {
-    // The wall rows carry ∂p/∂n = ρ g_d(t)·n; the walls enter the HS sum with their predicted
-    // velocity. Measured: SL-SV 0.31 % RMS / 0.68 % max, HL-HV 0.66 % / 1.49 %; the bounds are
-    // the wall-PPE ones above. Without the walls' predicted velocity in the source (the
-    // no-penetration imposed twice) SL-SV measured 2.07 % / 4.92 %.
+    // The wall rows carry the projection's ∂p/∂n = (ρ/Δt)(ū* − u_w)·n (here ρ g_d(t)·n); the
+    // walls enter the HS sum with the fluid's ū*. Measured: SL-SV 0.12 % RMS / 0.31 % max,
+    // HL-HV 0.29 % / 0.74 %; the bounds are the wall-PPE ones above. With the wall velocity
+    // itself in the HS sum (the no-penetration imposed twice) SL-SV measured 2.07 % / 4.92 %.
     let cases = [
         (Variant::SlSv, HlNormalisation::Consistent, 0.007, 0.018),
         (Variant::HlHv, HlNormalisation::Consistent, 0.011, 0.028),

@@ -4,15 +4,15 @@
 //! Khayyer & Gotoh's error-compensating source (ECS). Free surface (`physics.surface_test`): n* < β n0,
 //! or fewer neighbours than β_count × the lattice count (n alone misses clumped surface
 //! particles); or a lopsided neighbourhood (the centroid test).
-//! With `wall_condition = "neumann"` the walls enter the HS sum with their predicted velocity
-//! u_w + Δt (g − a_w): the wall rows carry the condition ∂p/∂n = ρ (g − a_w)·n, and a fluid
-//! row must not impose the same no-penetration a second time through the velocity jump
-//! u*_fluid − u_w = Δt (g − a_w) that the predictor leaves at a wall.
+//! With `wall_condition = "neumann"` this stage also sets each wall row's ∂p/∂n and the
+//! velocity the walls have in the HS sum (see `fill_source_velocity`).
 
 use super::counters::{Stage, StageTimer};
 use super::Simulation;
+use crate::kernel;
 use crate::motion::Kinematics;
 use crate::operators;
+use crate::particles::Vec2;
 use crate::scene::{Frame, SourceTerm, SurfaceTest, WallCondition};
 use rayon::prelude::*;
 
@@ -81,24 +81,74 @@ impl Simulation {
         timer.stop(&mut self.stats.times);
     }
 
-    /// The velocities the HS sum sees with Neumann walls: the fluid's u*, and each wall's
-    /// velocity plus Δt (g − a_w), the share of the predictor the wall condition accounts for.
+    /// With Neumann walls: the velocities the HS sum sees, and each wall particle's normal
+    /// pressure gradient for the PPE (`scratch.wall_flux`).
+    ///
+    /// The projection's wall condition is ∂p/∂n = (ρ/Δt)(ū* − u_w)·n, ū* the fluid's
+    /// predicted velocity at the wall (here the kernel-weighted mean u* of the fluid within
+    /// r_e of the wall particle): ρ (g − a_w)·n for fluid that moves with the wall, plus the
+    /// push that stops fluid moving into it (a thin sheet whose particles are all free
+    /// surface has no PPE row of its own to stop it). That no-penetration lives in the wall
+    /// row alone, so the walls enter the fluid's HS sum with ū* itself: the fluid rows see
+    /// the divergence of the fluid, not the velocity jump at the wall. A wall particle with
+    /// no fluid within r_e keeps u_w + Δt (g − a_w) and ρ (g − a_w)·n.
     fn fill_source_velocity(&mut self, dt: f64, t1: f64, kin1: &Kinematics) {
         if self.cfg.wall_condition != WallCondition::Neumann {
             return;
         }
-        let mut out = std::mem::take(&mut self.scratch.source_vel);
-        out.clear();
-        out.extend_from_slice(&self.particles.vel);
         let nf = self.particles.n_fluid;
+        let n_all = self.particles.pos.len();
+        let re = self.cfg.density.re;
+        let (pos, vel, nl) = (&self.particles.pos, &self.particles.vel, &self.neighbours);
+        // Σ w u*_fluid and Σ w per wall or dummy particle, scattered from the fluid's lists
+        // (dummies have no list of their own).
+        let mut sum = vec![(Vec2::zeros(), 0.0); n_all - nf];
+        for i in 0..nf {
+            for &j in nl.of(i) {
+                let j = j as usize;
+                if j < nf {
+                    continue;
+                }
+                let w = kernel::weight((pos[j] - pos[i]).norm(), re);
+                if w > 0.0 {
+                    let e = &mut sum[j - nf];
+                    e.0 += w * vel[i];
+                    e.1 += w;
+                }
+            }
+        }
         let inertial = self.cfg.frame == Frame::Inertial;
+        let rho = self.cfg.rho;
+        let mut ghost = std::mem::take(&mut self.scratch.source_vel);
+        let mut flux = std::mem::take(&mut self.scratch.wall_flux);
         {
             let accel = self.wall_body_acceleration(kin1, t1);
-            out[nf..].par_iter_mut().enumerate().for_each(|(k, u)| {
-                let a = accel(k);
-                *u += dt * if inertial { kin1.rotate(a) } else { a };
-            });
+            let normal_gradient = self.wall_normal_gradient(kin1, t1);
+            let wall_normal = &self.particles.wall_normal;
+            ghost.clear();
+            ghost.extend_from_slice(&vel[..nf]);
+            ghost.extend((0..n_all - nf).map(|k| {
+                let (uw, ws) = sum[k];
+                if ws > 0.0 {
+                    uw / ws
+                } else {
+                    let a = accel(k);
+                    vel[nf + k] + dt * if inertial { kin1.rotate(a) } else { a }
+                }
+            }));
+            flux.clear();
+            flux.extend((0..self.particles.n_wall).map(|k| {
+                let (uw, ws) = sum[k];
+                if ws > 0.0 {
+                    let n = wall_normal[k];
+                    let n = if inertial { kin1.rotate(n) } else { n };
+                    rho / dt * (uw / ws - vel[nf + k]).dot(&n)
+                } else {
+                    normal_gradient(k)
+                }
+            }));
         }
-        self.scratch.source_vel = out;
+        self.scratch.source_vel = ghost;
+        self.scratch.wall_flux = flux;
     }
 }

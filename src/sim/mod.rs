@@ -65,6 +65,8 @@ struct Scratch {
     source: Vec<f64>,
     /// The velocities of the HS sum with Neumann walls (see `density`).
     source_vel: Vec<Vec2>,
+    /// ∂p/∂n of each wall-layer particle's Neumann row (see `density`).
+    wall_flux: Vec<f64>,
     /// p̂_i, the neighbourhood minimum of the gradient forms that use it.
     pmin: Vec<f64>,
     /// ∇p of the corrector.
@@ -545,7 +547,7 @@ impl Simulation {
         if hold_pressure {
             self.stats.held_pressure_steps += 1;
         } else {
-            self.solve_pressure(&kin1, t1)?;
+            self.solve_pressure(&kin1)?;
         }
         // 5. Corrector: u = u* − (Δt/ρ)∇p; r = r* + Δt (u − u*).
         self.correct(dt);

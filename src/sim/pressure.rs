@@ -19,10 +19,10 @@ use rayon::prelude::*;
 const NOT_UNKNOWN: u32 = u32::MAX;
 
 impl Simulation {
-    /// Solves the PPE for the state at t1 (wall kinematics `kin1`).
-    pub(super) fn solve_pressure(&mut self, kin1: &Kinematics, t1: f64) -> Result<(), StepFailure> {
+    /// Solves the PPE for the predicted state (wall kinematics `kin1` at the step's end).
+    pub(super) fn solve_pressure(&mut self, kin1: &Kinematics) -> Result<(), StepFailure> {
         let timer = StageTimer::start(Stage::Assembly);
-        let (mut a, mut b, mut unknown_of) = self.assemble(kin1, t1);
+        let (mut a, mut b, mut unknown_of) = self.assemble(kin1);
         timer.stop(&mut self.stats.times);
         let timer = StageTimer::start(Stage::Solve);
         // Warm start from the last pressures, in the unknowns' order.
@@ -37,7 +37,7 @@ impl Simulation {
             // A cluster of unknowns with no free-surface neighbour makes A singular: pin one
             // particle of each such cluster to p = 0 and solve again.
             if self.anchor_floating_clusters() {
-                (a, b, unknown_of) = self.assemble(kin1, t1);
+                (a, b, unknown_of) = self.assemble(kin1);
                 x = vec![0.0; a.n];
                 result = self.solver.solve(&a, &b, &mut x);
             }
@@ -116,7 +116,7 @@ impl Simulation {
     }
 
     /// Assembles A = −L and b = −source over the unknowns; returns the particle→unknown map.
-    fn assemble(&self, kin1: &Kinematics, t1: f64) -> (PpeMatrix, Vec<f64>, Vec<u32>) {
+    fn assemble(&self, kin1: &Kinematics) -> (PpeMatrix, Vec<f64>, Vec<u32>) {
         let np = self.particles.n_pressure();
         let source = &self.scratch.source;
         let mut unknown_of = vec![NOT_UNKNOWN; np];
@@ -164,10 +164,11 @@ impl Simulation {
         // `wall_condition = "neumann"` a wet wall particle's row is the wall condition:
         // A p = Σ c_ij (p_i − p_j) = −(∂p/∂n) Σ c_ij (r_j − r_i)·n, exact for a pressure
         // whose normal gradient is the wall's (the tangential part cancels on a wall's
-        // symmetric neighbourhood).
+        // symmetric neighbourhood), with ∂p/∂n the projection's (ρ/Δt)(ū* − u_w)·n of the
+        // density stage.
         let nf = self.particles.n_fluid;
         let neumann = self.cfg.wall_condition == WallCondition::Neumann;
-        let normal_gradient = self.wall_normal_gradient(kin1, t1);
+        let wall_flux = &self.scratch.wall_flux;
         let inertial = self.cfg.frame == Frame::Inertial;
         let (surface, wall_normal) = (&self.surface, &self.particles.wall_normal);
         let b = rows
@@ -192,7 +193,7 @@ impl Simulation {
                             moment += lap.coeff(r2.sqrt()) * rij.dot(&n);
                         }
                     }
-                    -normal_gradient(k) * moment
+                    -wall_flux[k] * moment
                 } else {
                     -source[i]
                 }
