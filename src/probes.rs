@@ -117,6 +117,31 @@ pub struct Outputs {
     pub moment: f64,
 }
 
+impl Outputs {
+    /// self += w (a + b) / 2 component by component (a trapezoid's share of an integral);
+    /// self takes the shape of `a` when empty.
+    pub fn add_trapezoid(&mut self, w: f64, a: &Outputs, b: &Outputs) {
+        if self.probes.len() != a.probes.len() {
+            self.probes = vec![0.0; a.probes.len()];
+        }
+        for ((s, x), y) in self.probes.iter_mut().zip(&a.probes).zip(&b.probes) {
+            *s += 0.5 * w * (x + y);
+        }
+        for k in 0..2 {
+            self.force[k] += 0.5 * w * (a.force[k] + b.force[k]);
+        }
+        self.moment += 0.5 * w * (a.moment + b.moment);
+    }
+
+    /// Every component multiplied by `f`.
+    pub fn scaled(mut self, f: f64) -> Outputs {
+        self.probes.iter_mut().for_each(|p| *p *= f);
+        self.force.iter_mut().for_each(|c| *c *= f);
+        self.moment *= f;
+        self
+    }
+}
+
 /// F = −Σ p_k n_k s_k over the wall layer (n inward), in tank axes, and the moment about
 /// `reference` of the same forces applied at the physical wall. p_k is taken at the physical
 /// wall, half a spacing in front of wall particle k, with the normal pressure gradient a

@@ -83,7 +83,7 @@ impl Recorder for CsvRecorder {
         writeln!(self.out, "{}", csv_header(sim).join(",")).map_err(|e| e.to_string())
     }
     fn on_output(&mut self, sim: &StepView) -> RecResult {
-        let o = sim.outputs();
+        let o = sim.reported_outputs();
         let mut row = format!("{:.9}", sim.time());
         for p in &o.probes {
             row += &format!(",{p:.6}");
@@ -97,7 +97,8 @@ impl Recorder for CsvRecorder {
     }
 }
 
-/// Keeps the output-time series in memory (for tests, studies and hosts).
+/// Keeps the output-time series in memory (for tests, studies and hosts): what an output row
+/// reports (`StepView::reported_outputs`), or every step's outputs.
 #[derive(Default, Debug, Clone)]
 pub struct SeriesRecorder {
     /// Times of the records [s].
@@ -120,8 +121,7 @@ impl SeriesRecorder {
             ..Default::default()
         }
     }
-    fn push(&mut self, sim: &StepView) {
-        let o = sim.outputs();
+    fn push(&mut self, sim: &StepView, o: &crate::probes::Outputs) {
         self.t.push(sim.time());
         self.probes.push(o.probes.clone());
         self.force.push(o.force);
@@ -136,13 +136,13 @@ impl SeriesRecorder {
 impl Recorder for SeriesRecorder {
     fn on_step(&mut self, sim: &StepView) -> RecResult {
         if self.every_step {
-            self.push(sim);
+            self.push(sim, sim.outputs());
         }
         Ok(())
     }
     fn on_output(&mut self, sim: &StepView) -> RecResult {
         if !self.every_step {
-            self.push(sim);
+            self.push(sim, sim.reported_outputs());
         }
         Ok(())
     }

@@ -521,6 +521,12 @@ pub struct TimeSpec {
     /// A fixed Δt [s] instead of the Courant limit (case 1).
     #[serde(default)]
     pub dt_fixed: Option<f64>,
+    /// Each output row (probes.csv, the series of `slosh study`) is the mean of the loads over
+    /// the output interval (trapezoidal over its solver steps) instead of their value at the
+    /// output time: the step-to-step particle noise is not aliased into the samples, as a
+    /// transducer's anti-alias filter would not let it through (default false).
+    #[serde(default)]
+    pub output_mean: bool,
 }
 
 fn default_output_interval() -> f64 {

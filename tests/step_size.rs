@@ -98,3 +98,39 @@ fn the_loads_at_t0_are_the_still_water_loads() {
         o.probes[0]
     );
 }
+
+#[test]
+fn the_interval_mean_is_the_trapezoidal_mean_of_the_steps() {
+    use slosh::recorder::SeriesRecorder;
+    let text = scene(true);
+    let mut sim = Simulation::from_toml_str(&text).unwrap();
+    // Before any step: the current outputs.
+    assert_eq!(sim.interval_mean(), sim.outputs());
+    sim.advance_to(0.05, &mut NoRecorder).unwrap();
+    let start = sim.outputs().clone();
+    let mut steps = SeriesRecorder::every_step();
+    sim.advance_to(0.0575, &mut steps).unwrap();
+    assert!(steps.t.len() >= 3, "{} sub-steps", steps.t.len());
+    // ∫ fx dt by the trapezoid over (0.05, start) and the recorded sub-steps.
+    let (mut t_prev, mut f_prev, mut integral) = (0.05, start.force[0], 0.0);
+    for (k, &t) in steps.t.iter().enumerate() {
+        integral += 0.5 * (t - t_prev) * (f_prev + steps.force[k][0]);
+        (t_prev, f_prev) = (t, steps.force[k][0]);
+    }
+    let mean = integral / 0.0075;
+    let reported = sim.interval_mean().force[0];
+    assert!(
+        (reported - mean).abs() <= 1e-12 * mean.abs().max(1.0),
+        "{reported} against {mean}"
+    );
+    // It is a mean, not the last value (the sway load moves within the interval).
+    assert_ne!(reported, sim.outputs().force[0]);
+    // probes.csv reports it only when the scene asks for it.
+    assert_eq!(sim.view().reported_outputs(), sim.outputs());
+    let mut averaged =
+        Simulation::from_toml_str(&text.replace("end = 10.0", "end = 10.0\noutput_mean = true"))
+            .unwrap();
+    averaged.advance_to(0.01, &mut NoRecorder).unwrap();
+    assert_eq!(averaged.view().reported_outputs(), averaged.interval_mean());
+    assert_ne!(averaged.interval_mean(), averaged.outputs());
+}

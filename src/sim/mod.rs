@@ -95,6 +95,8 @@ pub struct Simulation {
     solver: Box<dyn PressureSolver>,
     probes: Vec<Probe>,
     outputs: Outputs,
+    /// The mean of the outputs over the last `advance_to` interval (see `interval_mean`).
+    interval_mean: Outputs,
     stats: Stats,
     status: Status,
     workers: Workers,
@@ -154,6 +156,7 @@ impl Simulation {
             solver,
             probes,
             outputs: Outputs::default(),
+            interval_mean: Outputs::default(),
             stats: Stats::default(),
             status: Status::Ok,
             workers,
@@ -176,6 +179,7 @@ impl Simulation {
         self.initial_hydrostatic_pressure();
         self.rebuild_neighbours()?;
         self.compute_outputs();
+        self.interval_mean = self.outputs.clone();
         Ok(())
     }
 
@@ -295,6 +299,12 @@ impl Simulation {
     pub fn outputs(&self) -> &Outputs {
         &self.outputs
     }
+    /// The mean of the outputs over the last `advance_to` call (trapezoidal over its solver
+    /// steps, up to the last good state if it failed); the current outputs before the first
+    /// call, after a restored state and when the call advanced nothing.
+    pub fn interval_mean(&self) -> &Outputs {
+        &self.interval_mean
+    }
     /// Fluid, wall and dummy particles.
     pub fn particles(&self) -> &Particles {
         &self.particles
@@ -378,6 +388,7 @@ impl Simulation {
             scene: &self.scene,
             particles: &self.particles,
             outputs: &self.outputs,
+            interval_mean: &self.interval_mean,
             stats: &self.stats,
             status: &self.status,
             kinematics: &self.kin,
@@ -450,6 +461,28 @@ impl Simulation {
         }
         self.stats.last_substeps = 0;
         self.stats.last_advance_ppe_iterations = 0;
+        let t_start = self.t;
+        let mut integral = Outputs::default();
+        let result = self.advance_steps(target, eps, recorder, &mut integral);
+        // The mean over what was advanced, up to the last good state if a step failed.
+        let span = self.t - t_start;
+        self.interval_mean = if span > 0.0 && integral.probes.len() == self.outputs.probes.len() {
+            integral.scaled(1.0 / span)
+        } else {
+            self.outputs.clone()
+        };
+        result
+    }
+
+    /// The sub-steps of `advance_to`, adding each accepted step's trapezoid of the outputs to
+    /// `integral`.
+    fn advance_steps(
+        &mut self,
+        target: f64,
+        eps: f64,
+        recorder: &mut dyn Recorder,
+        integral: &mut Outputs,
+    ) -> Result<(), SloshError> {
         // A step that fails (NaN, PPE failure, velocity blow-up, escape) is rolled back and
         // retried with a quarter of the step, up to RETRIES times, before the run stops.
         const RETRIES: u32 = 3;
@@ -469,6 +502,7 @@ impl Simulation {
             // residual divergence into pressures larger by Δt_prev/Δt (1 µs after 10 ms: ×1e4).
             // Such a step keeps the last pressure field instead of solving for one.
             let hold = last && shrink == 1.0 && dt < HOLD_SHARE * self.stats.last_dt;
+            let (t_before, before) = (self.t, self.outputs.clone());
             if let Err(failure) = self.step(dt, hold) {
                 if shrink > 0.25f64.powi(RETRIES as i32) * 1.5 {
                     shrink *= 0.25;
@@ -481,6 +515,7 @@ impl Simulation {
             if last {
                 self.t = target;
             }
+            integral.add_trapezoid(self.t - t_before, &before, &self.outputs);
             self.stats.last_substeps += 1;
             recorder
                 .on_step(&self.view())

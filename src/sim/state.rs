@@ -240,6 +240,7 @@ impl Simulation {
         self.built_at.extend_from_slice(&self.particles.pos);
         self.stats.neighbour_builds += 1;
         self.compute_outputs();
+        self.interval_mean = self.outputs.clone();
         Ok(())
     }
 }

@@ -17,6 +17,7 @@ pub struct StepView<'a> {
     pub(super) scene: &'a Scene,
     pub(super) particles: &'a Particles,
     pub(super) outputs: &'a Outputs,
+    pub(super) interval_mean: &'a Outputs,
     pub(super) stats: &'a Stats,
     pub(super) status: &'a Status,
     pub(super) kinematics: &'a Kinematics,
@@ -50,6 +51,19 @@ impl<'a> StepView<'a> {
     /// Probe pressures, force and moment.
     pub fn outputs(&self) -> &'a Outputs {
         self.outputs
+    }
+    /// Their mean over the last `advance_to` interval (see `Simulation::interval_mean`).
+    pub fn interval_mean(&self) -> &'a Outputs {
+        self.interval_mean
+    }
+    /// What an output row reports: the interval mean when the scene asks for it
+    /// (`time.output_mean`), else the outputs at the output time.
+    pub fn reported_outputs(&self) -> &'a Outputs {
+        if self.scene.time.output_mean {
+            self.interval_mean
+        } else {
+            self.outputs
+        }
     }
     /// Counters and stage times.
     pub fn stats(&self) -> &'a Stats {
