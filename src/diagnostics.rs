@@ -106,7 +106,7 @@ impl Diagnostics {
         let g = view.gravity_at(view.time()) + kin.ay;
         let loaded = g >= FREE_FALL_SHARE * scene.gravity.g;
         let axis = view.roll_axis();
-        let outputs = view.outputs();
+        let outputs = view.reported_outputs();
         let mut probe_dropouts = 0;
         for (k, probe) in view.probes().iter().enumerate() {
             let centre: Vec2 = probe

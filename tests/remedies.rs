@@ -231,3 +231,32 @@ fn the_forced_sway_force_does_not_depend_on_the_time_step() {
         "C changes the force: {amps:?}"
     );
 }
+
+#[test]
+fn the_bundled_dam_break_reports_loads_a_user_can_use() {
+    // The bundled dam break at its own l0 (10 mm) and end (0.5 s) must finish ok: no diverged
+    // step and no output row with a submerged probe below half its hydrostatic pressure.
+    // Sampled at the output times the impact probe read 0 in 7 of 101 rows (0 → 17.5 kPa → 0
+    // between 5 ms rows); as 5 ms means (`time.output_mean`, the scene's setting) 0, and the
+    // impact pressure after the front arrives (0.34–0.5 s) stays 2.6–17.5 kPa.
+    let scene = Scene::bundled("dambreak_2d").unwrap();
+    assert!(scene.time.output_mean, "the scene reports interval means");
+    let mut sim = Simulation::new(scene).unwrap();
+    let mut rec = SeriesRecorder::default();
+    let summary = run(&mut sim, None, &mut rec, |_, _| {});
+    assert_eq!(summary.status, "ok");
+    let impact = sim.probe_index("impact").unwrap();
+    let after_impact: Vec<f64> = (0..rec.t.len())
+        .filter(|&k| rec.t[k] >= 0.34)
+        .map(|k| rec.probes[k][impact])
+        .collect();
+    let min = after_impact.iter().cloned().fold(f64::MAX, f64::min);
+    eprintln!(
+        "dam break impact probe after 0.34 s: min {min:.0} Pa over {} rows",
+        after_impact.len()
+    );
+    assert!(
+        min > 1000.0,
+        "impact probe {min} Pa after the front arrived"
+    );
+}
