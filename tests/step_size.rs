@@ -134,3 +134,17 @@ fn the_interval_mean_is_the_trapezoidal_mean_of_the_steps() {
     assert_eq!(averaged.view().reported_outputs(), averaged.interval_mean());
     assert_ne!(averaged.interval_mean(), averaged.outputs());
 }
+
+#[test]
+fn a_restored_state_gives_back_its_interval_mean() {
+    let text = scene(true);
+    let mut sim = Simulation::from_toml_str(&text).unwrap();
+    sim.advance_to(0.03, &mut NoRecorder).unwrap();
+    let state = sim.save_state();
+    let mean = sim.interval_mean().clone();
+    assert_ne!(&mean, sim.outputs());
+    let mut other = Simulation::from_toml_str(&text).unwrap();
+    other.restore_state(&state).unwrap();
+    assert_eq!(other.interval_mean(), &mean);
+    assert_eq!(other.outputs(), sim.outputs());
+}

@@ -301,7 +301,7 @@ impl Simulation {
     }
     /// The mean of the outputs over the last `advance_to` call (trapezoidal over its solver
     /// steps, up to the last good state if it failed); the current outputs before the first
-    /// call, after a restored state and when the call advanced nothing.
+    /// call and when the call advanced nothing. A saved state carries it.
     pub fn interval_mean(&self) -> &Outputs {
         &self.interval_mean
     }

@@ -10,7 +10,7 @@ use crate::sim::{Simulation, Status};
 
 const MAGIC: &[u8; 8] = b"SLOSHST1";
 /// 2: the counters `rejected_steps`, `wall_clamps` and `last_substeps` are saved too.
-const VERSION: u32 = 3;
+const VERSION: u32 = 4;
 
 /// The offset basis of 64-bit FNV-1a.
 pub const FNV_BASIS: u64 = 0xcbf29ce484222325;
@@ -128,6 +128,11 @@ impl Simulation {
         for &v in &self.particles.pressure {
             put(&mut p, v);
         }
+        // The mean outputs of the last interval, as a host reads them after a restore (v4).
+        let m = &self.interval_mean;
+        for &v in m.probes.iter().chain(&m.force).chain([&m.moment]) {
+            put(&mut p, v);
+        }
         let mut out = Vec::with_capacity(p.len() + 28);
         out.extend_from_slice(MAGIC);
         out.extend_from_slice(&VERSION.to_le_bytes());
@@ -194,11 +199,22 @@ impl Simulation {
         for _ in 0..n {
             pressure.push(r.f64()?);
         }
+        let mut mean = crate::probes::Outputs {
+            probes: vec![0.0; self.probes.len()],
+            ..Default::default()
+        };
+        for v in mean.probes.iter_mut().chain(&mut mean.force) {
+            *v = r.f64()?;
+        }
+        mean.moment = r.f64()?;
         let finite = |v: &[f64]| v.iter().all(|x| x.is_finite());
         if !(t.is_finite() && t0.is_finite() && dt_sum.is_finite() && last_dt.is_finite())
             || !finite(&k)
             || !finite(&ext)
             || !finite(&pressure)
+            || !finite(&mean.probes)
+            || !finite(&mean.force)
+            || !mean.moment.is_finite()
             || vecs.iter().any(|v| !v.x.is_finite() || !v.y.is_finite())
         {
             return Err(SloshError::BadState("state holds non-finite values".into()));
@@ -240,7 +256,7 @@ impl Simulation {
         self.built_at.extend_from_slice(&self.particles.pos);
         self.stats.neighbour_builds += 1;
         self.compute_outputs();
-        self.interval_mean = self.outputs.clone();
+        self.interval_mean = mean;
         Ok(())
     }
 }

@@ -336,7 +336,15 @@ impl Drop for Inst<'_> {
     }
 }
 
-const OUTPUTS: &[&str] = &["p.B", "force.x", "force.y", "moment.z"];
+const OUTPUTS: &[&str] = &[
+    "p.B",
+    "force.x",
+    "force.y",
+    "moment.z",
+    "force.x.mean",
+    "force.y.mean",
+    "moment.z.mean",
+];
 
 /// The same run through the Rust API.
 fn rust_run(l0: f64, n: usize, h: f64) -> Vec<u64> {
@@ -356,8 +364,13 @@ fn rust_run(l0: f64, n: usize, h: f64) -> Vec<u64> {
         .unwrap();
         sim.advance_to(t + h, &mut slosh::recorder::NoRecorder)
             .unwrap();
-        let o = sim.outputs();
-        out.extend([o.probes[0], o.force[0], o.force[1], o.moment].map(f64::to_bits));
+        let (o, m) = (sim.outputs(), sim.interval_mean());
+        out.extend(
+            [o.probes[0], o.force[0], o.force[1], o.moment]
+                .into_iter()
+                .chain([m.force[0], m.force[1], m.moment])
+                .map(f64::to_bits),
+        );
     }
     out
 }
@@ -379,6 +392,9 @@ fn steps_like_the_rust_api_bit_for_bit() {
     i.init(0.02);
     let fmu_out = i.run(0.0, 30, 0.01);
     assert_eq!(fmu_out, rust_run(0.02, 30, 0.01));
+    // The step means are means, not the end-of-step values.
+    let v = i.get(&["force.x", "force.x.mean", "moment.z", "moment.z.mean"]);
+    assert!(v[0] != v[1] && v[2] != v[3], "{v:?}");
     // Diagnostics.
     let gi: Symbol<GetInteger> = f.sym("fmi2GetInteger");
     let vr = [f.vr("solver.substeps"), f.vr("solver.fluidParticles")];

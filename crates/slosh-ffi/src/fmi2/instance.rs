@@ -442,7 +442,8 @@ impl Instance {
             Slot::RerunCloudInterval => self.params.rerun_cloud_interval,
             slot => {
                 self.current_session()?;
-                let o = self.session.as_ref().expect("built above").sim().outputs();
+                let sim = self.session.as_ref().expect("built above").sim();
+                let (o, mean) = (sim.outputs(), sim.interval_mean());
                 match slot {
                     Slot::Probe(name) => {
                         let k = self.probe_index.get(name).copied().ok_or_else(|| {
@@ -453,6 +454,9 @@ impl Instance {
                     Slot::ForceX => o.force[0],
                     Slot::ForceY => o.force[1],
                     Slot::MomentZ => o.moment,
+                    Slot::ForceXMean => mean.force[0],
+                    Slot::ForceYMean => mean.force[1],
+                    Slot::MomentZMean => mean.moment,
                     _ => return error(format!("`{}` has no Real value", v.name)),
                 }
             }

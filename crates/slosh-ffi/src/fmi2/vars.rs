@@ -54,6 +54,10 @@ pub enum Slot {
     ForceX,
     ForceY,
     MomentZ,
+    /// The means over the last communication step (`Simulation::interval_mean`).
+    ForceXMean,
+    ForceYMean,
+    MomentZMean,
     Substeps,
     PpeIterations,
     FluidParticles,
@@ -255,6 +259,27 @@ pub fn variables(scene: &Scene) -> Vec<Var> {
         "Moment of the fluid on the tank about the moment reference point".into(),
         Slot::MomentZ,
     );
+    // The impulse of the step divided by its length: what a ship model that holds the load
+    // over its next step should be given (the end-of-step value carries the step-to-step
+    // particle noise; the mean of an impact step is its impulse, not one sub-step's spike).
+    let mean_note = "mean over the last communication step (trapezoidal over its solver \
+                     sub-steps; the value at the current time before the first step)";
+    for (name, unit, what, slot) in [
+        ("force.x.mean", "N", "Horizontal force", Slot::ForceXMean),
+        ("force.y.mean", "N", "Vertical force", Slot::ForceYMean),
+        ("moment.z.mean", "N.m", "Moment", Slot::MomentZMean),
+    ] {
+        push(
+            name.into(),
+            VarType::Real,
+            Output,
+            Continuous,
+            None,
+            Some(unit),
+            format!("{what} of the fluid on the tank, {mean_note}"),
+            slot,
+        );
+    }
     push(
         "solver.substeps".into(),
         VarType::Integer,
