@@ -200,6 +200,15 @@ enum SloshStatus slosh_get_probe(struct SloshSim *sim, size_t index, double *p);
 // `sim` is a live instance; `force` has room for 2 doubles or is NULL; `moment` likewise.
 enum SloshStatus slosh_get_load(struct SloshSim *sim, double *force, double *moment);
 
+// The load of [`slosh_get_load`] averaged over the last `slosh_advance`/`slosh_advance_to`
+// (trapezoidal over its solver sub-steps): the step's impulse over its length, what a ship
+// model that holds the load over its next step should take. Before the first advance, the
+// current load. Either pointer may be NULL to skip it.
+//
+// # Safety
+// `sim` is a live instance; `force` has room for 2 doubles or is NULL; `moment` likewise.
+enum SloshStatus slosh_get_load_mean(struct SloshSim *sim, double *force, double *moment);
+
 // Run status: `*ok` = 1 while the solver runs, 0 after it diverged; `*t_last_good` is the
 // time of the state it holds. Either pointer may be NULL. The reason is in slosh_last_error.
 //

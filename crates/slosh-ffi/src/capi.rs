@@ -605,6 +605,32 @@ pub unsafe extern "C" fn slosh_get_load(
     })
 }
 
+/// The load of [`slosh_get_load`] averaged over the last `slosh_advance`/`slosh_advance_to`
+/// (trapezoidal over its solver sub-steps): the step's impulse over its length, what a ship
+/// model that holds the load over its next step should take. Before the first advance, the
+/// current load. Either pointer may be NULL to skip it.
+///
+/// # Safety
+/// `sim` is a live instance; `force` has room for 2 doubles or is NULL; `moment` likewise.
+#[no_mangle]
+pub unsafe extern "C" fn slosh_get_load_mean(
+    sim: *mut SloshSim,
+    force: *mut f64,
+    moment: *mut f64,
+) -> SloshStatus {
+    with_sim(sim, |s| {
+        let o = s.session.sim().interval_mean();
+        if !force.is_null() {
+            *force = o.force[0];
+            *force.add(1) = o.force[1];
+        }
+        if !moment.is_null() {
+            *moment = o.moment;
+        }
+        Ok(())
+    })
+}
+
 /// Run status: `*ok` = 1 while the solver runs, 0 after it diverged; `*t_last_good` is the
 /// time of the state it holds. Either pointer may be NULL. The reason is in slosh_last_error.
 ///

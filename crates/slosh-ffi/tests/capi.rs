@@ -74,7 +74,13 @@ fn run(s: *mut SloshSim, n: usize, h: f64) -> Vec<f64> {
                 slosh_get_load(s, f.as_mut_ptr(), &mut m),
                 SloshStatus::SloshOk
             );
-            out.extend([p[0], f[0], f[1], m]);
+            let mut f_mean = [0.0; 2];
+            let mut m_mean = 0.0;
+            assert_eq!(
+                slosh_get_load_mean(s, f_mean.as_mut_ptr(), &mut m_mean),
+                SloshStatus::SloshOk
+            );
+            out.extend([p[0], f[0], f[1], m, f_mean[0], f_mean[1], m_mean]);
         }
     }
     out
@@ -208,6 +214,7 @@ fn null_pointers_are_errors() {
         assert_eq!(slosh_get_time(null_mut(), null_mut()), N);
         assert_eq!(slosh_get_probes(null_mut(), null_mut(), 0), N);
         assert_eq!(slosh_get_stats(null_mut(), null_mut()), N);
+        assert_eq!(slosh_get_load_mean(null_mut(), null_mut(), null_mut()), N);
         assert_eq!(slosh_save_state(null_mut(), null_mut(), 0, null_mut()), N);
         assert_eq!(slosh_restore_state(null_mut(), null(), 0), N);
         assert!(slosh_last_error(null()).is_null());
@@ -230,6 +237,10 @@ fn null_pointers_are_errors() {
         // NULL out-pointers that the call documents as optional are fine.
         assert_eq!(
             slosh_get_load(s, null_mut(), null_mut()),
+            SloshStatus::SloshOk
+        );
+        assert_eq!(
+            slosh_get_load_mean(s, null_mut(), null_mut()),
             SloshStatus::SloshOk
         );
         assert_eq!(
