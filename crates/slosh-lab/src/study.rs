@@ -452,8 +452,8 @@ pub fn laminar_decay_rate(n: usize, length: f64, depth: f64, nu: f64) -> f64 {
 ///
 /// The floor is cut into columns [j l0, (j + 1) l0). A column is *wet* when it holds a
 /// particle of the floor layer (y < l0: that layer's centres sit at l0/2) and one of the
-/// second layer (l0 ≤ y < 2.5 l0: centres at 1.5 l0, with room for disorder), i.e. fluid over
-/// 2 l0 of height from the floor up. A sheet one particle thick is dry however dense, and so
+/// second layer (l0 ≤ y < 2.5 l0: centres at 1.5 l0, with room for disorder) in it or in both
+/// neighbouring columns, i.e. fluid over 2 l0 of height from the floor up. A sheet one particle thick is dry however dense, and so
 /// is a droplet, on the floor or above it. Walking from the first wet column towards +x, the
 /// front is the right edge of the last wet column before the first *gap*: two or more dry
 /// columns in a row. One dry column between wet ones is bridged: with the particle spacing
@@ -475,7 +475,15 @@ pub fn bed_front(positions: impl IntoIterator<Item = (f64, f64)>, l0: f64) -> f6
             c.1 = true;
         }
     }
-    let wet = |j: i64| cols.get(&j).is_some_and(|c| c.0 && c.1);
+    // The rows of a stretching bed are not stacked: with a floor particle missing in one
+    // column and the second-layer one in the next, both columns read dry and a continuous
+    // bed broke at a false gap (the front at t* = 0.4 came out 0.28 L against the column's
+    // own 1.1 L). A floor particle with second-layer fluid on both sides is bed too; one
+    // with it on one side only is the edge of the bed, or a sheet running on ahead.
+    let second = |j: i64| cols.get(&j).is_some_and(|c| c.1);
+    let wet = |j: i64| {
+        cols.get(&j).is_some_and(|c| c.0) && (second(j) || (second(j - 1) && second(j + 1)))
+    };
     let Some(first) = cols.keys().copied().find(|&j| wet(j)) else {
         return 0.0;
     };
@@ -1456,6 +1464,18 @@ mod tests {
             .copied()
             .filter(|p| !(12..14).contains(&((p.0 / l0) as usize)));
         assert!((bed_front(two, l0) - 0.12).abs() < 1e-12);
+        // Rows not stacked: the floor particle missing in column 12 and the second-layer one
+        // in column 13 is still one bed (before, 0.12: a false gap).
+        let staggered: Vec<(f64, f64)> = bed
+            .iter()
+            .copied()
+            .filter(|p| {
+                let (c, r) = ((p.0 / l0) as usize, (p.1 / l0) as usize);
+                !((c, r) == (12, 0) || (c, r) == (13, 1))
+            })
+            .collect();
+        assert_eq!(staggered.len(), bed.len() - 2);
+        assert!((bed_front(staggered, l0) - 0.30).abs() < 1e-12);
     }
 
     #[test]
