@@ -57,21 +57,14 @@ fn case1_oscillating_gravity_both_variants_follow_theory() {
     // Measured (converged preset): SL-SV 0.51 % RMS / 1.18 % max; HL-HV (consistent) 0.36 % /
     // 0.90 %; HL-HV (paper normalisation) 1.85 % / 4.46 %. The paper preset measured 0.47 /
     // 1.24, 0.78 / 1.96 and 2.28 / 5.63 %; METHOD.md's frozen prototype 2–6 %.
-    let cases = [
-        (Variant::SlSv, HlNormalisation::Consistent, 0.007, 0.018),
-        (Variant::HlHv, HlNormalisation::Consistent, 0.011, 0.028),
-        (Variant::HlHv, HlNormalisation::Paper, 0.032, 0.08),
-    ];
-    for (variant, norm, rms_bound, max_bound) in cases {
-        let (rms, max) = case1_errors(variant, norm, WallCondition::Ppe);
-        eprintln!(
-            "case 1 {variant:?} {norm:?}: RMS {:.2} %, max {:.2} %",
-            100.0 * rms,
-            100.0 * max
-        );
-        assert!(rms < rms_bound, "{variant:?}/{norm:?}: RMS {rms}");
-        assert!(max < max_bound, "{variant:?}/{norm:?}: max {max}");
-    }
+    check_case1(
+        WallCondition::Ppe,
+        &[
+            (Variant::SlSv, HlNormalisation::Consistent, 0.007, 0.018),
+            (Variant::HlHv, HlNormalisation::Consistent, 0.011, 0.028),
+            (Variant::HlHv, HlNormalisation::Paper, 0.032, 0.08),
+        ],
+    );
 }
 
 #[test]
@@ -80,19 +73,26 @@ fn case1_with_neumann_walls_follows_theory() {
     // walls enter the HS sum with the fluid's ū*. Measured: SL-SV 0.12 % RMS / 0.31 % max,
     // HL-HV 0.29 % / 0.74 %; the bounds are the wall-PPE ones above. With the wall velocity
     // itself in the HS sum (the no-penetration imposed twice) SL-SV measured 2.07 % / 4.92 %.
-    let cases = [
-        (Variant::SlSv, HlNormalisation::Consistent, 0.007, 0.018),
-        (Variant::HlHv, HlNormalisation::Consistent, 0.011, 0.028),
-    ];
-    for (variant, norm, rms_bound, max_bound) in cases {
-        let (rms, max) = case1_errors(variant, norm, WallCondition::Neumann);
+    check_case1(
+        WallCondition::Neumann,
+        &[
+            (Variant::SlSv, HlNormalisation::Consistent, 0.007, 0.018),
+            (Variant::HlHv, HlNormalisation::Consistent, 0.011, 0.028),
+        ],
+    );
+}
+
+/// Case 1 with `wall` for each (variant, normalisation, RMS bound, max bound).
+fn check_case1(wall: WallCondition, cases: &[(Variant, HlNormalisation, f64, f64)]) {
+    for &(variant, norm, rms_bound, max_bound) in cases {
+        let (rms, max) = case1_errors(variant, norm, wall);
         eprintln!(
-            "case 1 Neumann {variant:?} {norm:?}: RMS {:.2} %, max {:.2} %",
+            "case 1 {wall:?} wall {variant:?} {norm:?}: RMS {:.2} %, max {:.2} %",
             100.0 * rms,
             100.0 * max
         );
-        assert!(rms < rms_bound, "{variant:?}/{norm:?}: RMS {rms}");
-        assert!(max < max_bound, "{variant:?}/{norm:?}: max {max}");
+        assert!(rms < rms_bound, "{wall:?}/{variant:?}/{norm:?}: RMS {rms}");
+        assert!(max < max_bound, "{wall:?}/{variant:?}/{norm:?}: max {max}");
     }
 }
 

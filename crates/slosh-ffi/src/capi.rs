@@ -593,16 +593,24 @@ pub unsafe extern "C" fn slosh_get_load(
     moment: *mut f64,
 ) -> SloshStatus {
     with_sim(sim, |s| {
-        let o = s.session.sim().outputs();
-        if !force.is_null() {
-            *force = o.force[0];
-            *force.add(1) = o.force[1];
-        }
-        if !moment.is_null() {
-            *moment = o.moment;
-        }
+        write_load(s.session.sim().outputs(), force, moment);
         Ok(())
     })
+}
+
+/// Writes a load to the optional out pointers of [`slosh_get_load`] and
+/// [`slosh_get_load_mean`].
+///
+/// # Safety
+/// `force` has room for 2 doubles or is NULL; `moment` likewise.
+unsafe fn write_load(o: &slosh::Outputs, force: *mut f64, moment: *mut f64) {
+    if !force.is_null() {
+        *force = o.force[0];
+        *force.add(1) = o.force[1];
+    }
+    if !moment.is_null() {
+        *moment = o.moment;
+    }
 }
 
 /// The load of [`slosh_get_load`] averaged over the last `slosh_advance`/`slosh_advance_to`
@@ -619,14 +627,7 @@ pub unsafe extern "C" fn slosh_get_load_mean(
     moment: *mut f64,
 ) -> SloshStatus {
     with_sim(sim, |s| {
-        let o = s.session.sim().interval_mean();
-        if !force.is_null() {
-            *force = o.force[0];
-            *force.add(1) = o.force[1];
-        }
-        if !moment.is_null() {
-            *moment = o.moment;
-        }
+        write_load(s.session.sim().interval_mean(), force, moment);
         Ok(())
     })
 }
