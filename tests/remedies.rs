@@ -260,3 +260,23 @@ fn the_bundled_dam_break_reports_loads_a_user_can_use() {
         "impact probe {min} Pa after the front arrived"
     );
 }
+
+#[test]
+fn neumann_walls_hold_a_sheet_one_particle_thick() {
+    // Case 2 (Kishev sway, A = 50 mm, T = 1.5 s) at l0 = 60 mm: one row of ten particles, all
+    // on the free surface, sliding into the side walls. Measured (3 s): wall PPE 0 particles
+    // put back inside the tank; Neumann with the mean-velocity flux alone 5 443; with the
+    // close-range push of the wall row 0 (15 mm: 27 → 0; 6 mm, 4 s: 47 → 2, wall PPE 104).
+    let clamps = |condition: WallCondition| {
+        let mut scene = Scene::bundled("case2_kishev_sway").unwrap();
+        scene.l0 = 0.06;
+        scene.time.end = 3.0;
+        scene.physics.wall_condition = condition;
+        let (sim, _) = run_ok(scene);
+        sim.stats().wall_clamps
+    };
+    let (neumann, ppe) = (clamps(WallCondition::Neumann), clamps(WallCondition::Ppe));
+    eprintln!("one-row sheet, wall clamps in 3 s: Neumann {neumann}, wall PPE {ppe}");
+    assert!(neumann <= 30, "Neumann wall: {neumann} clamps");
+    assert!(ppe <= 30, "wall PPE: {ppe} clamps");
+}

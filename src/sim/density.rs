@@ -91,7 +91,8 @@ impl Simulation {
     /// surface has no PPE row of its own to stop it). That no-penetration lives in the wall
     /// row alone, so the walls enter the fluid's HS sum with ū* itself: the fluid rows see
     /// the divergence of the fluid, not the velocity jump at the wall. A wall particle with
-    /// no fluid within r_e keeps u_w + Δt (g − a_w) and ρ (g − a_w)·n.
+    /// no fluid within r_e keeps u_w + Δt (g − a_w) and ρ (g − a_w)·n. Fluid closer than
+    /// 0.8 l0 to a wall particle pushes its row's pressure up (`scratch.wall_push`).
     fn fill_source_velocity(&mut self, dt: f64, t1: f64, kin1: &Kinematics) {
         if self.cfg.wall_condition != WallCondition::Neumann {
             return;
@@ -148,7 +149,34 @@ impl Simulation {
                 }
             }));
         }
+        // Close-range push: fluid closer than θ = 0.8 l0 to a wall particle (the fluid's
+        // first row sits at l0, so still water never triggers it) adds the density-error
+        // source −(ρ/Δt²)(n − n_θ)/n0 of that excess to the wall row, as the wall PPE's own
+        // row would. Without it a sheet one particle thick, all free surface, is held off the
+        // wall by the mean-velocity flux alone and runs into it: case 2 at l0 = 60 mm (one
+        // row) put 5 443 particles back inside the tank in 3 s, with it none.
+        let theta = 0.8 * self.cfg.l0;
+        let w_theta = kernel::weight(theta, re);
+        let n0 = self.cfg.density.n0;
+        let push: Vec<f64> = (0..self.particles.n_wall)
+            .map(|k| {
+                let i = nf + k;
+                let mut excess = 0.0;
+                for &j in nl.of(i) {
+                    let j = j as usize;
+                    if j >= nf {
+                        continue;
+                    }
+                    let r = (pos[j] - pos[i]).norm();
+                    if r < theta {
+                        excess += kernel::weight(r, re) - w_theta;
+                    }
+                }
+                rho / (dt * dt) * excess / n0
+            })
+            .collect();
         self.scratch.source_vel = ghost;
         self.scratch.wall_flux = flux;
+        self.scratch.wall_push = push;
     }
 }

@@ -67,6 +67,8 @@ struct Scratch {
     source_vel: Vec<Vec2>,
     /// ∂p/∂n of each wall-layer particle's Neumann row (see `density`).
     wall_flux: Vec<f64>,
+    /// Close-range push of each wall-layer particle's Neumann row (see `density`).
+    wall_push: Vec<f64>,
     /// p̂_i, the neighbourhood minimum of the gradient forms that use it.
     pmin: Vec<f64>,
     /// ∇p of the corrector.

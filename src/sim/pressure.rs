@@ -169,6 +169,7 @@ impl Simulation {
         let nf = self.particles.n_fluid;
         let neumann = self.cfg.wall_condition == WallCondition::Neumann;
         let wall_flux = &self.scratch.wall_flux;
+        let wall_push = &self.scratch.wall_push;
         let inertial = self.cfg.frame == Frame::Inertial;
         let (surface, wall_normal) = (&self.surface, &self.particles.wall_normal);
         let b = rows
@@ -193,7 +194,7 @@ impl Simulation {
                             moment += lap.coeff(r2.sqrt()) * rij.dot(&n);
                         }
                     }
-                    -wall_flux[k] * moment
+                    -wall_flux[k] * moment + wall_push[k]
                 } else {
                     -source[i]
                 }
