@@ -1,5 +1,7 @@
 """A short run's .rrd file: `rerun rrd verify` passes, and the probe series read back through
-rr.experimental.RrdReader equals probes.csv at the output times.
+rr.experimental.RrdReader equals probes.csv at the output times (the scene's
+`time.output_mean`: then each row is the trapezoidal mean of the logged steps over its
+interval).
 
 The run is made by tests/run-all.sh with the dev-profile binary:
     cargo run -p slosh-cli --features rerun -- run cases/dambreak_2d.toml --l0 0.02 --until 0.1 \
@@ -11,6 +13,7 @@ from __future__ import annotations
 
 import csv
 import os
+import tomllib
 import shutil
 import subprocess
 import sys
@@ -23,6 +26,8 @@ ROOT = Path(__file__).resolve().parents[2]
 RUN_DIR = Path(os.environ.get("SLOSH_RERUN_RUN", ROOT / "target" / "rerun-test"))
 RRD = RUN_DIR / "run.rrd"
 CSV = RUN_DIR / "probes.csv"
+# The scene tests/run-all.sh runs for this file.
+SCENE = ROOT / "cases" / "dambreak_2d.toml"
 
 # Pinned in requirements.txt: a missing package is a broken environment, not a skip.
 import rerun as rr
@@ -85,8 +90,18 @@ def test_series_equal_probes_csv_at_output_times(column, entity):
     idx = np.searchsorted(t, csv_data["t"] - 1e-9)
     assert np.all(idx < len(t))
     assert np.allclose(t[idx], csv_data["t"], atol=1e-8, rtol=0), "each output time is logged"
+    expected = v[idx]
+    if tomllib.loads(SCENE.read_text())["time"].get("output_mean", False):
+        # Row k is the mean over (t_{k-1}, t_k] of the steps' values, trapezoidal; row 0 the
+        # initial value.
+        expected = np.array(
+            [v[idx[0]]]
+            + [np.trapezoid(v[a : b + 1], t[a : b + 1]) / (t[b] - t[a]) for a, b in zip(idx[:-1], idx[1:])]
+        )
+        if np.ptp(v) > 0:  # (the impact probe is dry for the whole 0.1 s)
+            assert not np.allclose(expected, v[idx]), "the means differ from the samples somewhere"
     # probes.csv keeps 6 decimals.
-    np.testing.assert_allclose(v[idx], csv_data[column], rtol=0, atol=1e-6 + 1e-9 * np.abs(v[idx]).max())
+    np.testing.assert_allclose(expected, csv_data[column], rtol=0, atol=1e-6 + 1e-9 * np.abs(v[idx]).max())
 
 
 def test_entities_and_clouds():
