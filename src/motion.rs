@@ -397,12 +397,34 @@ fn parse_table(text: &str) -> Result<[Spline; 3], String> {
     if let Some(th) = ys[2].iter().find(|v| v.abs() > PI / 2.0) {
         return Err(format!("roll angle {th} rad exceeds π/2"));
     }
+    // Finite rows can still overflow the interpolation (a time span or a slope beyond the
+    // f64 range, e.g. t from −5e305 to 1.8e308): every spline must be finite, with its first
+    // and second derivatives, at every knot and between them.
+    if let Some(w) = t.windows(2).find(|w| !(w[1] - w[0]).is_finite()) {
+        return Err(format!(
+            "times {} and {} are too far apart to interpolate",
+            w[0], w[1]
+        ));
+    }
     let [a, b, c] = ys;
-    Ok([
+    let splines = [
         Spline::new(t.clone(), a),
         Spline::new(t.clone(), b),
-        Spline::new(t, c),
-    ])
+        Spline::new(t.clone(), c),
+    ];
+    for w in t.windows(2) {
+        for s in [w[0], 0.5 * (w[0] + w[1]), w[1]] {
+            for spline in &splines {
+                let (y, dy, ddy) = spline.eval(s);
+                if !(y.is_finite() && dy.is_finite() && ddy.is_finite()) {
+                    return Err(format!(
+                        "the interpolated motion is not finite at t = {s} (values or slopes beyond the f64 range)"
+                    ));
+                }
+            }
+        }
+    }
+    Ok(splines)
 }
 
 #[cfg(test)]

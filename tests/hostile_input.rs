@@ -542,3 +542,31 @@ end = 1.0
         .to_string()
         .contains("10⁹ steps"));
 }
+
+#[test]
+fn a_motion_table_whose_span_overflows_is_refused_naming_the_file() {
+    // Found by the property test above: two finite, increasing times whose difference
+    // overflows (−5.45e305 to f64::MAX) made the spline NaN, and the simulation stopped at
+    // t = 0 on non-finite positions instead of refusing the table.
+    let dir = std::env::temp_dir().join(format!("slosh-span-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    std::fs::write(
+        dir.join("span.csv"),
+        "t,x\n-5.454289990963062e305,0\n1.7976931348623157e308,0\n",
+    )
+    .unwrap();
+    let text = GOOD.replace(
+        "[time]",
+        "[motion]\ntype = \"table\"\nfile = \"span.csv\"\n[time]",
+    );
+    let path = dir.join("span.toml");
+    std::fs::write(&path, text).unwrap();
+    let scene = Scene::from_file(&path).unwrap();
+    let msg = Simulation::new(scene).err().expect("refused").to_string();
+    assert!(
+        msg.contains("motion.file") && msg.contains("span.csv"),
+        "{msg}"
+    );
+    assert!(msg.contains("too far apart"), "{msg}");
+    std::fs::remove_dir_all(&dir).ok();
+}
