@@ -488,6 +488,8 @@ impl Simulation {
         // A step that fails (NaN, PPE failure, velocity blow-up, escape) is rolled back and
         // retried with a quarter of the step, up to RETRIES times, before the run stops.
         const RETRIES: u32 = 3;
+        // The outputs at each sub-step's start (one buffer, reused: no allocation per step).
+        let mut before = Outputs::default();
         let mut shrink = 1.0;
         while target - self.t > eps {
             let remaining = target - self.t;
@@ -504,7 +506,8 @@ impl Simulation {
             // residual divergence into pressures larger by Δt_prev/Δt (1 µs after 10 ms: ×1e4).
             // Such a step keeps the last pressure field instead of solving for one.
             let hold = last && shrink == 1.0 && dt < HOLD_SHARE * self.stats.last_dt;
-            let (t_before, before) = (self.t, self.outputs.clone());
+            let t_before = self.t;
+            before.clone_from(&self.outputs);
             if let Err(failure) = self.step(dt, hold) {
                 if shrink > 0.25f64.powi(RETRIES as i32) * 1.5 {
                     shrink *= 0.25;
