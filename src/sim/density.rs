@@ -159,6 +159,7 @@ impl Simulation {
         let w_theta = kernel::weight(theta, re);
         let n0 = self.cfg.density.n0;
         let push: Vec<f64> = (0..self.particles.n_wall)
+            .into_par_iter()
             .map(|k| {
                 let i = nf + k;
                 let mut excess = 0.0;
