@@ -114,13 +114,15 @@ def shot(url: str, path: Path, view_id: str | None = None) -> np.ndarray:
     t.join(SHOT_TIMEOUT)
     assert not t.is_alive(), f"no screenshot of view {view_id} within {SHOT_TIMEOUT} s: not in the viewer's active blueprint"
     assert not errors, errors
-    # The viewer writes the file after answering: read it once it decodes completely.
+    # The viewer writes the file after answering: read it once it decodes completely. A file
+    # caught mid-write fails as OSError (truncated), ValueError or SyntaxError (PIL's "broken
+    # PNG file" for a chunk header not yet written: seen in CI).
     end = time.monotonic() + 10
     while True:
         try:
             with Image.open(path) as im:
                 return np.asarray(im.convert("RGB")).astype(int)
-        except (OSError, ValueError):
+        except (OSError, ValueError, SyntaxError):
             if time.monotonic() > end:
                 raise
             time.sleep(0.1)
