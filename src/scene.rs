@@ -581,6 +581,12 @@ pub struct SolverSpec {
     /// not the solution beyond the tolerance; a scene key so that results never depend on
     /// the machine.
     pub ic0_blocks: usize,
+    /// Skin of the neighbour list [l0]: the list holds the pairs within r_max + skin and is
+    /// rebuilt only once some particle has moved half the skin since the build (a Verlet
+    /// list). A larger skin means fewer builds and more pairs in every operator loop; it never
+    /// changes which pairs interact. Default: max(2C, 0.2) (C the Courant number).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub neighbour_skin: Option<f64>,
 }
 
 impl Default for SolverSpec {
@@ -592,6 +598,7 @@ impl Default for SolverSpec {
             max_iterations: 5000,
             threads: 1,
             ic0_blocks: 1,
+            neighbour_skin: None,
         }
     }
 }
@@ -1064,6 +1071,14 @@ impl Scene {
                 "solver.ic0_blocks",
                 format!("must lie in 1..=1024, got {}", s.ic0_blocks),
             );
+        }
+        if let Some(skin) = s.neighbour_skin {
+            if !(0.0..=3.0).contains(&skin) {
+                return bad(
+                    "solver.neighbour_skin",
+                    format!("must lie in [0, 3] l0, got {skin}"),
+                );
+            }
         }
         let mut names = std::collections::HashSet::new();
         for (i, pr) in self.probes.iter().enumerate() {

@@ -69,12 +69,16 @@ impl Config {
             .map(|a| Vec2::new(a[0], a[1]))
             .unwrap_or(Vec2::new(scene.tank.length / 2.0, 0.0));
         let frozen = p.frozen;
-        // Relative motion of a pair in one step is at most 2 C l0 (Courant limit); the skin
-        // covers that, and a step that moves further triggers a rebuild.
+        // Relative motion of a pair in one step is at most 2 C l0 (Courant limit): the default
+        // skin covers that; the list is rebuilt once a particle has moved half the skin.
         let skin = if frozen {
             0.0
         } else {
-            (2.0 * scene.time.courant).max(0.2) * l0
+            scene
+                .solver
+                .neighbour_skin
+                .unwrap_or((2.0 * scene.time.courant).max(0.2))
+                * l0
         };
         let search_radius = if frozen {
             scene.max_re() * l0

@@ -572,15 +572,11 @@ impl Simulation {
         let moving_walls =
             self.cfg.frame == Frame::Inertial && !(self.motion.is_still() && self.kin.is_still());
 
-        // 1. Neighbours at r^k (with a skin for the predictor and corrector motion).
-        if !frozen {
-            self.refresh_neighbours(SearchPoint::StepStart)?;
-        }
+        // 1. Neighbours at r^k: the list kept from earlier steps while the skin lasts.
+        self.keep_neighbours(SearchPoint::StepStart)?;
         // 2. Predictor: u* = u + Δt (ν∇²u + body force at t_{k+1}); r* = r + Δt u*.
         self.predict(dt, t1, &kin1, moving_walls);
-        if !frozen && self.max_drift() > 0.5 * self.cfg.skin {
-            self.refresh_neighbours(SearchPoint::AfterPredictor)?;
-        }
+        self.keep_neighbours(SearchPoint::AfterPredictor)?;
         // 3. Number density, HS source and free surface at r*, u*.
         self.density_and_source(dt, t1, &kin1);
         // 4. PPE over the unknowns (non-surface fluid and wall layer), or the held field.
@@ -591,6 +587,7 @@ impl Simulation {
         }
         // 5. Corrector: u = u* − (Δt/ρ)∇p; r = r* + Δt (u − u*).
         self.correct(dt);
+        self.keep_neighbours(SearchPoint::AfterCorrector)?;
         // 6. Close pairs.
         if !frozen && self.cfg.collision > 0.0 {
             let timer = StageTimer::start(Stage::Collision);
@@ -598,22 +595,25 @@ impl Simulation {
             timer.stop(&mut self.stats.times);
         }
         if !frozen && self.cfg.dynamic_stabilisation > 0.0 {
+            self.keep_neighbours(SearchPoint::AfterCorrector)?;
             let timer = StageTimer::start(Stage::Collision);
             self.stabilise(dt);
             timer.stop(&mut self.stats.times);
         }
         // 7. Shifting (keeps the distribution regular).
         if !frozen && self.cfg.shifting > 0.0 {
+            self.keep_neighbours(SearchPoint::AfterCorrector)?;
             let timer = StageTimer::start(Stage::Shifting);
             self.shift(dt, &kin1);
             timer.stop(&mut self.stats.times);
         }
-        // 8. Checks at t_{k+1}.
+        // 8. Checks at t_{k+1}; the list valid for the outputs and the next step.
         self.kin = kin1;
         if !frozen {
             self.confine_to_tank()?;
         }
         self.check_fluid(&kin1)?;
+        self.keep_neighbours(SearchPoint::StepEnd)?;
         self.t = t1;
         Ok(())
     }

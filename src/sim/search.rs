@@ -1,6 +1,8 @@
-//! Stage 1: cell-list neighbours at r^k, with a skin. The list is rebuilt at the start of
-//! every step, and again after the predictor when a particle has moved more than half the
-//! skin since the build (a Verlet list kept across steps is the performance issue's work).
+//! Stage 1: cell-list neighbours with a skin, kept across steps (a Verlet list). The list
+//! holds every pair within r_max + skin at the positions it was built from; while no particle
+//! has moved more than half the skin since, every pair now within r_max is in it (each end
+//! moved at most skin/2). The step checks that before each stage that reads the list at new
+//! positions and rebuilds only when the skin is used up.
 
 use super::counters::{Stage, StageTimer};
 use super::status::{SearchPoint, StepFailure};
@@ -38,14 +40,26 @@ impl Simulation {
             })
     }
 
-    /// The largest distance a particle has moved since the list was built.
-    pub(super) fn max_drift(&self) -> f64 {
-        self.particles
-            .pos
-            .iter()
-            .zip(&self.built_at)
-            .map(|(a, b)| (a - b).norm_squared())
-            .fold(0.0, f64::max)
-            .sqrt()
+    /// Rebuilds the list when some particle has moved more than half the skin since it was
+    /// built (or is not finite: the rebuild then refuses it), so that the stage that follows
+    /// finds every pair within r_max.
+    pub(super) fn keep_neighbours(&mut self, when: SearchPoint) -> Result<(), StepFailure> {
+        if self.cfg.frozen || self.within_skin() {
+            return Ok(());
+        }
+        self.refresh_neighbours(when)
+    }
+
+    /// Whether every particle is within half the skin of where the list was built. A NaN
+    /// distance is not within it (`f64::max` would have dropped it).
+    fn within_skin(&self) -> bool {
+        let limit = (0.5 * self.cfg.skin).powi(2);
+        self.built_at.len() == self.particles.pos.len()
+            && self
+                .particles
+                .pos
+                .iter()
+                .zip(&self.built_at)
+                .all(|(a, b)| (a - b).norm_squared() <= limit)
     }
 }

@@ -9,8 +9,9 @@ use crate::particles::Vec2;
 use crate::sim::{Simulation, Status};
 
 const MAGIC: &[u8; 8] = b"SLOSHST1";
-/// 2: the counters `rejected_steps`, `wall_clamps` and `last_substeps` are saved too.
-const VERSION: u32 = 4;
+/// 2: the counters `rejected_steps`, `wall_clamps` and `last_substeps` are saved too;
+/// 4: the interval means; 5: the positions the neighbour list was built from.
+const VERSION: u32 = 5;
 
 /// The offset basis of 64-bit FNV-1a.
 pub const FNV_BASIS: u64 = 0xcbf29ce484222325;
@@ -128,6 +129,12 @@ impl Simulation {
         for &v in &self.particles.pressure {
             put(&mut p, v);
         }
+        // The list is kept across steps: a restored run rebuilds it from the same positions,
+        // so that it continues bit for bit (v5).
+        for v in &self.built_at {
+            put(&mut p, v.x);
+            put(&mut p, v.y);
+        }
         // The mean outputs of the last interval, as a host reads them after a restore (v4).
         let m = &self.interval_mean;
         for &v in m.probes.iter().chain(&m.force).chain([&m.moment]) {
@@ -199,6 +206,10 @@ impl Simulation {
         for _ in 0..n {
             pressure.push(r.f64()?);
         }
+        let mut built_at = Vec::with_capacity(n);
+        for _ in 0..n {
+            built_at.push(Vec2::new(r.f64()?, r.f64()?));
+        }
         let mut mean = crate::probes::Outputs {
             probes: vec![0.0; self.probes.len()],
             ..Default::default()
@@ -215,7 +226,10 @@ impl Simulation {
             || !finite(&mean.probes)
             || !finite(&mean.force)
             || !mean.moment.is_finite()
-            || vecs.iter().any(|v| !v.x.is_finite() || !v.y.is_finite())
+            || vecs
+                .iter()
+                .chain(&built_at)
+                .any(|v| !v.x.is_finite() || !v.y.is_finite())
         {
             return Err(SloshError::BadState("state holds non-finite values".into()));
         }
@@ -225,9 +239,20 @@ impl Simulation {
         // applied, so that a rejected state leaves this simulation untouched.
         let np = self.particles.n_pressure();
         let radius = self.cfg.search_radius;
+        // Saved build positions that no longer cover the particles (not from save_state):
+        // build from the particles themselves.
+        let half_skin2 = (0.5 * self.cfg.skin).powi(2);
+        if !pos
+            .iter()
+            .zip(&built_at)
+            .all(|(a, b)| (a - b).norm_squared() <= half_skin2)
+        {
+            built_at.clone_from(&pos);
+
+        }
         let list = self
             .workers
-            .install(|| neighbours::build(&pos, np, radius))
+            .install(|| neighbours::build(&built_at, np, radius))
             .ok_or_else(|| {
                 SloshError::BadState("state positions are spread beyond any tank".into())
             })?;
@@ -252,8 +277,7 @@ impl Simulation {
         self.particles.pressure = pressure;
         self.status = Status::Ok;
         self.neighbours = list;
-        self.built_at.clear();
-        self.built_at.extend_from_slice(&self.particles.pos);
+        self.built_at = built_at;
         self.stats.neighbour_builds += 1;
         self.compute_outputs();
         self.interval_mean = mean;

@@ -73,6 +73,10 @@ pub enum SearchPoint {
     StepStart,
     /// After the predictor moved the particles.
     AfterPredictor,
+    /// After the corrector (before the close-pair treatment and shifting).
+    AfterCorrector,
+    /// At the end of a step (before the outputs are sampled).
+    StepEnd,
     /// At construction, restore or re-initialisation.
     Setup,
 }
@@ -96,6 +100,12 @@ impl fmt::Display for StepFailure {
                 SearchPoint::AfterPredictor => {
                     f.write_str("particle positions are not finite after the predictor")
                 }
+                SearchPoint::AfterCorrector => {
+                    f.write_str("particle positions are not finite after the corrector")
+                }
+                SearchPoint::StepEnd => f.write_str(
+                    "particle positions are not finite or spread beyond any tank at the end of the step",
+                ),
                 SearchPoint::Setup => f.write_str("particle positions are not finite"),
             },
             StepFailure::Escaped { particle, x, y } => write!(

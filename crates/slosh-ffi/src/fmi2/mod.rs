@@ -31,7 +31,7 @@ pub mod xml;
 pub const MODEL_IDENTIFIER: &str = "slosh";
 
 /// Bumped whenever the variable table or the state layout changes meaning.
-pub const INTERFACE_VERSION: u32 = 3;
+pub const INTERFACE_VERSION: u32 = 4;
 
 /// Log categories (name, description).
 pub const LOG_CATEGORIES: &[(&str, &str)] = &[
