@@ -2,15 +2,10 @@
 //! rows of free-surface particles eliminated), and the solvers behind [`PressureSolver`].
 
 use crate::scene::{PpeMethod, Preconditioner, SolverSpec};
-use faer::dyn_stack::{MemBuffer, MemStack, StackReq};
 use faer::linalg::solvers::SolveCore;
-use faer::matrix_free::conjugate_gradient::{
-    conjugate_gradient, conjugate_gradient_scratch, CgParams,
-};
-use faer::matrix_free::{InitialGuessStatus, LinOp, Precond};
 use faer::sparse::linalg::solvers::{Llt, SymbolicLlt};
 use faer::sparse::{SparseColMatRef, SymbolicSparseColMatRef};
-use faer::{Conj, MatMut, MatRef, Par, Side};
+use faer::{Conj, MatMut, Par, Side};
 use rayon::prelude::*;
 
 /// Orders the PPE unknowns (`rows`: particle indices) in stripes of `cell` width across the
@@ -35,12 +30,21 @@ pub fn order_unknowns_spatially(rows: &mut [usize], pos: &[crate::particles::Vec
     };
     let n_fast = (((hi[fast] - lo[fast]) / cell).floor() as u64) + 1;
     // Positions are finite here (checked after every step), so the keys are well defined.
-    rows.sort_by_key(|&i| {
-        let p = pos[i];
-        let a = ((p[slow] - lo[slow]) / cell).floor() as u64;
-        let b = ((p[fast] - lo[fast]) / cell).floor() as u64;
-        a * n_fast + b
-    });
+    // Each key is computed once (not per comparison); ties go by particle index, which is
+    // the order a stable sort keeps for rows given in increasing index order.
+    let mut keyed: Vec<(u64, usize)> = rows
+        .iter()
+        .map(|&i| {
+            let p = pos[i];
+            let a = ((p[slow] - lo[slow]) / cell).floor() as u64;
+            let b = ((p[fast] - lo[fast]) / cell).floor() as u64;
+            (a * n_fast + b, i)
+        })
+        .collect();
+    keyed.sort_unstable();
+    for (r, (_, i)) in rows.iter_mut().zip(keyed) {
+        *r = i;
+    }
 }
 
 /// Compressed-row SPD matrix with sorted columns; symmetric, so it is its own CSC form.
@@ -94,124 +98,17 @@ impl PpeMatrix {
     }
 }
 
-impl LinOp<f64> for PpeMatrix {
-    fn apply_scratch(&self, _rhs_ncols: usize, _par: Par) -> StackReq {
-        StackReq::EMPTY
-    }
-    fn nrows(&self) -> usize {
-        self.n
-    }
-    fn ncols(&self) -> usize {
-        self.n
-    }
-    fn apply(
-        &self,
-        mut out: MatMut<'_, f64>,
-        rhs: MatRef<'_, f64>,
-        _par: Par,
-        _stack: &mut MemStack,
-    ) {
-        for k in 0..rhs.ncols() {
-            // CG hands over contiguous columns; copy only if a caller does not.
-            let contiguous = rhs.col(k).try_as_col_major().is_some()
-                && out.as_mut().col_mut(k).try_as_col_major_mut().is_some();
-            if contiguous {
-                let x = rhs.col(k).try_as_col_major().unwrap().as_slice();
-                let y = out
-                    .as_mut()
-                    .col_mut(k)
-                    .try_as_col_major_mut()
-                    .unwrap()
-                    .as_slice_mut();
-                self.mul(x, y);
-                continue;
-            }
-            let x: Vec<f64> = (0..self.n).map(|i| rhs[(i, k)]).collect();
-            let mut y = vec![0.0; self.n];
-            self.mul(&x, &mut y);
-            for (i, v) in y.into_iter().enumerate() {
-                out[(i, k)] = v;
-            }
-        }
-    }
-    fn conj_apply(
-        &self,
-        out: MatMut<'_, f64>,
-        rhs: MatRef<'_, f64>,
-        par: Par,
-        stack: &mut MemStack,
-    ) {
-        // Real symmetric: the conjugate is the matrix itself.
-        self.apply(out, rhs, par, stack)
-    }
-}
-
-/// Jacobi preconditioner: multiplication by the inverse diagonal.
-#[derive(Debug, Clone)]
-pub struct Jacobi {
-    pub inv_diag: Vec<f64>,
-}
-
-impl LinOp<f64> for Jacobi {
-    fn apply_scratch(&self, _rhs_ncols: usize, _par: Par) -> StackReq {
-        StackReq::EMPTY
-    }
-    fn nrows(&self) -> usize {
-        self.inv_diag.len()
-    }
-    fn ncols(&self) -> usize {
-        self.inv_diag.len()
-    }
-    fn apply(
-        &self,
-        mut out: MatMut<'_, f64>,
-        rhs: MatRef<'_, f64>,
-        _par: Par,
-        _stack: &mut MemStack,
-    ) {
-        for k in 0..rhs.ncols() {
-            for (i, d) in self.inv_diag.iter().enumerate() {
-                out[(i, k)] = d * rhs[(i, k)];
-            }
-        }
-    }
-    fn conj_apply(
-        &self,
-        out: MatMut<'_, f64>,
-        rhs: MatRef<'_, f64>,
-        par: Par,
-        stack: &mut MemStack,
-    ) {
-        self.apply(out, rhs, par, stack)
-    }
-}
-
-impl Precond<f64> for Jacobi {
-    fn apply_in_place_scratch(&self, _rhs_ncols: usize, _par: Par) -> StackReq {
-        StackReq::EMPTY
-    }
-    fn apply_in_place(&self, mut rhs: MatMut<'_, f64>, _par: Par, _stack: &mut MemStack) {
-        for k in 0..rhs.ncols() {
-            for (i, d) in self.inv_diag.iter().enumerate() {
-                rhs[(i, k)] *= d;
-            }
-        }
-    }
-    fn conj_apply_in_place(&self, rhs: MatMut<'_, f64>, par: Par, stack: &mut MemStack) {
-        self.apply_in_place(rhs, par, stack)
-    }
-}
-
 /// Incomplete Cholesky IC(0): L with the lower pattern of A, applied as (L Lᵀ)⁻¹. The PPE
 /// matrix is a diagonally dominant M-matrix, for which IC(0) exists without breakdown.
 #[derive(Debug, Clone)]
 pub struct IncompleteCholesky {
-    n: usize,
-    /// Strictly lower part of L, row by row (sorted columns), and its diagonal.
+    /// Strictly lower part of L, row by row (sorted columns; u32 halves the index traffic of
+    /// the triangular solves, the largest share of a step), and the inverse of its diagonal
+    /// (a multiplication where a division would take several times as long).
     row_ptr: Vec<usize>,
-    col: Vec<usize>,
+    col: Vec<u32>,
     val: Vec<f64>,
-    diag: Vec<f64>,
+    inv_diag: Vec<f64>,
     /// Row ranges factorised independently (block Jacobi over IC(0) blocks), so that the
     /// triangular solves of the blocks run in parallel. One block when sequential.
     blocks: Vec<usize>,
@@ -231,7 +128,7 @@ impl IncompleteCholesky {
             }
         }
         let mut row_ptr = Vec::with_capacity(n + 1);
-        let mut col = Vec::new();
+        let mut col: Vec<u32> = Vec::new();
         let mut val = Vec::new();
         let mut diag = vec![0.0; n];
         row_ptr.push(0);
@@ -241,7 +138,7 @@ impl IncompleteCholesky {
             for k in a.row_ptr[i]..a.row_ptr[i + 1] {
                 let j = a.col[k];
                 if j < i && j >= block_start[i] {
-                    col.push(j);
+                    col.push(j as u32);
                     val.push(a.val[k]);
                 } else if j == i {
                     a_ii = a.val[k];
@@ -249,7 +146,7 @@ impl IncompleteCholesky {
             }
             // L_ik = (A_ik − Σ_{j<k} L_ij L_kj) / L_kk, over the pattern of row i.
             for p in start..col.len() {
-                let k = col[p];
+                let k = col[p] as usize;
                 let (mut x, mut y) = (start, row_ptr[k]);
                 let (xe, ye) = (p, row_ptr[k + 1]);
                 let mut dot = 0.0;
@@ -274,11 +171,10 @@ impl IncompleteCholesky {
             row_ptr.push(col.len());
         }
         Some(IncompleteCholesky {
-            n,
             row_ptr,
             col,
             val,
-            diag,
+            inv_diag: diag.iter().map(|d| 1.0 / d).collect(),
             blocks,
         })
     }
@@ -309,75 +205,18 @@ impl IncompleteCholesky {
             let s: f64 = self.col[r.clone()]
                 .iter()
                 .zip(&self.val[r])
-                .map(|(&j, &v)| v * xs[j - lo])
+                .map(|(&j, &v)| v * xs[j as usize - lo])
                 .sum();
-            xs[i - lo] = (xs[i - lo] - s) / self.diag[i];
+            xs[i - lo] = (xs[i - lo] - s) * self.inv_diag[i];
         }
         for i in (lo..hi).rev() {
-            xs[i - lo] /= self.diag[i];
+            xs[i - lo] *= self.inv_diag[i];
             let xi = xs[i - lo];
-            for k in self.row_ptr[i]..self.row_ptr[i + 1] {
-                xs[self.col[k] - lo] -= self.val[k] * xi;
+            let r = self.row_ptr[i]..self.row_ptr[i + 1];
+            for (&j, &v) in self.col[r.clone()].iter().zip(&self.val[r]) {
+                xs[j as usize - lo] -= v * xi;
             }
         }
-    }
-}
-
-impl LinOp<f64> for IncompleteCholesky {
-    fn apply_scratch(&self, _rhs_ncols: usize, _par: Par) -> StackReq {
-        StackReq::EMPTY
-    }
-    fn nrows(&self) -> usize {
-        self.n
-    }
-    fn ncols(&self) -> usize {
-        self.n
-    }
-    fn apply(
-        &self,
-        mut out: MatMut<'_, f64>,
-        rhs: MatRef<'_, f64>,
-        _par: Par,
-        _stack: &mut MemStack,
-    ) {
-        for k in 0..rhs.ncols() {
-            let mut x: Vec<f64> = (0..self.n).map(|i| rhs[(i, k)]).collect();
-            self.solve_in_place(&mut x);
-            for (i, v) in x.into_iter().enumerate() {
-                out[(i, k)] = v;
-            }
-        }
-    }
-    fn conj_apply(
-        &self,
-        out: MatMut<'_, f64>,
-        rhs: MatRef<'_, f64>,
-        par: Par,
-        stack: &mut MemStack,
-    ) {
-        self.apply(out, rhs, par, stack)
-    }
-}
-
-impl Precond<f64> for IncompleteCholesky {
-    fn apply_in_place_scratch(&self, _rhs_ncols: usize, _par: Par) -> StackReq {
-        StackReq::EMPTY
-    }
-    fn apply_in_place(&self, mut rhs: MatMut<'_, f64>, _par: Par, _stack: &mut MemStack) {
-        for k in 0..rhs.ncols() {
-            if let Some(col) = rhs.as_mut().col_mut(k).try_as_col_major_mut() {
-                self.solve_in_place(col.as_slice_mut());
-            } else {
-                let mut x: Vec<f64> = (0..self.n).map(|i| rhs[(i, k)]).collect();
-                self.solve_in_place(&mut x);
-                for (i, v) in x.into_iter().enumerate() {
-                    rhs[(i, k)] = v;
-                }
-            }
-        }
-    }
-    fn conj_apply_in_place(&self, rhs: MatMut<'_, f64>, par: Par, stack: &mut MemStack) {
-        self.apply_in_place(rhs, par, stack)
     }
 }
 
@@ -408,6 +247,7 @@ pub fn make_solver(spec: &SolverSpec) -> Box<dyn PressureSolver> {
                 Preconditioner::Ic0 => "cg-ic0",
                 Preconditioner::Jacobi => "cg-jacobi",
             },
+            work: Default::default(),
         }),
         PpeMethod::Cholesky => Box::new(CholeskySolver::default()),
     }
@@ -430,7 +270,7 @@ fn relative_residual(a: &PpeMatrix, b: &[f64], x: &[f64]) -> f64 {
     }
 }
 
-/// Preconditioned conjugate gradient (faer), warm-started from the caller's guess.
+/// Preconditioned conjugate gradient, warm-started from the caller's guess.
 #[derive(Debug, Clone)]
 pub struct CgSolver {
     pub tolerance: f64,
@@ -441,44 +281,183 @@ pub struct CgSolver {
     /// The preconditioner of the last solve: IC(0), or Jacobi when asked for or when IC(0)
     /// broke down.
     ran: &'static str,
+    /// Work vectors r, z, p, q of the last solve (kept: no allocation per step).
+    work: [Vec<f64>; 4],
 }
 
+/// Rows per chunk of the fused vector loops. Each chunk's partial sum is formed in order and
+/// the partials are added in chunk order, so a dot product has the same bits on any number
+/// of threads.
+const CG_CHUNK: usize = 1024;
+
+/// Σ over fixed chunks of `f(chunk)`: in parallel when `par` is, the same bits either way.
+fn chunked_sum(n: usize, par: Par, f: impl Fn(std::ops::Range<usize>) -> f64 + Sync) -> f64 {
+    let chunk = |c: usize| c * CG_CHUNK..((c + 1) * CG_CHUNK).min(n);
+    let chunks = n.div_ceil(CG_CHUNK);
+    if matches!(par, Par::Rayon(_)) && chunks > 1 {
+        let parts: Vec<f64> = (0..chunks).into_par_iter().map(|c| f(chunk(c))).collect();
+        parts.iter().sum()
+    } else {
+        (0..chunks).map(|c| f(chunk(c))).sum()
+    }
+}
+
+/// Like [`chunked_sum`], with the chunk of one vector to write: `f(start, chunk)`.
+fn chunked_update(
+    par: Par,
+    v: &mut [f64],
+    f: impl Fn(usize, &mut [f64]) -> f64 + Sync,
+) -> f64 {
+    if matches!(par, Par::Rayon(_)) && v.len() > CG_CHUNK {
+        let parts: Vec<f64> = v
+            .par_chunks_mut(CG_CHUNK)
+            .enumerate()
+            .map(|(c, vc)| f(c * CG_CHUNK, vc))
+            .collect();
+        parts.iter().sum()
+    } else {
+        v.chunks_mut(CG_CHUNK)
+            .enumerate()
+            .map(|(c, vc)| f(c * CG_CHUNK, vc))
+            .sum()
+    }
+}
+
+/// Like [`chunked_update`] with the chunks of three vectors to write.
+fn chunked_update3(
+    par: Par,
+    (u, v, w): (&mut [f64], &mut [f64], &mut [f64]),
+    f: impl Fn(usize, &mut [f64], &mut [f64], &mut [f64]) -> f64 + Sync,
+) -> f64 {
+    if matches!(par, Par::Rayon(_)) && u.len() > CG_CHUNK {
+        let parts: Vec<f64> = u
+            .par_chunks_mut(CG_CHUNK)
+            .zip(v.par_chunks_mut(CG_CHUNK))
+            .zip(w.par_chunks_mut(CG_CHUNK))
+            .enumerate()
+            .map(|(c, ((uc, vc), wc))| f(c * CG_CHUNK, uc, vc, wc))
+            .collect();
+        parts.iter().sum()
+    } else {
+        u.chunks_mut(CG_CHUNK)
+            .zip(v.chunks_mut(CG_CHUNK))
+            .zip(w.chunks_mut(CG_CHUNK))
+            .enumerate()
+            .map(|(c, ((uc, vc), wc))| f(c * CG_CHUNK, uc, vc, wc))
+            .sum()
+    }
+}
+
+/// PCG on A x = b with the preconditioner `precond` (z ← M⁻¹ z in place), stopping when the
+/// recursively updated residual satisfies ‖r‖₂ < tol ‖b‖₂ (the criterion of faer's CG,
+/// which this replaces). Each iteration makes four passes over the vectors: q = A p fused
+/// with p·q; x += αp, r −= αq fused with r·r and z = r; z ← M⁻¹ z; r·z; p = z + βp.
+#[allow(clippy::too_many_arguments)]
 fn run_cg(
-    pre: impl Precond<f64>,
+    precond: impl Fn(&mut [f64]),
     a: &PpeMatrix,
     b: &[f64],
     x: &mut [f64],
     tolerance: f64,
     max_iterations: usize,
+    work: &mut [Vec<f64>; 4],
 ) -> Result<SolveInfo, String> {
     let n = a.n;
-    let params = CgParams {
-        initial_guess: InitialGuessStatus::MaybeNonZero,
-        abs_tolerance: 0.0,
-        rel_tolerance: tolerance,
-        max_iters: max_iterations,
-        ..Default::default()
-    };
-    let par = Par::Seq;
-    let mut buf = MemBuffer::new(conjugate_gradient_scratch(&pre, a, 1, par));
-    let rhs = MatRef::from_column_major_slice(b, n, 1);
-    let out = MatMut::from_column_major_slice_mut(x, n, 1);
-    match conjugate_gradient(
-        out,
-        &pre,
-        a,
-        rhs,
-        params,
-        |_| {},
-        par,
-        MemStack::new(&mut buf),
-    ) {
-        Ok(info) => Ok(SolveInfo {
-            iterations: info.iter_count,
-            residual: info.rel_residual,
-        }),
-        Err(e) => Err(format!("conjugate gradient failed: {e:?}")),
+    let par = a.par;
+    for w in work.iter_mut() {
+        w.clear();
+        w.resize(n, 0.0);
     }
+    let [r, z, p, q] = work;
+    let b_norm = chunked_sum(n, par, |c| b[c].iter().map(|v| v * v).sum()).sqrt();
+    if b_norm == 0.0 {
+        x.fill(0.0);
+        return Ok(SolveInfo::default());
+    }
+    let threshold = tolerance * b_norm;
+    // r = b − A x (the warm start).
+    a.mul(x, r);
+    let mut rr = chunked_update(par, r, |lo, rc| {
+        rc.iter_mut()
+            .zip(&b[lo..])
+            .map(|(ri, bi)| {
+                *ri = bi - *ri;
+                *ri * *ri
+            })
+            .sum()
+    });
+    if rr.sqrt() < threshold {
+        return Ok(SolveInfo {
+            iterations: 0,
+            residual: rr.sqrt() / b_norm,
+        });
+    }
+    let dot = |u: &[f64], v: &[f64]| {
+        chunked_sum(n, par, |c| u[c.clone()].iter().zip(&v[c]).map(|(a, b)| a * b).sum())
+    };
+    z.copy_from_slice(r);
+    precond(z);
+    p.copy_from_slice(z);
+    let mut rz = dot(r, z);
+    for iter in 0..max_iterations {
+        // q = A p and p·q.
+        let p_ref = &*p;
+        let pq = chunked_update(par, q, |lo, qc| {
+            let mut d = 0.0;
+            for (k, qi) in qc.iter_mut().enumerate() {
+                *qi = a.row_dot(lo + k, p_ref);
+                d += p_ref[lo + k] * *qi;
+            }
+            d
+        });
+        if !(pq > 0.0) {
+            return Err(format!(
+                "conjugate gradient failed: the PPE matrix is not positive definite \
+                 (pᵀAp = {pq:e} at iteration {iter})"
+            ));
+        }
+        let alpha = rz / pq;
+        // x += α p, r −= α q, z = r, and r·r.
+        let q_ref = &*q;
+        rr = chunked_update3(par, (x, r, z), |lo, xc, rc, zc| {
+            let mut d = 0.0;
+            for k in 0..xc.len() {
+                xc[k] += alpha * p_ref[lo + k];
+                rc[k] -= alpha * q_ref[lo + k];
+                zc[k] = rc[k];
+                d += rc[k] * rc[k];
+            }
+            d
+        });
+        if rr.sqrt() < threshold {
+            return Ok(SolveInfo {
+                iterations: iter + 1,
+                residual: rr.sqrt() / b_norm,
+            });
+        }
+        if !rr.is_finite() {
+            return Err(format!(
+                "conjugate gradient failed: the residual is not finite at iteration {}",
+                iter + 1
+            ));
+        }
+        precond(z);
+        let rz_new = dot(r, z);
+        let beta = rz_new / rz;
+        rz = rz_new;
+        // p = z + β p.
+        let z_ref = &*z;
+        chunked_update(par, p, |lo, pc| {
+            for (k, pi) in pc.iter_mut().enumerate() {
+                *pi = z_ref[lo + k] + beta * *pi;
+            }
+            0.0
+        });
+    }
+    Err(format!(
+        "conjugate gradient failed: no convergence in {max_iterations} iterations (relative residual {:e})",
+        rr.sqrt() / b_norm
+    ))
 }
 
 impl PressureSolver for CgSolver {
@@ -488,20 +467,28 @@ impl PressureSolver for CgSolver {
         }
         let diag = a.diagonal();
         if let Some(i) = diag.iter().position(|d| !(*d > 0.0)) {
-            return Err(format!("PPE row {i} has a non-positive diagonal"));
+            return Err(format!(
+                "PPE row {i} has a non-positive diagonal ({:e}): an unknown whose neighbours \
+                 inside r_e carry no weight",
+                diag[i]
+            ));
         }
+        let (tol, max) = (self.tolerance, self.max_iterations);
         if self.preconditioner == Preconditioner::Ic0 {
             if let Some(ic) = IncompleteCholesky::new(a, self.ic0_blocks) {
                 self.ran = "cg-ic0";
-                return run_cg(&ic, a, b, x, self.tolerance, self.max_iterations);
+                return run_cg(|z| ic.solve_in_place(z), a, b, x, tol, max, &mut self.work);
             }
         }
         // Jacobi was asked for, or IC(0) broke down (a pivot that is not positive).
         self.ran = "cg-jacobi";
-        let jacobi = Jacobi {
-            inv_diag: diag.iter().map(|d| 1.0 / d).collect(),
+        let inv_diag: Vec<f64> = diag.iter().map(|d| 1.0 / d).collect();
+        let jacobi = |z: &mut [f64]| {
+            for (zi, d) in z.iter_mut().zip(&inv_diag) {
+                *zi *= d;
+            }
         };
-        run_cg(&jacobi, a, b, x, self.tolerance, self.max_iterations)
+        run_cg(jacobi, a, b, x, tol, max, &mut self.work)
     }
     fn name(&self) -> &'static str {
         self.ran

@@ -47,6 +47,15 @@ impl Simulation {
         if self.cfg.frozen || self.within_skin() {
             return Ok(());
         }
+        // A non-finite position is named as such, not as a refused search.
+        if let Some(particle) = self
+            .particles
+            .pos
+            .iter()
+            .position(|p| !(p.x.is_finite() && p.y.is_finite()))
+        {
+            return Err(StepFailure::NonFinitePosition { particle });
+        }
         self.refresh_neighbours(when)
     }
 

@@ -239,6 +239,10 @@ fn a_stopped_run_names_its_cause_and_keeps_the_last_good_state() {
                 | StepFailure::NonFiniteVelocity { .. }
                 | StepFailure::NonFinitePosition { .. }
                 | StepFailure::Escaped { .. }
+                // Which check trips first depends on round-off: with the fused CG of the
+                // performance issue an unknown lost the weight of every neighbour first
+                // ("PPE row … has a non-positive diagonal").
+                | StepFailure::PressureSolve { .. }
         ),
         "{d:?}"
     );
