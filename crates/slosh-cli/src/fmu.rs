@@ -89,6 +89,42 @@ pub fn default_lib() -> Result<PathBuf, String> {
     ))
 }
 
+/// Refuses a library from another build of slosh: the guid its instances compute at
+/// instantiation (from its own interface and package version) would not be the one packaged,
+/// and every host would refuse the FMU. (`cargo test` refreshes `deps/libslosh_ffi.so` but not
+/// the copy beside the executable that `cargo build` leaves: a stale copy is the usual cause.)
+fn check_library_build(lib: &Path) -> Result<(), String> {
+    use std::ffi::{c_char, CStr};
+    let stale = |what: String| {
+        format!(
+            "{}: {what}; this slosh has FMU interface {} and version {} (rebuild the library \
+             with `cargo build`, or pass the matching one with --lib)",
+            lib.display(),
+            slosh_ffi::fmi2::INTERFACE_VERSION,
+            env!("CARGO_PKG_VERSION")
+        )
+    };
+    // SAFETY: loading runs the library's initialisers; a slosh cdylib has none beyond the
+    // Rust runtime's. The two functions take no arguments and return a u32 / a static string.
+    unsafe {
+        let loaded = libloading::Library::new(lib)
+            .map_err(|e| format!("{}: cannot load it as a shared library: {e}", lib.display()))?;
+        let iface = loaded
+            .get::<unsafe extern "C" fn() -> u32>(b"slosh_fmu_interface_version\0")
+            .map_err(|_| stale("not a slosh library of this interface (no slosh_fmu_interface_version)".into()))?;
+        let version = loaded
+            .get::<unsafe extern "C" fn() -> *const c_char>(b"slosh_version\0")
+            .map_err(|_| stale("not a slosh library (no slosh_version)".into()))?;
+        let (iface, version) = (iface(), CStr::from_ptr(version()).to_string_lossy().into_owned());
+        if iface != slosh_ffi::fmi2::INTERFACE_VERSION || version != env!("CARGO_PKG_VERSION") {
+            return Err(stale(format!(
+                "built with FMU interface {iface} and version {version}"
+            )));
+        }
+    }
+    Ok(())
+}
+
 /// Writes the `.fmu` and returns its path. `scene`: the packaged scene file (default: the
 /// bundled `fmu_sway`); `lib`: the cdylib to package (default: [`default_lib`]).
 pub fn build_fmu(
@@ -134,6 +170,7 @@ pub fn build_fmu(
         Some(l) => l.to_path_buf(),
         None => default_lib()?,
     };
+    check_library_build(&lib)?;
     let so = read_stripped(&lib)?;
     // The guid covers the binary's bytes as packaged (another build, another guid); the
     // binary checks its own hash against resources/binary.fnv1a at instantiation.

@@ -1494,3 +1494,24 @@ fn a_missing_lib_is_a_clear_error() {
     );
     assert!(!base.join("never.fmu").exists());
 }
+
+#[test]
+fn a_library_that_is_not_slosh_is_refused_by_name() {
+    // A stale or foreign library would give an FMU every host refuses at instantiation
+    // (guid mismatch): `slosh fmu build` refuses it first. A shared library without the slosh
+    // entry points stands in for one from another interface version.
+    let base = fmu().dir.parent().unwrap();
+    let foreign = ["/lib/x86_64-linux-gnu/libm.so.6", "/usr/lib/x86_64-linux-gnu/libm.so.6"]
+        .into_iter()
+        .map(Path::new)
+        .find(|p| p.is_file())
+        .expect("libm.so.6 on this Linux machine");
+    let out = fmu_build(&base.join("foreign.fmu"), &["--lib".as_ref(), foreign.as_os_str()]);
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("libm.so.6") && err.contains("slosh_fmu_interface_version"),
+        "{err}"
+    );
+    assert!(!base.join("foreign.fmu").exists());
+}

@@ -246,6 +246,10 @@ enum SloshStatus slosh_restore_state(struct SloshSim *sim, const uint8_t *buf, s
 // Version of the library, e.g. "0.1.0" (static string).
 const char *slosh_version(void);
 
+// The FMU interface version of this library (the variable table and state layout; it enters
+// the FMU's guid). `slosh fmu build` refuses a library whose version differs from its own.
+uint32_t slosh_fmu_interface_version(void);
+
 #ifdef __cplusplus
 }  // extern "C"
 #endif  // __cplusplus

@@ -759,3 +759,10 @@ pub unsafe extern "C" fn slosh_restore_state(
 pub extern "C" fn slosh_version() -> *const c_char {
     concat!(env!("CARGO_PKG_VERSION"), "\0").as_ptr() as *const c_char
 }
+
+/// The FMU interface version of this library (the variable table and state layout; it enters
+/// the FMU's guid). `slosh fmu build` refuses a library whose version differs from its own.
+#[no_mangle]
+pub extern "C" fn slosh_fmu_interface_version() -> u32 {
+    crate::fmi2::INTERFACE_VERSION
+}
