@@ -543,7 +543,7 @@ fn default_dt_max() -> f64 {
 #[derive(Debug, Clone, Copy, Serialize, Deserialize, PartialEq, Eq, Default)]
 #[serde(rename_all = "kebab-case")]
 pub enum PpeMethod {
-    /// Preconditioned conjugate gradient (faer), warm-started from the last pressure.
+    /// Preconditioned conjugate gradient (src/ppe.rs), warm-started from the last pressure.
     #[default]
     Cg,
     /// Sparse Cholesky (faer), symbolic analysis reused while the pattern is unchanged.
