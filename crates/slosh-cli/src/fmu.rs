@@ -170,6 +170,10 @@ pub fn build_fmu(
         Some(l) => l.to_path_buf(),
         None => default_lib()?,
     };
+    // dlopen searches the loader's path for a bare file name: check and package the file
+    // the user named, by its full path.
+    let lib = std::fs::canonicalize(&lib)
+        .map_err(|e| format!("--lib {}: {e}", lib.display()))?;
     check_library_build(&lib)?;
     let so = read_stripped(&lib)?;
     // The guid covers the binary's bytes as packaged (another build, another guid); the

@@ -1515,3 +1515,24 @@ fn a_library_that_is_not_slosh_is_refused_by_name() {
     );
     assert!(!base.join("foreign.fmu").exists());
 }
+
+#[test]
+fn a_bare_library_name_is_the_file_in_the_working_folder() {
+    // dlopen would search the loader's path for `libslosh_ffi.so` and check another copy (or
+    // none) than the file packaged: the name is resolved in the working folder first.
+    let exe = Path::new(env!("CARGO_BIN_EXE_slosh"));
+    let dir = [exe.parent().unwrap().to_path_buf(), exe.parent().unwrap().join("deps")]
+        .into_iter()
+        .find(|d| d.join("libslosh_ffi.so").is_file())
+        .expect("libslosh_ffi.so built beside the slosh executable");
+    let output = fmu().dir.parent().unwrap().join("bare-name.fmu");
+    let out = std::process::Command::new(exe)
+        .current_dir(&dir)
+        .args(["fmu", "build", "--output"])
+        .arg(&output)
+        .args(["--lib", "libslosh_ffi.so"])
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(output.is_file());
+}
