@@ -303,11 +303,7 @@ fn chunked_sum(n: usize, par: Par, f: impl Fn(std::ops::Range<usize>) -> f64 + S
 }
 
 /// Like [`chunked_sum`], with the chunk of one vector to write: `f(start, chunk)`.
-fn chunked_update(
-    par: Par,
-    v: &mut [f64],
-    f: impl Fn(usize, &mut [f64]) -> f64 + Sync,
-) -> f64 {
+fn chunked_update(par: Par, v: &mut [f64], f: impl Fn(usize, &mut [f64]) -> f64 + Sync) -> f64 {
     if matches!(par, Par::Rayon(_)) && v.len() > CG_CHUNK {
         let parts: Vec<f64> = v
             .par_chunks_mut(CG_CHUNK)
@@ -393,7 +389,9 @@ fn run_cg(
         });
     }
     let dot = |u: &[f64], v: &[f64]| {
-        chunked_sum(n, par, |c| u[c.clone()].iter().zip(&v[c]).map(|(a, b)| a * b).sum())
+        chunked_sum(n, par, |c| {
+            u[c.clone()].iter().zip(&v[c]).map(|(a, b)| a * b).sum()
+        })
     };
     z.copy_from_slice(r);
     precond(z);

@@ -42,7 +42,11 @@ fn the_kept_list_gives_the_answer_of_a_list_rebuilt_before_every_stage() {
     // Every stage that moves particles is followed by a build at skin 0 (predictor,
     // corrector, shifting, step end: 3 per step here); the kept list outlasts some steps
     // even in a dam break, whose Δt the Courant limit sets (measured 129 builds in 200).
-    assert!(sf.neighbour_builds >= 2 * sf.steps, "{} builds", sf.neighbour_builds);
+    assert!(
+        sf.neighbour_builds >= 2 * sf.steps,
+        "{} builds",
+        sf.neighbour_builds
+    );
     assert!(
         sk.neighbour_builds < sk.steps,
         "{} builds in {} steps: the list is not kept",
@@ -77,7 +81,11 @@ fn the_kept_list_gives_the_answer_of_a_list_rebuilt_before_every_stage() {
     // summation order's round-off, grown by the collapse's collisions and surface flags); a
     // list kept past its skin (rebuilt at 3 skins of drift instead of ½) gave 1.46 l0 and 0.30.
     assert!(dx < 1e-4 * l0, "positions differ by {:e} l0", dx / l0);
-    assert!(dp < 1e-4 * p_scale, "pressures differ by {:e} of the largest", dp / p_scale);
+    assert!(
+        dp < 1e-4 * p_scale,
+        "pressures differ by {:e} of the largest",
+        dp / p_scale
+    );
 }
 
 #[test]
@@ -87,7 +95,12 @@ fn a_slow_flow_builds_the_list_rarely() {
     let mut sim = sway("");
     sim.advance_to(0.1, &mut NoRecorder).unwrap();
     let s = sim.stats();
-    assert!(10 * s.neighbour_builds < s.steps, "{} builds in {} steps", s.neighbour_builds, s.steps);
+    assert!(
+        10 * s.neighbour_builds < s.steps,
+        "{} builds in {} steps",
+        s.neighbour_builds,
+        s.steps
+    );
 }
 
 #[test]
@@ -109,8 +122,14 @@ fn a_restored_state_continues_bit_for_bit_with_the_kept_list() {
             .chain(p.pressure.iter().map(|x| x.to_bits()))
             .collect()
     };
-    assert!(bits(&a) == bits(&b), "the restored run left the uninterrupted one");
-    assert_eq!(a.outputs().force[0].to_bits(), b.outputs().force[0].to_bits());
+    assert!(
+        bits(&a) == bits(&b),
+        "the restored run left the uninterrupted one"
+    );
+    assert_eq!(
+        a.outputs().force[0].to_bits(),
+        b.outputs().force[0].to_bits()
+    );
 }
 
 #[test]
@@ -120,7 +139,10 @@ fn a_skin_outside_its_range_is_refused_by_name() {
             "name = \"verlet\"\nl0 = 0.01\n[tank]\nlength = 0.4\nheight = 0.3\n[fluid]\n\
              depth = 0.1\n[time]\nend = 1.0\n[solver]\nneighbour_skin = {bad}\n"
         );
-        let err = Simulation::from_toml_str(&text).err().expect("refused").to_string();
+        let err = Simulation::from_toml_str(&text)
+            .err()
+            .expect("refused")
+            .to_string();
         assert!(err.contains("solver.neighbour_skin"), "{bad}: {err}");
     }
 }

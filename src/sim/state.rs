@@ -248,7 +248,6 @@ impl Simulation {
             .all(|(a, b)| (a - b).norm_squared() <= half_skin2)
         {
             built_at.clone_from(&pos);
-
         }
         let list = self
             .workers

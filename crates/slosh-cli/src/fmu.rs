@@ -111,11 +111,18 @@ fn check_library_build(lib: &Path) -> Result<(), String> {
             .map_err(|e| format!("{}: cannot load it as a shared library: {e}", lib.display()))?;
         let iface = loaded
             .get::<unsafe extern "C" fn() -> u32>(b"slosh_fmu_interface_version\0")
-            .map_err(|_| stale("not a slosh library of this interface (no slosh_fmu_interface_version)".into()))?;
+            .map_err(|_| {
+                stale(
+                    "not a slosh library of this interface (no slosh_fmu_interface_version)".into(),
+                )
+            })?;
         let version = loaded
             .get::<unsafe extern "C" fn() -> *const c_char>(b"slosh_version\0")
             .map_err(|_| stale("not a slosh library (no slosh_version)".into()))?;
-        let (iface, version) = (iface(), CStr::from_ptr(version()).to_string_lossy().into_owned());
+        let (iface, version) = (
+            iface(),
+            CStr::from_ptr(version()).to_string_lossy().into_owned(),
+        );
         if iface != slosh_ffi::fmi2::INTERFACE_VERSION || version != env!("CARGO_PKG_VERSION") {
             return Err(stale(format!(
                 "built with FMU interface {iface} and version {version}"
@@ -172,8 +179,7 @@ pub fn build_fmu(
     };
     // dlopen searches the loader's path for a bare file name: check and package the file
     // the user named, by its full path.
-    let lib = std::fs::canonicalize(&lib)
-        .map_err(|e| format!("--lib {}: {e}", lib.display()))?;
+    let lib = std::fs::canonicalize(&lib).map_err(|e| format!("--lib {}: {e}", lib.display()))?;
     check_library_build(&lib)?;
     let so = read_stripped(&lib)?;
     // The guid covers the binary's bytes as packaged (another build, another guid); the

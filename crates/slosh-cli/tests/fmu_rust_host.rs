@@ -1501,12 +1501,18 @@ fn a_library_that_is_not_slosh_is_refused_by_name() {
     // (guid mismatch): `slosh fmu build` refuses it first. A shared library without the slosh
     // entry points stands in for one from another interface version.
     let base = fmu().dir.parent().unwrap();
-    let foreign = ["/lib/x86_64-linux-gnu/libm.so.6", "/usr/lib/x86_64-linux-gnu/libm.so.6"]
-        .into_iter()
-        .map(Path::new)
-        .find(|p| p.is_file())
-        .expect("libm.so.6 on this Linux machine");
-    let out = fmu_build(&base.join("foreign.fmu"), &["--lib".as_ref(), foreign.as_os_str()]);
+    let foreign = [
+        "/lib/x86_64-linux-gnu/libm.so.6",
+        "/usr/lib/x86_64-linux-gnu/libm.so.6",
+    ]
+    .into_iter()
+    .map(Path::new)
+    .find(|p| p.is_file())
+    .expect("libm.so.6 on this Linux machine");
+    let out = fmu_build(
+        &base.join("foreign.fmu"),
+        &["--lib".as_ref(), foreign.as_os_str()],
+    );
     assert!(!out.status.success());
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(
@@ -1521,10 +1527,13 @@ fn a_bare_library_name_is_the_file_in_the_working_folder() {
     // dlopen would search the loader's path for `libslosh_ffi.so` and check another copy (or
     // none) than the file packaged: the name is resolved in the working folder first.
     let exe = Path::new(env!("CARGO_BIN_EXE_slosh"));
-    let dir = [exe.parent().unwrap().to_path_buf(), exe.parent().unwrap().join("deps")]
-        .into_iter()
-        .find(|d| d.join("libslosh_ffi.so").is_file())
-        .expect("libslosh_ffi.so built beside the slosh executable");
+    let dir = [
+        exe.parent().unwrap().to_path_buf(),
+        exe.parent().unwrap().join("deps"),
+    ]
+    .into_iter()
+    .find(|d| d.join("libslosh_ffi.so").is_file())
+    .expect("libslosh_ffi.so built beside the slosh executable");
     let output = fmu().dir.parent().unwrap().join("bare-name.fmu");
     let out = std::process::Command::new(exe)
         .current_dir(&dir)
@@ -1533,6 +1542,10 @@ fn a_bare_library_name_is_the_file_in_the_working_folder() {
         .args(["--lib", "libslosh_ffi.so"])
         .output()
         .unwrap();
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     assert!(output.is_file());
 }
