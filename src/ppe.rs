@@ -84,17 +84,12 @@ impl PpeMatrix {
     }
 
     pub fn mul(&self, x: &[f64], y: &mut [f64]) {
-        if matches!(self.par, Par::Rayon(_)) {
-            y.par_chunks_mut(1024).enumerate().for_each(|(c, ys)| {
-                for (k, yk) in ys.iter_mut().enumerate() {
-                    *yk = self.row_dot(c * 1024 + k, x);
-                }
-            });
-        } else {
-            for (i, yi) in y.iter_mut().enumerate() {
-                *yi = self.row_dot(i, x);
+        chunked_update(self.par, y, |lo, ys| {
+            for (k, yk) in ys.iter_mut().enumerate() {
+                *yk = self.row_dot(lo + k, x);
             }
-        }
+            0.0
+        });
     }
 }
 

@@ -9,6 +9,7 @@ use super::status::{SearchPoint, StepFailure};
 use super::Simulation;
 use crate::error::SloshError;
 use crate::neighbours;
+use crate::particles::Vec2;
 
 impl Simulation {
     /// Rebuilds the neighbour list from the current positions (the one place that does).
@@ -62,13 +63,17 @@ impl Simulation {
     /// Whether every particle is within half the skin of where the list was built. A NaN
     /// distance is not within it (`f64::max` would have dropped it).
     fn within_skin(&self) -> bool {
-        let limit = (0.5 * self.cfg.skin).powi(2);
-        self.built_at.len() == self.particles.pos.len()
-            && self
-                .particles
-                .pos
-                .iter()
-                .zip(&self.built_at)
-                .all(|(a, b)| (a - b).norm_squared() <= limit)
+        within_half_skin(&self.particles.pos, &self.built_at, self.cfg.skin)
     }
+}
+
+/// Whether every position of `pos` is within half the skin of its entry in `built_at` (the
+/// list built from `built_at` then holds every pair now within r_max).
+pub(super) fn within_half_skin(pos: &[Vec2], built_at: &[Vec2], skin: f64) -> bool {
+    let limit = (0.5 * skin).powi(2);
+    pos.len() == built_at.len()
+        && pos
+            .iter()
+            .zip(built_at)
+            .all(|(a, b)| (a - b).norm_squared() <= limit)
 }

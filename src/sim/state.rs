@@ -241,12 +241,7 @@ impl Simulation {
         let radius = self.cfg.search_radius;
         // Saved build positions that no longer cover the particles (not from save_state):
         // build from the particles themselves.
-        let half_skin2 = (0.5 * self.cfg.skin).powi(2);
-        if !pos
-            .iter()
-            .zip(&built_at)
-            .all(|(a, b)| (a - b).norm_squared() <= half_skin2)
-        {
+        if !super::search::within_half_skin(&pos, &built_at, self.cfg.skin) {
             built_at.clone_from(&pos);
         }
         let list = self
