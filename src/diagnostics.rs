@@ -171,7 +171,7 @@ impl Diagnostics {
 }
 
 /// Over a run: the extremes of the diagnostics and how many output samples had dropouts.
-#[derive(Debug, Clone, Copy, PartialEq, Default, serde::Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, serde::Serialize, serde::Deserialize)]
 pub struct DiagnosticsSummary {
     /// Output samples seen.
     pub samples: usize,

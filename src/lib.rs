@@ -10,6 +10,7 @@
 
 #![warn(missing_docs)]
 
+pub mod checkpoint;
 pub mod diagnostics;
 pub mod error;
 mod kernel;

@@ -66,6 +66,7 @@ pub fn csv_header(sim: &StepView) -> Vec<String> {
 /// early keeps every row written so far.
 pub struct CsvRecorder {
     out: BufWriter<File>,
+    appending: bool,
 }
 
 impl CsvRecorder {
@@ -74,12 +75,102 @@ impl CsvRecorder {
         let f = File::create(path).map_err(|e| format!("cannot create {}: {e}", path.display()))?;
         Ok(CsvRecorder {
             out: BufWriter::new(f),
+            appending: false,
         })
     }
 }
 
+/// The CSV files of a run resumed from a checkpoint at the view's time: `probes.csv` and
+/// `diagnostics.csv` in `dir`, both checked before either is touched ([`check_continuation`]),
+/// then cut back to the checkpoint and opened for appending.
+pub fn resume_csv(
+    dir: &Path,
+    view: &StepView,
+) -> Result<(CsvRecorder, DiagnosticsCsvRecorder), String> {
+    let t = view.time();
+    let probes = check_continuation(&dir.join("probes.csv"), &csv_header(view).join(","), t)?;
+    let diagnostics = check_continuation(&dir.join("diagnostics.csv"), Diagnostics::CSV_HEADER, t)?;
+    Ok((
+        CsvRecorder {
+            out: probes.open()?,
+            appending: true,
+        },
+        DiagnosticsCsvRecorder {
+            out: diagnostics.open()?,
+            appending: true,
+        },
+    ))
+}
+
+/// A CSV file of an earlier part of a run, checked and cut back to a checkpoint's time.
+pub struct Continuation {
+    path: std::path::PathBuf,
+    kept: String,
+}
+
+impl Continuation {
+    /// Writes the rows kept and opens the file for appending.
+    pub fn open(self) -> Result<BufWriter<File>, String> {
+        let name = self.path.display();
+        std::fs::write(&self.path, &self.kept).map_err(|e| format!("cannot write {name}: {e}"))?;
+        let f = std::fs::OpenOptions::new()
+            .append(true)
+            .open(&self.path)
+            .map_err(|e| format!("cannot open {name}: {e}"))?;
+        Ok(BufWriter::new(f))
+    }
+}
+
+/// Checks a CSV file written by the earlier part of a run. Its header must be `header`; rows
+/// after time `t` (written after the checkpoint was taken) are to be dropped, since the
+/// resumed run writes them again, bit for bit; the last row kept must be the one at `t`, or
+/// the file is not the output of that run. Nothing is written here.
+pub fn check_continuation(path: &Path, header: &str, t: f64) -> Result<Continuation, String> {
+    let name = path.display();
+    let text = std::fs::read_to_string(path).map_err(|e| format!("cannot read {name}: {e}"))?;
+    let mut lines = text.lines();
+    let found = lines.next().unwrap_or("");
+    if found != header {
+        return Err(format!(
+            "{name} has the header `{found}`, this run writes `{header}`: not the output of \
+             the run the checkpoint belongs to"
+        ));
+    }
+    let mut kept = String::with_capacity(text.len());
+    kept.push_str(header);
+    kept.push('\n');
+    let mut last = f64::NEG_INFINITY;
+    for (i, line) in lines.enumerate() {
+        let time: f64 = line
+            .split(',')
+            .next()
+            .and_then(|v| v.trim().parse().ok())
+            .ok_or_else(|| format!("{name}, row {}: no time in `{line}`", i + 2))?;
+        // Rows carry the time to 9 decimals.
+        if time > t + 1e-9 {
+            break;
+        }
+        last = time;
+        kept.push_str(line);
+        kept.push('\n');
+    }
+    if (last - t).abs() > 1e-9 {
+        return Err(format!(
+            "{name} ends at t = {last} s, the checkpoint is at t = {t} s: the rows between are \
+             missing"
+        ));
+    }
+    Ok(Continuation {
+        path: path.to_path_buf(),
+        kept,
+    })
+}
+
 impl Recorder for CsvRecorder {
     fn on_start(&mut self, sim: &StepView) -> RecResult {
+        if self.appending {
+            return Ok(());
+        }
         writeln!(self.out, "{}", csv_header(sim).join(",")).map_err(|e| e.to_string())
     }
     fn on_output(&mut self, sim: &StepView) -> RecResult {
@@ -151,6 +242,7 @@ impl Recorder for SeriesRecorder {
 /// Writes `diagnostics.csv` (src/diagnostics.rs): one row per output time, flushed as it goes.
 pub struct DiagnosticsCsvRecorder {
     out: BufWriter<File>,
+    appending: bool,
 }
 
 impl DiagnosticsCsvRecorder {
@@ -159,12 +251,16 @@ impl DiagnosticsCsvRecorder {
         let f = File::create(path).map_err(|e| format!("cannot create {}: {e}", path.display()))?;
         Ok(DiagnosticsCsvRecorder {
             out: BufWriter::new(f),
+            appending: false,
         })
     }
 }
 
 impl Recorder for DiagnosticsCsvRecorder {
     fn on_start(&mut self, _view: &StepView) -> RecResult {
+        if self.appending {
+            return Ok(());
+        }
         writeln!(self.out, "{}", Diagnostics::CSV_HEADER).map_err(|e| e.to_string())
     }
     fn on_output(&mut self, view: &StepView) -> RecResult {

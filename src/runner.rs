@@ -1,5 +1,6 @@
 //! Runs a simulation to its end time with output at the scene's interval, and summarises it.
 
+use crate::checkpoint::{Checkpoint, CheckpointMeta, CheckpointPolicy};
 use crate::diagnostics::DiagnosticsSummary;
 use crate::recorder::Recorder;
 use crate::sim::Simulation;
@@ -21,8 +22,10 @@ pub struct Summary {
     pub particles_fluid: usize,
     /// All particles: fluid, wall layer and dummies.
     pub particles_total: usize,
-    /// Wall-clock time of the run [s].
+    /// Wall-clock time of the run [s]; of a resumed run, the time of all its parts.
     pub wall_seconds: f64,
+    /// The simulated time a resumed run continued from (`None`: run from the start).
+    pub resumed_from: Option<f64>,
     /// Mean accepted step length [s] (0 when no step was taken).
     pub mean_dt: f64,
     /// Mean PPE iterations per accepted step.
@@ -41,13 +44,13 @@ pub struct Summary {
     pub wall_clamps: u64,
     /// Steps rolled back and retried with a smaller Δt.
     pub rejected_steps: u64,
-    /// Neighbour-list builds.
+    /// Neighbour-list builds (of a resumed run: since the resume).
     pub neighbour_builds: u64,
     /// Microseconds of wall time per particle-step, counting all particles.
     pub us_per_particle_step: f64,
     /// The same, counting fluid particles only.
     pub us_per_fluid_particle_step: f64,
-    /// Wall-clock time of each stage of the step [s].
+    /// Wall-clock time of each stage of the step [s] (of a resumed run: since the resume).
     pub stage_seconds: crate::sim::StageTimes,
     /// Extremes of the diagnostics over the output samples (src/diagnostics.rs).
     pub diagnostics: DiagnosticsSummary,
@@ -67,6 +70,7 @@ impl Summary {
             particles_fluid: p.n_fluid,
             particles_total: p.len(),
             wall_seconds,
+            resumed_from: None,
             mean_dt: if s.steps > 0 {
                 s.dt_sum / s.steps as f64
             } else {
@@ -92,6 +96,18 @@ impl Summary {
 /// Start of the status of a run that finished but whose output failed the health check.
 pub const UNHEALTHY: &str = "unhealthy: ";
 
+/// How a run goes beyond the scene: where it stops, whether it takes checkpoints, and the
+/// checkpoint it continues from.
+#[derive(Debug, Clone, Default)]
+pub struct RunOptions<'a> {
+    /// End time [s] (default: the end of the resumed run, else the scene's end).
+    pub until: Option<f64>,
+    /// Take checkpoints (src/checkpoint.rs).
+    pub checkpoint: Option<CheckpointPolicy>,
+    /// Continue from this checkpoint; the simulation must already be restored to its state.
+    pub resume: Option<&'a CheckpointMeta>,
+}
+
 /// Runs to `until` (default: the scene's end time), calling the recorder at every output time.
 /// A diverged run stops at its last good state; the summary says why. Recorder failures
 /// (a full disk) also stop the run, with the reason in the status.
@@ -99,21 +115,55 @@ pub fn run(
     sim: &mut Simulation,
     until: Option<f64>,
     recorder: &mut dyn Recorder,
+    progress: impl FnMut(f64, f64),
+) -> Summary {
+    let options = RunOptions {
+        until,
+        ..RunOptions::default()
+    };
+    run_with(sim, &options, recorder, progress)
+}
+
+/// [`run`] with checkpoints and resumption. A resumed run calls `on_start` (recorders that
+/// append to earlier output skip their header) but not the first `on_output`: the rows up to
+/// the checkpoint are already written. A checkpoint that cannot be written stops the run like
+/// a failed recorder; the last one written stays whole.
+pub fn run_with(
+    sim: &mut Simulation,
+    options: &RunOptions,
+    recorder: &mut dyn Recorder,
     mut progress: impl FnMut(f64, f64),
 ) -> Summary {
-    let end = until.unwrap_or(sim.scene().time.end);
+    let end = options
+        .until
+        .or(options.resume.map(|m| m.end))
+        .unwrap_or(sim.scene().time.end);
     let interval = sim.scene().time.output_interval;
     let started = Instant::now();
+    let earlier_wall = options.resume.map_or(0.0, |m| m.wall_seconds);
+    let wall = || earlier_wall + started.elapsed().as_secs_f64();
     let mut rec_error = None;
-    let mut health = DiagnosticsSummary::default();
-    health.add(sim.view().diagnostics());
-    if let Err(e) = recorder
-        .on_start(&sim.view())
-        .and_then(|_| recorder.on_output(&sim.view()))
-    {
-        rec_error = Some(e);
+    let mut health;
+    let mut k;
+    if let Some(meta) = options.resume {
+        health = meta.health;
+        k = meta.next_output;
+        if let Err(e) = recorder.on_start(&sim.view()) {
+            rec_error = Some(e);
+        }
+    } else {
+        health = DiagnosticsSummary::default();
+        health.add(sim.view().diagnostics());
+        k = 1;
+        if let Err(e) = recorder
+            .on_start(&sim.view())
+            .and_then(|_| recorder.on_output(&sim.view()))
+        {
+            rec_error = Some(e);
+        }
     }
-    let mut k = 1u64;
+    let mut last_checkpoint = Instant::now();
+    let mut diverged = false;
     while rec_error.is_none() && sim.time() < end - 1e-12 {
         let target = (k as f64 * interval).min(end);
         k += 1;
@@ -134,7 +184,17 @@ pub fn run(
                 // The last good state is an output too: nothing computed is lost.
                 health.add(sim.view().diagnostics());
                 let _ = recorder.on_output(&sim.view());
+                diverged = true;
                 break;
+            }
+        }
+        if let (None, Some(policy)) = (&rec_error, &options.checkpoint) {
+            if policy.every > 0.0 && last_checkpoint.elapsed().as_secs_f64() >= policy.every {
+                if let Err(e) = Checkpoint::capture(sim, k, end, wall(), health).write(&policy.path)
+                {
+                    rec_error = Some(e);
+                }
+                last_checkpoint = Instant::now();
             }
         }
         progress(sim.time(), end);
@@ -144,7 +204,15 @@ pub fn run(
     if let Err(e) = recorder.on_finish(&sim.view()) {
         rec_error.get_or_insert(e);
     }
-    let mut summary = Summary::of(sim, started.elapsed().as_secs_f64());
+    // A run that finished can be continued past its end; a stopped one keeps its last
+    // checkpoint before the stop (continuing from the stop would only stop again).
+    if let (None, false, Some(policy)) = (&rec_error, diverged, &options.checkpoint) {
+        if let Err(e) = Checkpoint::capture(sim, k, end, wall(), health).write(&policy.path) {
+            rec_error = Some(e);
+        }
+    }
+    let mut summary = Summary::of(sim, wall());
+    summary.resumed_from = options.resume.map(|m| m.t);
     summary.diagnostics = health;
     if let Some(e) = rec_error {
         summary.status = format!("recorder failed: {e}");

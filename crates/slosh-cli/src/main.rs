@@ -7,8 +7,9 @@ mod rerun_args;
 
 use clap::{Parser, Subcommand};
 use indicatif::{ProgressBar, ProgressStyle};
-use slosh::recorder::{CsvRecorder, DiagnosticsCsvRecorder, Recorder, Recorders};
-use slosh::runner::{run, Summary};
+use slosh::checkpoint::{self, Checkpoint, CheckpointPolicy};
+use slosh::recorder::{resume_csv, CsvRecorder, DiagnosticsCsvRecorder, Recorder, Recorders};
+use slosh::runner::{run_with, RunOptions, Summary};
 use slosh::scene::{Overrides, PpeMethod, Scene, Variant, BUNDLED};
 use slosh::Simulation;
 use slosh_lab::bench::{self, BenchCase};
@@ -60,10 +61,20 @@ enum Command {
 
 #[derive(clap::Args)]
 struct RunArgs {
-    scene: String,
+    /// The scene: a TOML file or a bundled scene's name (optional with --resume).
+    #[arg(required_unless_present = "resume")]
+    scene: Option<String>,
     /// Output directory (default: slosh-out/<scene name>).
     #[arg(long)]
     out: Option<PathBuf>,
+    /// Continue the run whose output folder this is, from its checkpoint.slosh: the rows
+    /// after the checkpoint are written again, the same as without the stop. Give --until to
+    /// run past the first run's end (default: to the end the first run was going to).
+    #[arg(long, value_name = "DIR")]
+    resume: Option<PathBuf>,
+    /// Wall-clock seconds between checkpoints (at output times; 0 = only at the end).
+    #[arg(long, value_name = "S", default_value_t = 300.0)]
+    checkpoint_every: f64,
     /// Override the scene's variant.
     #[arg(long, value_parser = ["sl-sv", "hl-hv"])]
     variant: Option<String>,
@@ -133,19 +144,44 @@ fn apply_overrides(scene: &mut Scene, a: &RunArgs) -> Result<(), String> {
 }
 
 fn run_scene(a: RunArgs) -> Result<Summary, String> {
-    let mut scene = load_scene(&a.scene)?;
-    apply_overrides(&mut scene, &a)?;
-    let out = a
-        .out
-        .clone()
-        .unwrap_or_else(|| PathBuf::from("slosh-out").join(&scene.name));
+    if !(a.checkpoint_every.is_finite() && a.checkpoint_every >= 0.0) {
+        return Err(format!(
+            "--checkpoint-every: must be a number of seconds >= 0, got {}",
+            a.checkpoint_every
+        ));
+    }
+    let (mut sim, resume, out) = match &a.resume {
+        Some(dir) => {
+            let (sim, meta) = resume_point(dir, &a)?;
+            (sim, Some(meta), dir.clone())
+        }
+        None => {
+            let mut scene = load_scene(a.scene.as_deref().unwrap_or("default"))?;
+            apply_overrides(&mut scene, &a)?;
+            let out = a
+                .out
+                .clone()
+                .unwrap_or_else(|| PathBuf::from("slosh-out").join(&scene.name));
+            (
+                Simulation::new(scene).map_err(|e| e.to_string())?,
+                None,
+                out,
+            )
+        }
+    };
     std::fs::create_dir_all(&out).map_err(|e| format!("cannot create {}: {e}", out.display()))?;
-    let (fluid, total) = scene.particle_counts();
-    let mut sim = Simulation::new(scene).map_err(|e| e.to_string())?;
-    let end = a.until.unwrap_or(sim.scene().time.end);
+    let end = a
+        .until
+        .or(resume.as_ref().map(|m| m.end))
+        .unwrap_or(sim.scene().time.end);
     if !a.quiet {
+        let (fluid, total) = sim.scene().particle_counts();
+        let from = match &resume {
+            Some(_) => format!(", resumed at t = {} s", sim.time()),
+            None => String::new(),
+        };
         eprintln!(
-            "slosh: {} ({}), l0 = {} m, {} fluid / {} particles, to t = {} s",
+            "slosh: {} ({}), l0 = {} m, {} fluid / {} particles, to t = {} s{from}",
             sim.scene().name,
             sim.scene().physics.variant.as_str(),
             sim.l0(),
@@ -154,12 +190,21 @@ fn run_scene(a: RunArgs) -> Result<Summary, String> {
             end
         );
     }
-    let mut recorders = Recorders(vec![
-        Box::new(CsvRecorder::create(&out.join("probes.csv"))?) as Box<dyn Recorder>,
-        Box::new(DiagnosticsCsvRecorder::create(
-            &out.join("diagnostics.csv"),
-        )?),
-    ]);
+    let mut recorders = match &resume {
+        Some(_) => {
+            let (probes, diagnostics) = resume_csv(&out, &sim.view())?;
+            Recorders(vec![
+                Box::new(probes) as Box<dyn Recorder>,
+                Box::new(diagnostics),
+            ])
+        }
+        None => Recorders(vec![
+            Box::new(CsvRecorder::create(&out.join("probes.csv"))?) as Box<dyn Recorder>,
+            Box::new(DiagnosticsCsvRecorder::create(
+                &out.join("diagnostics.csv"),
+            )?),
+        ]),
+    };
     recorders.0.extend(a.rerun.recorders(&sim.view())?);
     let bar = if a.quiet {
         ProgressBar::hidden()
@@ -172,7 +217,15 @@ fn run_scene(a: RunArgs) -> Result<Summary, String> {
         )
         .unwrap(),
     );
-    let summary = run(&mut sim, a.until, &mut recorders, |t, end| {
+    let options = RunOptions {
+        until: a.until,
+        checkpoint: Some(CheckpointPolicy {
+            path: out.join(checkpoint::FILE_NAME),
+            every: a.checkpoint_every,
+        }),
+        resume: resume.as_ref(),
+    };
+    let summary = run_with(&mut sim, &options, &mut recorders, |t, end| {
         bar.set_position((1000.0 * t / end) as u64);
         bar.set_message(format!("{t:.3}"));
     });
@@ -181,7 +234,7 @@ fn run_scene(a: RunArgs) -> Result<Summary, String> {
     std::fs::write(out.join("summary.json"), json + "\n")
         .map_err(|e| format!("cannot write summary.json: {e}"))?;
     eprintln!(
-        "slosh: {} after {} steps, t = {:.4} s, {:.1} s wall ({:.3} µs per particle-step)\nslosh: wrote {}/probes.csv, diagnostics.csv and summary.json",
+        "slosh: {} after {} steps, t = {:.4} s, {:.1} s wall ({:.3} µs per particle-step)\nslosh: wrote {}/probes.csv, diagnostics.csv, summary.json and checkpoint.slosh",
         summary.status,
         summary.steps,
         summary.t_end,
@@ -190,6 +243,84 @@ fn run_scene(a: RunArgs) -> Result<Summary, String> {
         out.display(),
     );
     Ok(summary)
+}
+
+/// The simulation, checkpoint header and output folder of `--resume DIR`. With a scene
+/// argument the scene (and its overrides) must be the checkpoint's; without one, the
+/// checkpoint's own scene is used and the flags that would change it are refused.
+fn resume_point(
+    dir: &Path,
+    a: &RunArgs,
+) -> Result<(Simulation, slosh::checkpoint::CheckpointMeta), String> {
+    if let Some(out) = &a.out {
+        if out != dir {
+            return Err(format!(
+                "--out {} with --resume {}: a resumed run continues in its own folder",
+                out.display(),
+                dir.display()
+            ));
+        }
+    }
+    if a.rerun.rrd.as_ref().is_some_and(|p| p.exists()) {
+        return Err(format!(
+            "--rrd {}: the file exists, and a recording cannot be continued; record the resumed \
+             part to a new file",
+            a.rerun
+                .rrd
+                .as_ref()
+                .map(|p| p.display().to_string())
+                .unwrap_or_default()
+        ));
+    }
+    let ck = Checkpoint::read(&dir.join(checkpoint::FILE_NAME)).map_err(|e| {
+        format!(
+            "--resume {}: {e} (checkpoints are written by `slosh run`)",
+            dir.display()
+        )
+    })?;
+    let scene = match &a.scene {
+        Some(arg) => {
+            let mut scene = load_scene(arg)?;
+            apply_overrides(&mut scene, a)?;
+            Some(scene)
+        }
+        None => {
+            let fixed = [
+                ("--l0", a.l0.is_some()),
+                ("--variant", a.variant.is_some()),
+                ("--threads", a.threads.is_some()),
+                ("--solver", a.solver.is_some()),
+            ];
+            if let Some((flag, _)) = fixed.iter().find(|(_, given)| *given) {
+                return Err(format!(
+                    "{flag} with --resume: the checkpoint fixes the scene, and {flag} would \
+                     change it"
+                ));
+            }
+            None
+        }
+    };
+    let sim = ck
+        .restore(scene)
+        .map_err(|e| format!("--resume {}: {e}", dir.display()))?;
+    match a.until {
+        Some(u) if u <= ck.meta.t => {
+            return Err(format!(
+                "--until {u}: the checkpoint in {} is already at t = {} s",
+                dir.display(),
+                ck.meta.t
+            ))
+        }
+        None if ck.meta.t >= ck.meta.end - 1e-12 => {
+            return Err(format!(
+                "the run in {} has reached its end, t = {} s: give --until to continue it",
+                dir.display(),
+                ck.meta.t
+            ))
+        }
+        _ => {}
+    }
+    Ok((sim, ck.meta))
 }
 
 fn bench(until: Option<f64>, cholesky: bool, l0s: Vec<f64>) -> Result<(), String> {
@@ -237,8 +368,10 @@ fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
         None => run_scene(RunArgs {
-            scene: "default".into(),
+            scene: Some("default".into()),
             out: None,
+            resume: None,
+            checkpoint_every: 300.0,
             variant: None,
             l0: None,
             until: None,

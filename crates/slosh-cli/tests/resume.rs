@@ -1,0 +1,215 @@
+//! `slosh run --resume`: a run continued from its checkpoint writes the same bytes as a run
+//! that never stopped, also after a kill in the middle; bad resumptions are refused by name.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output, Stdio};
+use std::time::{Duration, Instant};
+
+fn slosh(dir: &Path, args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_slosh"))
+        .current_dir(dir)
+        .args(args)
+        .output()
+        .expect("slosh runs")
+}
+
+fn ok(dir: &Path, args: &[&str]) {
+    let out = slosh(dir, args);
+    assert!(
+        out.status.success(),
+        "slosh {args:?} failed:\n{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+}
+
+/// The error a refused command prints.
+fn refused(dir: &Path, args: &[&str]) -> String {
+    let out = slosh(dir, args);
+    let err = String::from_utf8_lossy(&out.stderr).into_owned();
+    assert!(!out.status.success(), "slosh {args:?} was not refused");
+    assert!(!err.contains("panicked"), "slosh {args:?} panicked:\n{err}");
+    err
+}
+
+fn scratch(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("slosh-resume-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+fn same_file(a: &Path, b: &Path) {
+    let (x, y) = (std::fs::read(a).unwrap(), std::fs::read(b).unwrap());
+    assert!(
+        x == y,
+        "{} and {} differ ({} and {} bytes)",
+        a.display(),
+        b.display(),
+        x.len(),
+        y.len()
+    );
+}
+
+#[test]
+fn a_resumed_run_writes_what_an_uninterrupted_one_does() {
+    let d = scratch("split");
+    let common = ["--threads", "1", "-q"];
+    ok(
+        &d,
+        &[
+            &["run", "default", "--until", "0.6", "--out", "full"][..],
+            &common,
+        ]
+        .concat(),
+    );
+    ok(
+        &d,
+        &[
+            &["run", "default", "--until", "0.3", "--out", "part"][..],
+            &common,
+        ]
+        .concat(),
+    );
+    // Without the scene: the checkpoint's own scene, and past the first run's end.
+    ok(&d, &["run", "--resume", "part", "--until", "0.6", "-q"]);
+    same_file(&d.join("full/probes.csv"), &d.join("part/probes.csv"));
+    same_file(
+        &d.join("full/diagnostics.csv"),
+        &d.join("part/diagnostics.csv"),
+    );
+    let summary = std::fs::read_to_string(d.join("part/summary.json")).unwrap();
+    assert!(summary.contains("\"resumed_from\": 0.3"), "{summary}");
+    let _ = std::fs::remove_dir_all(&d);
+}
+
+#[test]
+fn a_run_killed_between_checkpoints_resumes_to_the_same_bytes() {
+    let d = scratch("kill");
+    let args = ["run", "default", "--until", "1.2", "--threads", "1", "-q"];
+    ok(&d, &[&args[..], &["--out", "full"]].concat());
+    let mut child = Command::new(env!("CARGO_BIN_EXE_slosh"))
+        .current_dir(&d)
+        .args(
+            [
+                &args[..],
+                &["--out", "killed", "--checkpoint-every", "0.05"],
+            ]
+            .concat(),
+        )
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    // Kill it once a checkpoint exists and rows past it are likely written.
+    let ck = d.join("killed/checkpoint.slosh");
+    let start = Instant::now();
+    while !ck.exists() {
+        assert!(
+            start.elapsed() < Duration::from_secs(120),
+            "no checkpoint after 2 min"
+        );
+        assert!(
+            child.try_wait().unwrap().is_none(),
+            "the run ended before its first checkpoint"
+        );
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    std::thread::sleep(Duration::from_millis(300));
+    let finished_early = child.try_wait().unwrap().is_some();
+    child.kill().unwrap();
+    child.wait().unwrap();
+    assert!(
+        !finished_early,
+        "the run finished before it could be killed: lengthen it"
+    );
+    ok(&d, &["run", "--resume", "killed", "-q"]);
+    same_file(&d.join("full/probes.csv"), &d.join("killed/probes.csv"));
+    same_file(
+        &d.join("full/diagnostics.csv"),
+        &d.join("killed/diagnostics.csv"),
+    );
+    let _ = std::fs::remove_dir_all(&d);
+}
+
+#[test]
+fn bad_resumptions_are_refused_by_name() {
+    let d = scratch("bad");
+    ok(
+        &d,
+        &[
+            "run",
+            "default",
+            "--until",
+            "0.1",
+            "--threads",
+            "1",
+            "-q",
+            "--out",
+            "a",
+        ],
+    );
+    let err = refused(&d, &["run", "--resume", "nowhere"]);
+    assert!(err.contains("checkpoint.slosh"), "{err}");
+    let err = refused(&d, &["run", "--resume", "a", "--l0", "0.01"]);
+    assert!(err.contains("--l0 with --resume"), "{err}");
+    let err = refused(&d, &["run", "default", "--resume", "a", "--l0", "0.01"]);
+    assert!(
+        err.contains("another scene or with other overrides"),
+        "{err}"
+    );
+    let err = refused(&d, &["run", "--resume", "a", "--until", "0.05"]);
+    assert!(err.contains("already at t = 0.1"), "{err}");
+    let err = refused(&d, &["run", "--resume", "a"]);
+    assert!(
+        err.contains("has reached its end, t = 0.1 s: give --until"),
+        "{err}"
+    );
+    let err = refused(&d, &["run", "--resume", "a", "--out", "b"]);
+    assert!(err.contains("continues in its own folder"), "{err}");
+    std::fs::write(d.join("a/old.rrd"), b"earlier recording").unwrap();
+    let err = refused(&d, &["run", "--resume", "a", "--rrd", "a/old.rrd"]);
+    assert!(err.contains("cannot be continued"), "{err}");
+    assert_eq!(
+        std::fs::read(d.join("a/old.rrd")).unwrap(),
+        b"earlier recording"
+    );
+    let err = refused(&d, &["run", "default", "--checkpoint-every=-1"]);
+    assert!(err.contains("--checkpoint-every"), "{err}");
+
+    // Output that is not the checkpoint's run: rows missing, or another header. Nothing is
+    // written over it.
+    let probes = d.join("a/probes.csv");
+    let text = std::fs::read_to_string(&probes).unwrap();
+    let short: String = text.lines().take(5).map(|l| format!("{l}\n")).collect();
+    std::fs::write(&probes, &short).unwrap();
+    let err = refused(&d, &["run", "--resume", "a", "--until", "0.2"]);
+    assert!(err.contains("rows between are missing"), "{err}");
+    assert_eq!(std::fs::read_to_string(&probes).unwrap(), short);
+    std::fs::write(&probes, text.replacen("p_", "q_", 1)).unwrap();
+    let err = refused(&d, &["run", "--resume", "a", "--until", "0.2"]);
+    assert!(err.contains("probes.csv has the header"), "{err}");
+    // Both files are checked before either is cut back: probes.csv keeps a row past the
+    // checkpoint when diagnostics.csv is refused.
+    let longer = format!("{text}0.150000000,{}\n", "0.0,".repeat(30));
+    std::fs::write(&probes, &longer).unwrap();
+    let diagnostics = d.join("a/diagnostics.csv");
+    let dtext = std::fs::read_to_string(&diagnostics).unwrap();
+    std::fs::write(&diagnostics, dtext.replacen("t,", "time,", 1)).unwrap();
+    let err = refused(&d, &["run", "--resume", "a", "--until", "0.2"]);
+    assert!(err.contains("diagnostics.csv has the header"), "{err}");
+    assert_eq!(std::fs::read_to_string(&probes).unwrap(), longer);
+
+    // A damaged checkpoint.
+    let ck = d.join("a/checkpoint.slosh");
+    let bytes = std::fs::read(&ck).unwrap();
+    std::fs::write(&ck, &bytes[..bytes.len() / 2]).unwrap();
+    let err = refused(&d, &["run", "--resume", "a", "--until", "0.2"]);
+    assert!(
+        err.contains("the checkpoint's state: ") && err.contains("payload is"),
+        "{err}"
+    );
+    std::fs::write(&ck, b"hello").unwrap();
+    let err = refused(&d, &["run", "--resume", "a", "--until", "0.2"]);
+    assert!(err.contains("not a slosh checkpoint"), "{err}");
+    let _ = std::fs::remove_dir_all(&d);
+}
