@@ -4,5 +4,7 @@
 
 pub mod capi;
 pub mod fmi2;
-mod guard;
 pub mod session;
+
+/// The panic guard and C-string helpers, shared with the FMI layer.
+pub use slosh_fmi2::guard;

@@ -11,9 +11,9 @@
 //! recorded, not what is simulated.
 
 use super::instance::{error, FmiResult, Instance, Params};
-use super::machine::Mode;
-use super::types::Fmi2Status;
 use slosh::sim::state::{fnv1a, ByteReader, FNV_BASIS};
+use slosh_fmi2::Fmi2Status;
+use slosh_fmi2::Mode;
 
 const MAGIC: &[u8; 8] = b"SLOSHFMU";
 /// 2: parameters in the payload, modes before initialization, the checksum.
@@ -65,7 +65,7 @@ impl Instance {
     pub fn save_fmu_state(&mut self) -> FmiResult<Vec<u8>> {
         let sim_state = self.current_session()?.save_state();
         let mut p = Vec::with_capacity(sim_state.len() + 256);
-        p.push(mode_code(self.mode));
+        p.push(mode_code(self.host.mode));
         p.push(self.terminated as u8);
         p.extend_from_slice(&self.t_start.to_le_bytes());
         p.extend_from_slice(&self.last_successful_time.to_le_bytes());
@@ -111,7 +111,10 @@ impl Instance {
             Mode::Terminated => Mode::Terminated,
             _ => Mode::StepComplete,
         };
-        if matches!(self.mode, Mode::Instantiated | Mode::InitializationMode) {
+        if matches!(
+            self.host.mode,
+            Mode::Instantiated | Mode::InitializationMode
+        ) {
             let params = Params {
                 scene: p.scene.to_string(),
                 l0: p.l0,
@@ -141,7 +144,7 @@ impl Instance {
             session
                 .restore_state(p.sim_bytes)
                 .map_err(|e| (Fmi2Status::Error, e.to_string()))?;
-            self.mode = after_init;
+            self.host.mode = after_init;
         }
         self.terminated = p.terminated;
         self.t_start = p.t_start;

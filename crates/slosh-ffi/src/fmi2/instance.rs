@@ -2,24 +2,17 @@
 //! initialization, the step, and the FMU state. Every method returns the FMI status to
 //! report with a message; the exports log it.
 
-use super::machine::{Mode, Op};
 use super::resources;
-use super::types::{Fmi2Status, Logger};
 use super::vars::{self, Slot, Start, Var, VarType};
 use super::LOG_CATEGORIES;
 use crate::session::HostSession;
 use slosh::motion::Kinematics;
 use slosh::scene::{MotionSpec, Overrides, Scene, Variant};
 use slosh::SloshError;
-use std::collections::{HashMap, HashSet};
-use std::ffi::CString;
+pub use slosh_fmi2::{error, FmiResult};
+use slosh_fmi2::{Fmi2Model, Fmi2Status, Host, Logger, Mode, Op};
+use std::collections::HashMap;
 use std::path::PathBuf;
-
-pub type FmiResult<T> = Result<T, (Fmi2Status, String)>;
-
-pub fn error<T>(msg: impl Into<String>) -> FmiResult<T> {
-    Err((Fmi2Status::Error, msg.into()))
-}
 
 /// Values of the parameters (set before initialization ends).
 #[derive(Debug, Clone, PartialEq)]
@@ -35,15 +28,13 @@ pub struct Params {
 }
 
 pub struct Instance {
-    pub log: Logger,
-    pub logging_on: bool,
-    pub categories: HashSet<String>,
+    /// Logger, log categories, mode and strings (the FMI layer's side).
+    pub host: Host,
     pub guid: String,
     pub resources: PathBuf,
     pub packaged: Scene,
     pub vars: Vec<Var>,
     pub by_vr: HashMap<u32, usize>,
-    pub mode: Mode,
     pub params: Params,
     pub inputs: [f64; 9],
     /// The simulation and its recorder, built from the parameters on first use.
@@ -65,8 +56,6 @@ pub struct Instance {
     /// The inputs the initial state (t = 0, no step yet) was last placed with, before
     /// initialization ended (None: not placed since the simulation was built).
     pub applied_inputs: Option<[f64; 9]>,
-    /// Storage behind the pointers fmi2GetString returns (valid until the next call).
-    pub strings: Vec<CString>,
     /// The communication point and inputs of the last step, to check the next step's
     /// position against the velocity and acceleration (see `inconsistent_inputs`).
     pub last_step_inputs: Option<(f64, [f64; 9])>,
@@ -85,15 +74,12 @@ impl Instance {
         let vars = vars::variables(&packaged);
         let by_vr = vars.iter().enumerate().map(|(i, v)| (v.vr, i)).collect();
         let mut inst = Instance {
-            log,
-            logging_on,
-            categories: LOG_CATEGORIES.iter().map(|(n, _)| n.to_string()).collect(),
+            host: Host::new(log, logging_on, LOG_CATEGORIES),
             guid,
             resources,
             packaged,
             vars,
             by_vr,
-            mode: Mode::Instantiated,
             params: Params {
                 scene: String::new(),
                 l0: 0.0,
@@ -114,7 +100,6 @@ impl Instance {
             terminated: false,
             restored: None,
             applied_inputs: None,
-            strings: Vec::new(),
             last_step_inputs: None,
             warned_inconsistent: false,
         };
@@ -143,7 +128,7 @@ impl Instance {
         if let Some(s) = self.session.as_mut() {
             let _ = s.finish_recording();
         }
-        self.mode = Mode::Instantiated;
+        self.host.mode = Mode::Instantiated;
         self.session = None;
         self.dirty = true;
         self.probe_index.clear();
@@ -153,27 +138,24 @@ impl Instance {
         self.terminated = false;
         self.restored = None;
         self.applied_inputs = None;
-        self.strings.clear();
+        self.host.strings.clear();
         self.last_step_inputs = None;
         self.warned_inconsistent = false;
-    }
-
-    /// Logs an informational message when logging is on for `category`.
-    pub fn info(&self, category: &str, msg: &str) {
-        if self.logging_on && self.categories.contains(category) {
-            self.log.log(Fmi2Status::Ok, category, msg);
-        }
     }
 
     pub fn check(&self, op: Op, func: &str) -> FmiResult<()> {
         // After a state was set before initialization, its outputs are readable (fmpy
         // samples them before the first step of a restart).
-        let restored_outputs =
-            op == Op::GetVariable && self.mode == Mode::Instantiated && self.restored.is_some();
-        if self.mode.allows(op) || restored_outputs {
+        let restored_outputs = op == Op::GetVariable
+            && self.host.mode == Mode::Instantiated
+            && self.restored.is_some();
+        if self.host.mode.allows(op) || restored_outputs {
             Ok(())
         } else {
-            error(format!("{func} is not allowed in {}", self.mode.name()))
+            error(format!(
+                "{func} is not allowed in {}",
+                self.host.mode.name()
+            ))
         }
     }
 
@@ -211,8 +193,10 @@ impl Instance {
     /// Initialization Mode are the ones the run starts from (they depend on the tank
     /// inputs, as modelDescription.xml declares). A restored state is left as it is.
     pub fn current_session(&mut self) -> FmiResult<&mut HostSession> {
-        let before_init = matches!(self.mode, Mode::Instantiated | Mode::InitializationMode)
-            && self.restored.is_none();
+        let before_init = matches!(
+            self.host.mode,
+            Mode::Instantiated | Mode::InitializationMode
+        ) && self.restored.is_none();
         let inputs = self.inputs;
         self.ensure_session()?;
         if before_init && self.applied_inputs != Some(inputs) {
@@ -343,7 +327,7 @@ impl Instance {
             ),
         })?;
         let sim = session.sim();
-        self.info(
+        self.host.info(
             "logEvents",
             &format!(
                 "built scene `{name}`: l0 = {} m, {} fluid particles, {} variant, {:?} frame",
@@ -423,10 +407,10 @@ impl Instance {
                 .map_err(|e| (Fmi2Status::Error, format!("rerun recorder: {e}")))?;
         }
         match restored {
-            Some(mode) => self.mode = mode,
+            Some(mode) => self.host.mode = mode,
             None => {
                 self.last_successful_time = self.t_start;
-                self.mode = Mode::StepComplete;
+                self.host.mode = Mode::StepComplete;
             }
         }
         self.restored = None;
@@ -616,7 +600,10 @@ impl Instance {
         // fmi2ExitInitializationMode does (after the checks below, so a refused step
         // changes nothing).
         let finish_init = self.restored.is_some()
-            && matches!(self.mode, Mode::Instantiated | Mode::InitializationMode);
+            && matches!(
+                self.host.mode,
+                Mode::Instantiated | Mode::InitializationMode
+            );
         if !finish_init {
             self.check(Op::DoStep, "fmi2DoStep")?;
         }
@@ -656,7 +643,9 @@ impl Instance {
             let sim = self.session.as_ref().expect("checked above").sim();
             let size = sim.scene().tank.length.max(sim.scene().tank.height);
             if let Some(msg) = self.inconsistent_inputs(tc, sim.l0(), size) {
-                self.log.log(Fmi2Status::Warning, "logStatusWarning", &msg);
+                self.host
+                    .log
+                    .log(Fmi2Status::Warning, "logStatusWarning", &msg);
                 self.warned_inconsistent = true;
             }
         }
@@ -674,7 +663,7 @@ impl Instance {
                     && o.force.iter().all(|f| f.is_finite())
                     && o.moment.is_finite();
                 if !finite {
-                    self.mode = Mode::StepFailed;
+                    self.host.mode = Mode::StepFailed;
                     self.terminated = true;
                     self.last_successful_time = tc;
                     return Err((
@@ -690,7 +679,7 @@ impl Instance {
             }
             Err(SloshError::Diverged(d)) => {
                 let (reason, t_last_good) = (d.to_string(), d.t_last_good);
-                self.mode = Mode::StepFailed;
+                self.host.mode = Mode::StepFailed;
                 self.terminated = true;
                 self.last_successful_time = t_start + t_last_good;
                 Err((
@@ -711,7 +700,7 @@ impl Instance {
             s.finish_recording()
                 .map_err(|e| (Fmi2Status::Error, format!("recorder: {e}")))?;
         }
-        self.mode = Mode::Terminated;
+        self.host.mode = Mode::Terminated;
         Ok(())
     }
 }
@@ -735,4 +724,108 @@ fn in_range(v: &Var, x: f64) -> FmiResult<()> {
         "`{}` = {x}{unit} is outside its range [{lo}, {hi}]{unit} (modelDescription.xml min/max){why}",
         v.name
     ))
+}
+
+impl Fmi2Model for Instance {
+    const LOG_CATEGORIES: &'static [(&'static str, &'static str)] = LOG_CATEGORIES;
+    const LABEL: &'static str = "slosh FMU";
+
+    fn instantiate(
+        log: Logger,
+        logging_on: bool,
+        guid: &str,
+        resource_location: Option<&str>,
+    ) -> Result<Self, String> {
+        let uri =
+            resource_location.ok_or("fmuResourceLocation is NULL: the FMU needs its resources/")?;
+        let dir = resources::resource_dir(uri)?;
+        let (text, scene) = resources::packaged_scene(&dir)?;
+        // The guid covers the packaged binary: it must be this one.
+        let recorded = resources::recorded_binary_hash(&dir)?;
+        let (path, own) = super::own_binary()?;
+        if recorded != own {
+            return Err(format!(
+                "the binary {} (hash {own:016x}) is not the one resources/{} was packaged with ({recorded:016x}): binaries/ and resources/ come from different FMUs",
+                path.display(),
+                resources::BINARY_HASH
+            ));
+        }
+        let ours = super::guid_for(&text, own);
+        if guid != ours {
+            return Err(format!(
+                "guid mismatch: modelDescription.xml says {guid}, the binary and resources/ are {ours}"
+            ));
+        }
+        let inst = Instance::new(log, logging_on, ours, dir, scene);
+        inst.host.info(
+            "logEvents",
+            &format!("instantiated (packaged scene `{}`)", inst.packaged.name),
+        );
+        Ok(inst)
+    }
+
+    fn host(&self) -> &Host {
+        &self.host
+    }
+    fn host_mut(&mut self) -> &mut Host {
+        &mut self.host
+    }
+    fn check(&self, op: Op, func: &str) -> FmiResult<()> {
+        Instance::check(self, op, func)
+    }
+    fn free(&mut self) {
+        if let Some(s) = self.session.as_mut() {
+            let _ = s.finish_recording();
+        }
+    }
+    fn setup_experiment(&mut self, start: f64, stop: Option<f64>) -> FmiResult<()> {
+        Instance::setup_experiment(self, start, stop)
+    }
+    fn exit_initialization(&mut self) -> FmiResult<()> {
+        Instance::exit_initialization(self)
+    }
+    fn terminate(&mut self) -> FmiResult<()> {
+        Instance::terminate(self)
+    }
+    fn reset(&mut self) {
+        Instance::reset(self)
+    }
+    fn get_real(&mut self, vr: u32) -> FmiResult<f64> {
+        Instance::get_real(self, vr)
+    }
+    fn set_real(&mut self, vr: u32, value: f64) -> FmiResult<()> {
+        Instance::set_real(self, vr, value)
+    }
+    fn get_integer(&mut self, vr: u32) -> FmiResult<i32> {
+        Instance::get_integer(self, vr)
+    }
+    fn set_integer(&mut self, vr: u32, value: i32) -> FmiResult<()> {
+        Instance::set_integer(self, vr, value)
+    }
+    fn get_string(&mut self, vr: u32) -> FmiResult<String> {
+        Instance::get_string(self, vr)
+    }
+    fn set_string(&mut self, vr: u32, value: &str) -> FmiResult<()> {
+        Instance::set_string(self, vr, value)
+    }
+    fn do_step(&mut self, t: f64, h: f64) -> FmiResult<Fmi2Status> {
+        Instance::do_step(self, t, h)
+    }
+    fn last_successful_time(&self) -> f64 {
+        self.last_successful_time
+    }
+    fn terminated(&self) -> bool {
+        self.terminated
+    }
+    fn save_state(&mut self) -> FmiResult<Vec<u8>> {
+        self.save_fmu_state()
+    }
+    fn restore_state(&mut self, bytes: &[u8]) -> FmiResult<()> {
+        self.restore_fmu_state(bytes)
+    }
+    fn check_state_bytes(&self, bytes: &[u8]) -> FmiResult<()> {
+        // The FMU-level fields (magic, version, guid, sizes, mode, finite values); the
+        // simulation state inside is checked by fmi2SetFMUstate.
+        super::fmustate::parse(bytes, &self.guid).map(|_| ())
+    }
 }

@@ -1,13 +1,14 @@
 //! The FMI 2.0 co-simulation FMU: the 34 `fmi2*` functions exported from the crate's
-//! `cdylib`, over the one [`slosh::Simulation`] core.
+//! `cdylib`, over the one [`slosh::Simulation`] core. The entry points, the C types and the
+//! mode state machine are the workspace's FMI layer (crate `slosh-fmi2`); this module is
+//! the model behind them.
 //!
-//! - [`types`]: the FMI 2.0 C types and the logger (always called with `"%s"`);
 //! - [`vars`]: the one table of variables, from which [`xml`] writes `modelDescription.xml`;
-//! - [`machine`]: the mode state machine (instantiated → initialization → step → terminated);
-//! - [`instance`]: one FMU instance (parameters, inputs, the simulation, step and state);
+//! - [`instance`]: one FMU instance (parameters, inputs, the simulation, step and state),
+//!   the layer's [`slosh_fmi2::Fmi2Model`];
 //! - [`fmustate`]: FMU state as self-contained, versioned bytes;
 //! - [`resources`]: resource-location URIs and the packaged scenes;
-//! - [`exports`]: the `extern "C"` functions (null checks, mode checks, panics caught).
+//! - [`exports`]: the `extern "C"` functions, exported by `slosh_fmi2::export_fmi2!`.
 //!
 //! The instance drives a [`crate::session::HostSession`], as the C ABI does; packaging the
 //! `.fmu` (`slosh fmu build`) is the CLI's job.
@@ -18,14 +19,18 @@
 
 use slosh::sim::state::{fnv1a, FNV_BASIS};
 
-pub mod exports;
 pub mod fmustate;
 pub mod instance;
-pub mod machine;
 pub mod resources;
-pub mod types;
 pub mod vars;
 pub mod xml;
+
+pub use slosh_fmi2::{machine, types};
+
+/// The `fmi2*` functions of this FMU.
+pub mod exports {
+    slosh_fmi2::export_fmi2!(crate::fmi2::instance::Instance);
+}
 
 /// `modelIdentifier`: the binary is `binaries/linux64/slosh.so`.
 pub const MODEL_IDENTIFIER: &str = "slosh";

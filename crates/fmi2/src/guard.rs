@@ -5,7 +5,7 @@ use std::ffi::{c_char, CStr, CString};
 use std::panic::{catch_unwind, AssertUnwindSafe};
 
 /// Runs `f`, turning a panic into its message: nothing unwinds across the C boundary.
-pub(crate) fn catch<R>(f: impl FnOnce() -> R) -> Result<R, String> {
+pub fn catch<R>(f: impl FnOnce() -> R) -> Result<R, String> {
     catch_unwind(AssertUnwindSafe(f)).map_err(|p| {
         if let Some(s) = p.downcast_ref::<&str>() {
             s.to_string()
@@ -18,7 +18,7 @@ pub(crate) fn catch<R>(f: impl FnOnce() -> R) -> Result<R, String> {
 }
 
 /// A message as a C string (interior NULs become spaces, so nothing is cut or lost).
-pub(crate) fn c_message(s: &str) -> CString {
+pub fn c_message(s: &str) -> CString {
     CString::new(s.replace('\0', " ")).unwrap_or_default()
 }
 
@@ -26,7 +26,7 @@ pub(crate) fn c_message(s: &str) -> CString {
 ///
 /// # Safety
 /// `buf` is NULL or has `cap` writable bytes.
-pub(crate) unsafe fn write_cstr(buf: *mut c_char, cap: usize, msg: &str) {
+pub unsafe fn write_cstr(buf: *mut c_char, cap: usize, msg: &str) {
     if buf.is_null() || cap == 0 {
         return;
     }
@@ -38,7 +38,7 @@ pub(crate) unsafe fn write_cstr(buf: *mut c_char, cap: usize, msg: &str) {
 
 /// Why a C string argument was refused.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub(crate) enum StrError {
+pub enum StrError {
     /// The pointer is NULL.
     Null,
     /// The bytes are not UTF-8.
@@ -49,7 +49,7 @@ pub(crate) enum StrError {
 ///
 /// # Safety
 /// `p` is NULL or points to a NUL-terminated string that outlives `'a`.
-pub(crate) unsafe fn str_arg<'a>(p: *const c_char) -> Result<&'a str, StrError> {
+pub unsafe fn str_arg<'a>(p: *const c_char) -> Result<&'a str, StrError> {
     if p.is_null() {
         return Err(StrError::Null);
     }
@@ -61,7 +61,7 @@ pub(crate) unsafe fn str_arg<'a>(p: *const c_char) -> Result<&'a str, StrError> 
 ///
 /// # Safety
 /// As [`str_arg`].
-pub(crate) unsafe fn lossy_arg(p: *const c_char) -> Option<String> {
+pub unsafe fn lossy_arg(p: *const c_char) -> Option<String> {
     if p.is_null() {
         None
     } else {

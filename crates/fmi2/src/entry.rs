@@ -1,17 +1,26 @@
-//! The 34 `fmi2*` functions of FMI 2.0 (common and co-simulation). Each one checks its
-//! pointers, runs under `catch_unwind` (a panic becomes fmi2Fatal and the instance is then
-//! unusable), checks the mode and logs every non-OK status with the host's logger.
-//! Functions this FMU does not support return fmi2Error with a logged message.
+//! The 34 `fmi2*` functions of FMI 2.0 (common and co-simulation), generic over the model;
+//! [`crate::export_fmi2!`] exports them under their C names. Each one checks its pointers,
+//! runs under `catch_unwind` (a panic becomes fmi2Fatal and the instance is then unusable),
+//! checks the mode and logs every non-OK status with the host's logger. Functions the
+//! layer does not support return fmi2Error with a logged message.
+//!
+//! # Safety
+//! Every function takes the pointers of the FMI 2.0 C API: an `Fmi2Component` is NULL or
+//! one that `instantiate::<M>` returned for the same `M` and that was not freed.
 
-#![allow(non_snake_case, clippy::missing_safety_doc)]
+#![allow(clippy::missing_safety_doc)]
 
-use super::fmustate::FmuState;
-use super::instance::{error, FmiResult, Instance};
-use super::machine::{Mode, Op};
-use super::resources;
-use super::types::*;
-use crate::guard::{c_message, catch, lossy_arg};
+use crate::guard::{c_message, catch, lossy_arg, str_arg};
+use crate::machine::{Mode, Op};
+use crate::model::{error, Fmi2Model, FmiResult};
+use crate::types::*;
 use std::ffi::{c_char, CStr, CString};
+
+/// The bytes behind an `fmi2FMUstate` pointer.
+pub struct FmuState {
+    /// The model's saved state.
+    pub bytes: Vec<u8>,
+}
 
 fn category(s: Fmi2Status) -> &'static str {
     match s {
@@ -23,17 +32,17 @@ fn category(s: Fmi2Status) -> &'static str {
 }
 
 /// Runs a call on an instance: NULL → fmi2Error; Fatal mode → fmi2Error; panics → fmi2Fatal.
-unsafe fn guard(
+unsafe fn guard<M: Fmi2Model>(
     c: Fmi2Component,
     func: &str,
-    f: impl FnOnce(&mut Instance) -> FmiResult<Fmi2Status>,
+    f: impl FnOnce(&mut M) -> FmiResult<Fmi2Status>,
 ) -> Fmi2Status {
     if c.is_null() {
         return Fmi2Status::Error;
     }
-    let inst = &mut *(c as *mut Instance);
-    if inst.mode == Mode::Fatal {
-        inst.log.log(
+    let inst = &mut *(c as *mut M);
+    if inst.host().mode == Mode::Fatal {
+        inst.host().log.log(
             Fmi2Status::Error,
             "logStatusError",
             &format!("{func}: the instance had a fatal error; only fmi2FreeInstance is allowed"),
@@ -49,12 +58,12 @@ unsafe fn guard(
             } else {
                 format!("{func}: {msg}")
             };
-            inst.log.log(s, category(s), &msg);
+            inst.host().log.log(s, category(s), &msg);
             s
         }
         Err(panic) => {
-            inst.mode = Mode::Fatal;
-            inst.log.log(
+            inst.host_mut().mode = Mode::Fatal;
+            inst.host().log.log(
                 Fmi2Status::Fatal,
                 "logStatusFatal",
                 &format!("{func}: internal panic: {panic}"),
@@ -90,24 +99,21 @@ fn unsupported(func: &str, why: &str) -> FmiResult<Fmi2Status> {
 
 // ---- inquiry ---------------------------------------------------------------------------
 
-#[no_mangle]
-pub extern "C" fn fmi2GetTypesPlatform() -> *const c_char {
+pub fn get_types_platform() -> *const c_char {
     c"default".as_ptr()
 }
 
-#[no_mangle]
-pub extern "C" fn fmi2GetVersion() -> *const c_char {
+pub fn get_version() -> *const c_char {
     c"2.0".as_ptr()
 }
 
-#[no_mangle]
-pub unsafe extern "C" fn fmi2SetDebugLogging(
+pub unsafe fn set_debug_logging<M: Fmi2Model>(
     c: Fmi2Component,
     logging_on: Fmi2Boolean,
     n: usize,
     categories: *const Fmi2String,
 ) -> Fmi2Status {
-    guard(c, "fmi2SetDebugLogging", |inst| {
+    guard::<M>(c, "fmi2SetDebugLogging", |inst| {
         inst.check(Op::SetDebugLogging, "fmi2SetDebugLogging")?;
         let cats = slice(categories, n, "categories")?;
         let mut chosen = std::collections::HashSet::new();
@@ -116,14 +122,15 @@ pub unsafe extern "C" fn fmi2SetDebugLogging(
                 return error("a category is NULL");
             }
             let name = lossy_arg(p).unwrap_or_default();
-            if !super::LOG_CATEGORIES.iter().any(|(c, _)| *c == name) {
+            if !M::LOG_CATEGORIES.iter().any(|(c, _)| *c == name) {
                 return error(format!("unknown log category `{name}`"));
             }
             chosen.insert(name);
         }
-        inst.logging_on = logging_on != FMI2_FALSE;
-        inst.categories = if chosen.is_empty() {
-            super::LOG_CATEGORIES
+        let host = inst.host_mut();
+        host.logging_on = logging_on != FMI2_FALSE;
+        host.categories = if chosen.is_empty() {
+            M::LOG_CATEGORIES
                 .iter()
                 .map(|(c, _)| c.to_string())
                 .collect()
@@ -136,8 +143,7 @@ pub unsafe extern "C" fn fmi2SetDebugLogging(
 
 // ---- creation and destruction ------------------------------------------------------------
 
-#[no_mangle]
-pub unsafe extern "C" fn fmi2Instantiate(
+pub unsafe fn instantiate<M: Fmi2Model>(
     instance_name: Fmi2String,
     fmu_type: std::ffi::c_int,
     guid: Fmi2String,
@@ -160,7 +166,8 @@ pub unsafe extern "C" fn fmi2Instantiate(
         use std::io::Write;
         let _ = writeln!(
             std::io::stderr(),
-            "slosh FMU: fmi2Instantiate of instance `{name}` returns NULL: {why} (FMI 2.0 requires a logger callback)"
+            "{}: fmi2Instantiate of instance `{name}` returns NULL: {why} (FMI 2.0 requires a logger callback)",
+            M::LABEL
         );
         std::ptr::null_mut()
     };
@@ -181,7 +188,7 @@ pub unsafe extern "C" fn fmi2Instantiate(
         env: f.component_environment,
         instance_name: name,
     };
-    let made = catch(|| -> Result<Box<Instance>, String> {
+    let made = catch(|| -> Result<Box<M>, String> {
         if instance_name.is_null() {
             return Err("instanceName is NULL".into());
         }
@@ -193,35 +200,15 @@ pub unsafe extern "C" fn fmi2Instantiate(
         if guid.is_null() {
             return Err("fmuGUID is NULL".into());
         }
-        if resource_location.is_null() {
-            return Err("fmuResourceLocation is NULL: the FMU needs its resources/".into());
-        }
-        let uri = lossy_arg(resource_location).unwrap_or_default();
-        let dir = resources::resource_dir(&uri)?;
-        let (text, scene) = resources::packaged_scene(&dir)?;
-        // The guid covers the packaged binary: it must be this one.
-        let recorded = resources::recorded_binary_hash(&dir)?;
-        let (path, own) = super::own_binary()?;
-        if recorded != own {
-            return Err(format!(
-                "the binary {} (hash {own:016x}) is not the one resources/{} was packaged with ({recorded:016x}): binaries/ and resources/ come from different FMUs",
-                path.display(),
-                resources::BINARY_HASH
-            ));
-        }
-        let ours = super::guid_for(&text, own);
-        let theirs = lossy_arg(guid).unwrap_or_default();
-        if theirs != ours {
-            return Err(format!(
-                "guid mismatch: modelDescription.xml says {theirs}, the binary and resources/ are {ours}"
-            ));
-        }
-        let inst = Instance::new(log.clone(), logging_on != FMI2_FALSE, ours, dir, scene);
-        inst.info(
-            "logEvents",
-            &format!("instantiated (packaged scene `{}`)", inst.packaged.name),
-        );
-        Ok(Box::new(inst))
+        let guid = lossy_arg(guid).unwrap_or_default();
+        let resources = lossy_arg(resource_location);
+        let model = M::instantiate(
+            log.clone(),
+            logging_on != FMI2_FALSE,
+            &guid,
+            resources.as_deref(),
+        )?;
+        Ok(Box::new(model))
     });
     match made {
         Ok(Ok(b)) => Box::into_raw(b) as Fmi2Component,
@@ -244,24 +231,20 @@ pub unsafe extern "C" fn fmi2Instantiate(
     }
 }
 
-#[no_mangle]
-pub unsafe extern "C" fn fmi2FreeInstance(c: Fmi2Component) {
+pub unsafe fn free_instance<M: Fmi2Model>(c: Fmi2Component) {
     if c.is_null() {
         return;
     }
     let _ = catch(|| {
-        let mut inst = Box::from_raw(c as *mut Instance);
-        if let Some(s) = inst.session.as_mut() {
-            let _ = s.finish_recording();
-        }
+        let mut inst = Box::from_raw(c as *mut M);
+        inst.free();
         drop(inst);
     });
 }
 
 // ---- initialization, termination, reset ---------------------------------------------------
 
-#[no_mangle]
-pub unsafe extern "C" fn fmi2SetupExperiment(
+pub unsafe fn setup_experiment<M: Fmi2Model>(
     c: Fmi2Component,
     _tolerance_defined: Fmi2Boolean,
     _tolerance: Fmi2Real,
@@ -269,59 +252,55 @@ pub unsafe extern "C" fn fmi2SetupExperiment(
     stop_time_defined: Fmi2Boolean,
     stop_time: Fmi2Real,
 ) -> Fmi2Status {
-    guard(c, "fmi2SetupExperiment", |inst| {
+    guard::<M>(c, "fmi2SetupExperiment", |inst| {
         let stop = (stop_time_defined != FMI2_FALSE).then_some(stop_time);
         inst.setup_experiment(start_time, stop)?;
         Ok(Fmi2Status::Ok)
     })
 }
 
-#[no_mangle]
-pub unsafe extern "C" fn fmi2EnterInitializationMode(c: Fmi2Component) -> Fmi2Status {
-    guard(c, "fmi2EnterInitializationMode", |inst| {
+pub unsafe fn enter_initialization_mode<M: Fmi2Model>(c: Fmi2Component) -> Fmi2Status {
+    guard::<M>(c, "fmi2EnterInitializationMode", |inst| {
         inst.check(Op::EnterInitializationMode, "fmi2EnterInitializationMode")?;
-        inst.mode = Mode::InitializationMode;
+        inst.host_mut().mode = Mode::InitializationMode;
         Ok(Fmi2Status::Ok)
     })
 }
 
-#[no_mangle]
-pub unsafe extern "C" fn fmi2ExitInitializationMode(c: Fmi2Component) -> Fmi2Status {
-    guard(c, "fmi2ExitInitializationMode", |inst| {
+pub unsafe fn exit_initialization_mode<M: Fmi2Model>(c: Fmi2Component) -> Fmi2Status {
+    guard::<M>(c, "fmi2ExitInitializationMode", |inst| {
         inst.check(Op::ExitInitializationMode, "fmi2ExitInitializationMode")?;
         inst.exit_initialization()?;
         Ok(Fmi2Status::Ok)
     })
 }
 
-#[no_mangle]
-pub unsafe extern "C" fn fmi2Terminate(c: Fmi2Component) -> Fmi2Status {
-    guard(c, "fmi2Terminate", |inst| {
+pub unsafe fn terminate<M: Fmi2Model>(c: Fmi2Component) -> Fmi2Status {
+    guard::<M>(c, "fmi2Terminate", |inst| {
         inst.terminate()?;
         Ok(Fmi2Status::Ok)
     })
 }
 
-#[no_mangle]
-pub unsafe extern "C" fn fmi2Reset(c: Fmi2Component) -> Fmi2Status {
-    guard(c, "fmi2Reset", |inst| {
+pub unsafe fn reset<M: Fmi2Model>(c: Fmi2Component) -> Fmi2Status {
+    guard::<M>(c, "fmi2Reset", |inst| {
         inst.check(Op::Reset, "fmi2Reset")?;
         inst.reset();
-        inst.info("logEvents", "reset to the instantiated state");
+        inst.host()
+            .info("logEvents", "reset to the instantiated state");
         Ok(Fmi2Status::Ok)
     })
 }
 
 // ---- getting and setting variables ---------------------------------------------------------
 
-#[no_mangle]
-pub unsafe extern "C" fn fmi2GetReal(
+pub unsafe fn get_real<M: Fmi2Model>(
     c: Fmi2Component,
     vr: *const Fmi2ValueReference,
     n: usize,
     value: *mut Fmi2Real,
 ) -> Fmi2Status {
-    guard(c, "fmi2GetReal", |inst| {
+    guard::<M>(c, "fmi2GetReal", |inst| {
         inst.check(Op::GetVariable, "fmi2GetReal")?;
         let vr = slice(vr, n, "vr")?;
         let out = slice_mut(value, n, "value")?;
@@ -332,14 +311,13 @@ pub unsafe extern "C" fn fmi2GetReal(
     })
 }
 
-#[no_mangle]
-pub unsafe extern "C" fn fmi2GetInteger(
+pub unsafe fn get_integer<M: Fmi2Model>(
     c: Fmi2Component,
     vr: *const Fmi2ValueReference,
     n: usize,
     value: *mut Fmi2Integer,
 ) -> Fmi2Status {
-    guard(c, "fmi2GetInteger", |inst| {
+    guard::<M>(c, "fmi2GetInteger", |inst| {
         inst.check(Op::GetVariable, "fmi2GetInteger")?;
         let vr = slice(vr, n, "vr")?;
         let out = slice_mut(value, n, "value")?;
@@ -350,33 +328,34 @@ pub unsafe extern "C" fn fmi2GetInteger(
     })
 }
 
-#[no_mangle]
-pub unsafe extern "C" fn fmi2GetBoolean(
+pub unsafe fn get_boolean<M: Fmi2Model>(
     c: Fmi2Component,
     vr: *const Fmi2ValueReference,
     n: usize,
-    _value: *mut Fmi2Boolean,
+    value: *mut Fmi2Boolean,
 ) -> Fmi2Status {
-    guard(c, "fmi2GetBoolean", |inst| {
+    guard::<M>(c, "fmi2GetBoolean", |inst| {
         inst.check(Op::GetVariable, "fmi2GetBoolean")?;
         let vr = slice(vr, n, "vr")?;
-        match vr.first() {
-            None => Ok(Fmi2Status::Ok),
-            Some(r) => error(format!(
-                "value reference {r}: this FMU has no Boolean variables"
-            )),
+        let out = slice_mut(value, n, "value")?;
+        for (r, o) in vr.iter().zip(out.iter_mut()) {
+            *o = if inst.get_boolean(*r)? {
+                FMI2_TRUE
+            } else {
+                FMI2_FALSE
+            };
         }
+        Ok(Fmi2Status::Ok)
     })
 }
 
-#[no_mangle]
-pub unsafe extern "C" fn fmi2GetString(
+pub unsafe fn get_string<M: Fmi2Model>(
     c: Fmi2Component,
     vr: *const Fmi2ValueReference,
     n: usize,
     value: *mut Fmi2String,
 ) -> Fmi2Status {
-    guard(c, "fmi2GetString", |inst| {
+    guard::<M>(c, "fmi2GetString", |inst| {
         inst.check(Op::GetVariable, "fmi2GetString")?;
         let vr = slice(vr, n, "vr")?;
         let out = slice_mut(value, n, "value")?;
@@ -388,19 +367,18 @@ pub unsafe extern "C" fn fmi2GetString(
             *o = s.as_ptr();
         }
         // The pointers stay valid until the next fmi2GetString on this instance.
-        inst.strings = held;
+        inst.host_mut().strings = held;
         Ok(Fmi2Status::Ok)
     })
 }
 
-#[no_mangle]
-pub unsafe extern "C" fn fmi2SetReal(
+pub unsafe fn set_real<M: Fmi2Model>(
     c: Fmi2Component,
     vr: *const Fmi2ValueReference,
     n: usize,
     value: *const Fmi2Real,
 ) -> Fmi2Status {
-    guard(c, "fmi2SetReal", |inst| {
+    guard::<M>(c, "fmi2SetReal", |inst| {
         let vr = slice(vr, n, "vr")?;
         let vals = slice(value, n, "value")?;
         for (r, v) in vr.iter().zip(vals) {
@@ -410,14 +388,13 @@ pub unsafe extern "C" fn fmi2SetReal(
     })
 }
 
-#[no_mangle]
-pub unsafe extern "C" fn fmi2SetInteger(
+pub unsafe fn set_integer<M: Fmi2Model>(
     c: Fmi2Component,
     vr: *const Fmi2ValueReference,
     n: usize,
     value: *const Fmi2Integer,
 ) -> Fmi2Status {
-    guard(c, "fmi2SetInteger", |inst| {
+    guard::<M>(c, "fmi2SetInteger", |inst| {
         let vr = slice(vr, n, "vr")?;
         let vals = slice(value, n, "value")?;
         for (r, v) in vr.iter().zip(vals) {
@@ -427,39 +404,36 @@ pub unsafe extern "C" fn fmi2SetInteger(
     })
 }
 
-#[no_mangle]
-pub unsafe extern "C" fn fmi2SetBoolean(
+pub unsafe fn set_boolean<M: Fmi2Model>(
     c: Fmi2Component,
     vr: *const Fmi2ValueReference,
     n: usize,
-    _value: *const Fmi2Boolean,
+    value: *const Fmi2Boolean,
 ) -> Fmi2Status {
-    guard(c, "fmi2SetBoolean", |_inst| {
+    guard::<M>(c, "fmi2SetBoolean", |inst| {
         let vr = slice(vr, n, "vr")?;
-        match vr.first() {
-            None => Ok(Fmi2Status::Ok),
-            Some(r) => error(format!(
-                "value reference {r}: this FMU has no Boolean variables"
-            )),
+        let vals = slice(value, n, "value")?;
+        for (r, v) in vr.iter().zip(vals) {
+            inst.set_boolean(*r, *v != FMI2_FALSE)?;
         }
+        Ok(Fmi2Status::Ok)
     })
 }
 
-#[no_mangle]
-pub unsafe extern "C" fn fmi2SetString(
+pub unsafe fn set_string<M: Fmi2Model>(
     c: Fmi2Component,
     vr: *const Fmi2ValueReference,
     n: usize,
     value: *const Fmi2String,
 ) -> Fmi2Status {
-    guard(c, "fmi2SetString", |inst| {
+    guard::<M>(c, "fmi2SetString", |inst| {
         let vr = slice(vr, n, "vr")?;
         let vals = slice(value, n, "value")?;
         for (r, &v) in vr.iter().zip(vals) {
             if v.is_null() {
                 return error(format!("value for reference {r} is NULL"));
             }
-            let s = crate::guard::str_arg(v)
+            let s = str_arg(v)
                 .map_err(|_| (Fmi2Status::Error, format!("value for {r} is not UTF-8")))?;
             inst.set_string(*r, s)?;
         }
@@ -469,14 +443,16 @@ pub unsafe extern "C" fn fmi2SetString(
 
 // ---- FMU state ---------------------------------------------------------------------------
 
-#[no_mangle]
-pub unsafe extern "C" fn fmi2GetFMUstate(c: Fmi2Component, state: *mut Fmi2FmuState) -> Fmi2Status {
-    guard(c, "fmi2GetFMUstate", |inst| {
+pub unsafe fn get_fmu_state<M: Fmi2Model>(
+    c: Fmi2Component,
+    state: *mut Fmi2FmuState,
+) -> Fmi2Status {
+    guard::<M>(c, "fmi2GetFMUstate", |inst| {
         inst.check(Op::GetSetFmuState, "fmi2GetFMUstate")?;
         if state.is_null() {
             return error("`FMUstate` is NULL");
         }
-        let bytes = inst.save_fmu_state()?;
+        let bytes = inst.save_state()?;
         if (*state).is_null() {
             *state = Box::into_raw(Box::new(FmuState { bytes })) as Fmi2FmuState;
         } else {
@@ -486,25 +462,23 @@ pub unsafe extern "C" fn fmi2GetFMUstate(c: Fmi2Component, state: *mut Fmi2FmuSt
     })
 }
 
-#[no_mangle]
-pub unsafe extern "C" fn fmi2SetFMUstate(c: Fmi2Component, state: Fmi2FmuState) -> Fmi2Status {
-    guard(c, "fmi2SetFMUstate", |inst| {
+pub unsafe fn set_fmu_state<M: Fmi2Model>(c: Fmi2Component, state: Fmi2FmuState) -> Fmi2Status {
+    guard::<M>(c, "fmi2SetFMUstate", |inst| {
         inst.check(Op::GetSetFmuState, "fmi2SetFMUstate")?;
         if state.is_null() {
             return error("`FMUstate` is NULL");
         }
         let s = &*(state as *const FmuState);
-        inst.restore_fmu_state(&s.bytes)?;
+        inst.restore_state(&s.bytes)?;
         Ok(Fmi2Status::Ok)
     })
 }
 
-#[no_mangle]
-pub unsafe extern "C" fn fmi2FreeFMUstate(
+pub unsafe fn free_fmu_state<M: Fmi2Model>(
     c: Fmi2Component,
     state: *mut Fmi2FmuState,
 ) -> Fmi2Status {
-    guard(c, "fmi2FreeFMUstate", |inst| {
+    guard::<M>(c, "fmi2FreeFMUstate", |inst| {
         inst.check(Op::StateBytes, "fmi2FreeFMUstate")?;
         if state.is_null() {
             return error("`FMUstate` is NULL");
@@ -517,13 +491,12 @@ pub unsafe extern "C" fn fmi2FreeFMUstate(
     })
 }
 
-#[no_mangle]
-pub unsafe extern "C" fn fmi2SerializedFMUstateSize(
+pub unsafe fn serialized_fmu_state_size<M: Fmi2Model>(
     c: Fmi2Component,
     state: Fmi2FmuState,
     size: *mut usize,
 ) -> Fmi2Status {
-    guard(c, "fmi2SerializedFMUstateSize", |inst| {
+    guard::<M>(c, "fmi2SerializedFMUstateSize", |inst| {
         inst.check(Op::StateBytes, "fmi2SerializedFMUstateSize")?;
         if state.is_null() || size.is_null() {
             return error("`FMUstate` or `size` is NULL");
@@ -533,14 +506,13 @@ pub unsafe extern "C" fn fmi2SerializedFMUstateSize(
     })
 }
 
-#[no_mangle]
-pub unsafe extern "C" fn fmi2SerializeFMUstate(
+pub unsafe fn serialize_fmu_state<M: Fmi2Model>(
     c: Fmi2Component,
     state: Fmi2FmuState,
     bytes: *mut Fmi2Byte,
     size: usize,
 ) -> Fmi2Status {
-    guard(c, "fmi2SerializeFMUstate", |inst| {
+    guard::<M>(c, "fmi2SerializeFMUstate", |inst| {
         inst.check(Op::StateBytes, "fmi2SerializeFMUstate")?;
         if state.is_null() || bytes.is_null() {
             return error("`FMUstate` or `serializedState` is NULL");
@@ -557,23 +529,21 @@ pub unsafe extern "C" fn fmi2SerializeFMUstate(
     })
 }
 
-#[no_mangle]
-pub unsafe extern "C" fn fmi2DeSerializeFMUstate(
+pub unsafe fn deserialize_fmu_state<M: Fmi2Model>(
     c: Fmi2Component,
     bytes: *const Fmi2Byte,
     size: usize,
     state: *mut Fmi2FmuState,
 ) -> Fmi2Status {
-    guard(c, "fmi2DeSerializeFMUstate", |inst| {
+    guard::<M>(c, "fmi2DeSerializeFMUstate", |inst| {
         inst.check(Op::StateBytes, "fmi2DeSerializeFMUstate")?;
         if bytes.is_null() || state.is_null() {
             return error("`serializedState` or `FMUstate` is NULL");
         }
         let b = std::slice::from_raw_parts(bytes as *const u8, size).to_vec();
-        // The FMU-level fields are checked now (magic, version, guid, sizes, mode, finite
-        // values), so bad bytes fail here; the simulation state inside is checked by
-        // fmi2SetFMUstate, which leaves the instance untouched when it refuses.
-        super::fmustate::parse(&b, &inst.guid)?;
+        // The model checks what it can now, so bad bytes fail here; what it checks only
+        // when it restores (fmi2SetFMUstate) leaves the instance untouched when refused.
+        inst.check_state_bytes(&b)?;
         if (*state).is_null() {
             *state = Box::into_raw(Box::new(FmuState { bytes: b })) as Fmi2FmuState;
         } else {
@@ -585,8 +555,7 @@ pub unsafe extern "C" fn fmi2DeSerializeFMUstate(
 
 // ---- derivatives (not provided) ----------------------------------------------------------
 
-#[no_mangle]
-pub unsafe extern "C" fn fmi2GetDirectionalDerivative(
+pub unsafe fn get_directional_derivative<M: Fmi2Model>(
     c: Fmi2Component,
     _unknown: *const Fmi2ValueReference,
     _n_unknown: usize,
@@ -595,7 +564,7 @@ pub unsafe extern "C" fn fmi2GetDirectionalDerivative(
     _dv_known: *const Fmi2Real,
     _dv_unknown: *mut Fmi2Real,
 ) -> Fmi2Status {
-    guard(c, "fmi2GetDirectionalDerivative", |_| {
+    guard::<M>(c, "fmi2GetDirectionalDerivative", |_| {
         unsupported(
             "fmi2GetDirectionalDerivative",
             "providesDirectionalDerivative is false",
@@ -603,31 +572,29 @@ pub unsafe extern "C" fn fmi2GetDirectionalDerivative(
     })
 }
 
-#[no_mangle]
-pub unsafe extern "C" fn fmi2SetRealInputDerivatives(
+pub unsafe fn set_real_input_derivatives<M: Fmi2Model>(
     c: Fmi2Component,
     _vr: *const Fmi2ValueReference,
     _n: usize,
     _order: *const Fmi2Integer,
     _value: *const Fmi2Real,
 ) -> Fmi2Status {
-    guard(c, "fmi2SetRealInputDerivatives", |_| {
+    guard::<M>(c, "fmi2SetRealInputDerivatives", |_| {
         unsupported(
             "fmi2SetRealInputDerivatives",
-            "canInterpolateInputs is false; give the rates as the inputs tank.vx, tank.ax, ...",
+            "canInterpolateInputs is false",
         )
     })
 }
 
-#[no_mangle]
-pub unsafe extern "C" fn fmi2GetRealOutputDerivatives(
+pub unsafe fn get_real_output_derivatives<M: Fmi2Model>(
     c: Fmi2Component,
     _vr: *const Fmi2ValueReference,
     _n: usize,
     _order: *const Fmi2Integer,
     _value: *mut Fmi2Real,
 ) -> Fmi2Status {
-    guard(c, "fmi2GetRealOutputDerivatives", |_| {
+    guard::<M>(c, "fmi2GetRealOutputDerivatives", |_| {
         unsupported(
             "fmi2GetRealOutputDerivatives",
             "maxOutputDerivativeOrder is 0",
@@ -637,21 +604,19 @@ pub unsafe extern "C" fn fmi2GetRealOutputDerivatives(
 
 // ---- stepping ------------------------------------------------------------------------------
 
-#[no_mangle]
-pub unsafe extern "C" fn fmi2DoStep(
+pub unsafe fn do_step<M: Fmi2Model>(
     c: Fmi2Component,
     current_communication_point: Fmi2Real,
     communication_step_size: Fmi2Real,
     _no_set_fmu_state_prior: Fmi2Boolean,
 ) -> Fmi2Status {
-    guard(c, "fmi2DoStep", |inst| {
+    guard::<M>(c, "fmi2DoStep", |inst| {
         inst.do_step(current_communication_point, communication_step_size)
     })
 }
 
-#[no_mangle]
-pub unsafe extern "C" fn fmi2CancelStep(c: Fmi2Component) -> Fmi2Status {
-    guard(c, "fmi2CancelStep", |_| {
+pub unsafe fn cancel_step<M: Fmi2Model>(c: Fmi2Component) -> Fmi2Status {
+    guard::<M>(c, "fmi2CancelStep", |_| {
         unsupported(
             "fmi2CancelStep",
             "steps run synchronously (canRunAsynchronuously is false), none is pending",
@@ -659,13 +624,12 @@ pub unsafe extern "C" fn fmi2CancelStep(c: Fmi2Component) -> Fmi2Status {
     })
 }
 
-#[no_mangle]
-pub unsafe extern "C" fn fmi2GetStatus(
+pub unsafe fn get_status<M: Fmi2Model>(
     c: Fmi2Component,
     kind: std::ffi::c_int,
     _value: *mut Fmi2Status,
 ) -> Fmi2Status {
-    guard(c, "fmi2GetStatus", |inst| {
+    guard::<M>(c, "fmi2GetStatus", |inst| {
         inst.check(Op::GetStatus, "fmi2GetStatus")?;
         Err((
             Fmi2Status::Discard,
@@ -674,13 +638,12 @@ pub unsafe extern "C" fn fmi2GetStatus(
     })
 }
 
-#[no_mangle]
-pub unsafe extern "C" fn fmi2GetRealStatus(
+pub unsafe fn get_real_status<M: Fmi2Model>(
     c: Fmi2Component,
     kind: std::ffi::c_int,
     value: *mut Fmi2Real,
 ) -> Fmi2Status {
-    guard(c, "fmi2GetRealStatus", |inst| {
+    guard::<M>(c, "fmi2GetRealStatus", |inst| {
         inst.check(Op::GetStatus, "fmi2GetRealStatus")?;
         if value.is_null() {
             return error("`value` is NULL");
@@ -691,18 +654,17 @@ pub unsafe extern "C" fn fmi2GetRealStatus(
                 format!("Real status kind {kind} is not available (only fmi2LastSuccessfulTime)"),
             ));
         }
-        *value = inst.last_successful_time;
+        *value = inst.last_successful_time();
         Ok(Fmi2Status::Ok)
     })
 }
 
-#[no_mangle]
-pub unsafe extern "C" fn fmi2GetIntegerStatus(
+pub unsafe fn get_integer_status<M: Fmi2Model>(
     c: Fmi2Component,
     kind: std::ffi::c_int,
     _value: *mut Fmi2Integer,
 ) -> Fmi2Status {
-    guard(c, "fmi2GetIntegerStatus", |inst| {
+    guard::<M>(c, "fmi2GetIntegerStatus", |inst| {
         inst.check(Op::GetStatus, "fmi2GetIntegerStatus")?;
         Err((
             Fmi2Status::Discard,
@@ -711,13 +673,12 @@ pub unsafe extern "C" fn fmi2GetIntegerStatus(
     })
 }
 
-#[no_mangle]
-pub unsafe extern "C" fn fmi2GetBooleanStatus(
+pub unsafe fn get_boolean_status<M: Fmi2Model>(
     c: Fmi2Component,
     kind: std::ffi::c_int,
     value: *mut Fmi2Boolean,
 ) -> Fmi2Status {
-    guard(c, "fmi2GetBooleanStatus", |inst| {
+    guard::<M>(c, "fmi2GetBooleanStatus", |inst| {
         inst.check(Op::GetStatus, "fmi2GetBooleanStatus")?;
         if value.is_null() {
             return error("`value` is NULL");
@@ -728,7 +689,7 @@ pub unsafe extern "C" fn fmi2GetBooleanStatus(
                 format!("Boolean status kind {kind} is not available (only fmi2Terminated)"),
             ));
         }
-        *value = if inst.terminated {
+        *value = if inst.terminated() {
             FMI2_TRUE
         } else {
             FMI2_FALSE
@@ -737,13 +698,12 @@ pub unsafe extern "C" fn fmi2GetBooleanStatus(
     })
 }
 
-#[no_mangle]
-pub unsafe extern "C" fn fmi2GetStringStatus(
+pub unsafe fn get_string_status<M: Fmi2Model>(
     c: Fmi2Component,
     kind: std::ffi::c_int,
     _value: *mut Fmi2String,
 ) -> Fmi2Status {
-    guard(c, "fmi2GetStringStatus", |inst| {
+    guard::<M>(c, "fmi2GetStringStatus", |inst| {
         inst.check(Op::GetStatus, "fmi2GetStringStatus")?;
         Err((
             Fmi2Status::Discard,
