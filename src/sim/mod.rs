@@ -33,6 +33,7 @@ mod view;
 mod workers;
 
 pub use counters::{Stage, StageTimes, Stats};
+pub use outputs::MassProperties;
 pub use status::{Divergence, SearchPoint, Status, StepFailure};
 pub use view::StepView;
 

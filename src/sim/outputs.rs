@@ -6,7 +6,44 @@ use crate::motion::Kinematics;
 use crate::particles::Vec2;
 use crate::probes::{wall_load, Outputs};
 
+/// The fluid's rigid-body mass properties, as if it were frozen in the tank: what a
+/// ship-motion model puts on its own left-hand side so that only the sloshing part of the
+/// load is exchanged with a lag (docs/COUPLING.md). Per metre of breadth, or for
+/// `tank.breadth` when the scene gives one.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct MassProperties {
+    /// Mass [kg].
+    pub mass: f64,
+    /// Centre of mass relative to the roll axis, tank axes [m].
+    pub cg: [f64; 2],
+    /// Moment of inertia about the roll axis [kg m²].
+    pub inertia: f64,
+}
+
 impl Simulation {
+    /// [`MassProperties`] of the fluid particles where they are now, in tank axes. Each
+    /// particle stands for an l0 × l0 square of fluid: its own polar inertia, m l0²/6, is
+    /// added to m r², so a rectangular fill gives the continuum's ∫ ρ r² dA exactly.
+    pub fn fluid_mass_properties(&self) -> MassProperties {
+        let nf = self.particles.n_fluid;
+        let l0 = self.cfg.l0;
+        let m = self.cfg.rho * l0 * l0 * self.cfg.breadth;
+        let c = self.cfg.roll_axis;
+        let (mut sx, mut sy, mut sr2) = (0.0, 0.0, 0.0);
+        for i in 0..nf {
+            let r = self.tank_position(i) - c;
+            sx += r.x;
+            sy += r.y;
+            sr2 += r.norm_squared();
+        }
+        let n = nf.max(1) as f64;
+        MassProperties {
+            mass: m * nf as f64,
+            cg: [sx / n, sy / n],
+            inertia: m * (sr2 + nf as f64 * l0 * l0 / 6.0),
+        }
+    }
+
     /// g − a_wall at each wall or dummy particle k, in tank axes: gravity (inertial, down)
     /// less the wall's rigid-body acceleration a_O + α × r − ω² r about the roll axis, for the
     /// kinematics `kin` at time `t`. It is the acceleration a rigid wall imposes on the fluid
@@ -68,5 +105,33 @@ impl Simulation {
             force: [f.x, f.y],
             moment: m * self.cfg.breadth,
         };
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use crate::{Scene, Simulation};
+
+    /// A full-length fill L × h is a rectangle: m = ρ L h b, its centre at (L/2, h/2) in tank
+    /// coordinates, I about a point = m ((L² + h²)/12 + d²) with d the distance to the centre.
+    #[test]
+    fn a_rectangular_fill_has_the_continuum_mass_properties() {
+        for axis in [None, Some([0.3, -2.0]), Some([-1.0, 5.0])] {
+            let mut scene = Scene::bundled("fmu_sway").unwrap();
+            scene.tank.roll_axis = axis;
+            scene.tank.breadth = Some(2.5);
+            let (l, h) = (scene.tank.length, scene.fluid.depth.unwrap());
+            let (rho, b) = (scene.fluid.density, 2.5);
+            let c = axis.unwrap_or([l / 2.0, 0.0]);
+            let sim = Simulation::new(scene).unwrap();
+            let p = sim.fluid_mass_properties();
+            let mass = rho * l * h * b;
+            let (dx, dy) = (l / 2.0 - c[0], h / 2.0 - c[1]);
+            let inertia = mass * ((l * l + h * h) / 12.0 + dx * dx + dy * dy);
+            let rel = |a: f64, b: f64| (a - b).abs() / b.abs().max(1e-300);
+            assert!(rel(p.mass, mass) < 1e-12, "{axis:?}: {} vs {mass}", p.mass);
+            assert!((p.cg[0] - dx).abs() < 1e-12 && (p.cg[1] - dy).abs() < 1e-12, "{axis:?}: {:?}", p.cg);
+            assert!(rel(p.inertia, inertia) < 1e-12, "{axis:?}: {} vs {inertia}", p.inertia);
+        }
     }
 }

@@ -356,3 +356,24 @@ def test_warm_start_from_a_state_with_simulate_fmu(fmu_path, unzipdir):
     # start bit for bit on identical inputs (fmu_rust_host.rs).
     np.testing.assert_array_equal(got[0], want[0])
     np.testing.assert_allclose(got, want, rtol=1e-8, atol=1e-6)
+
+
+def test_fluid_mass_properties_are_the_fill_and_stay_constant(fmu_path):
+    """fluid.* (what a ship model moves to its left-hand side) are those of the 0.6 × 0.06 m
+    fill about the roll axis (default: the bottom centre), for tank.breadth, and do not
+    follow the sloshing fluid."""
+    b = 2.0
+    names = ["fluid.mass", "fluid.cgX", "fluid.cgY", "fluid.inertia", "force.x"]
+    signal = np.array([(t, *sway(t)) for t in np.arange(0, 1.01, 0.01)],
+                      dtype=[("time", float), ("tank.x", float), ("tank.vx", float), ("tank.ax", float)])
+    res = simulate_fmu(str(fmu_path), input=signal, stop_time=1.0, output_interval=0.05,
+                       start_values={"l0": L0, "tank.breadth": b}, output=names)
+    length, depth, rho = 0.6, 0.06, 1000.0
+    mass = rho * length * depth * b
+    inertia = mass * ((length**2 + depth**2) / 12 + (depth / 2) ** 2)
+    assert np.allclose(res["fluid.mass"], mass, rtol=1e-12)
+    assert np.allclose(res["fluid.cgX"], 0.0, atol=1e-12)
+    assert np.allclose(res["fluid.cgY"], depth / 2, rtol=1e-12)
+    assert np.allclose(res["fluid.inertia"], inertia, rtol=1e-12)
+    # The fluid does slosh meanwhile: the constant outputs are not a still tank's.
+    assert np.max(np.abs(res["force.x"])) > 1.0

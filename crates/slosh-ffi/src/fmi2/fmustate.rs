@@ -127,10 +127,13 @@ impl Instance {
             let (mut session, index) = self
                 .build_session(&params)
                 .map_err(|(s, e)| (s, format!("the parameters of the FMU state: {e}")))?;
+            // Of the initial fill, before the state replaces it.
+            let rigid = session.sim().fluid_mass_properties();
             session
                 .restore_state(p.sim_bytes)
                 .map_err(|e| (Fmi2Status::Error, e.to_string()))?;
             self.params = params;
+            self.rigid = rigid;
             self.session = Some(session);
             self.probe_index = index;
             self.dirty = false;

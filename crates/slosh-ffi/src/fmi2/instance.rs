@@ -8,6 +8,7 @@ use super::LOG_CATEGORIES;
 use crate::session::HostSession;
 use slosh::motion::Kinematics;
 use slosh::scene::{MotionSpec, Overrides, Scene, Variant};
+use slosh::sim::MassProperties;
 use slosh::SloshError;
 pub use slosh_fmi2::{error, FmiResult};
 use slosh_fmi2::{Fmi2Model, Fmi2Status, Host, Logger, Mode, Op};
@@ -43,6 +44,8 @@ pub struct Instance {
     pub dirty: bool,
     /// Index in the simulation's probes of each `p.<name>` output (by table order).
     pub probe_index: HashMap<String, usize>,
+    /// The fluid's rigid-body mass properties of the simulation's initial state.
+    pub rigid: MassProperties,
     pub t_start: f64,
     /// stopTime of fmi2SetupExperiment when stopTimeDefined: no step may end after it.
     pub stop_time: Option<f64>,
@@ -94,6 +97,7 @@ impl Instance {
             session: None,
             dirty: true,
             probe_index: HashMap::new(),
+            rigid: MassProperties::default(),
             t_start: 0.0,
             stop_time: None,
             last_successful_time: 0.0,
@@ -179,6 +183,7 @@ impl Instance {
     pub fn ensure_session(&mut self) -> FmiResult<&mut HostSession> {
         if self.session.is_none() || self.dirty {
             let (session, index) = self.build_session(&self.params)?;
+            self.rigid = session.sim().fluid_mass_properties();
             self.session = Some(session);
             self.probe_index = index;
             self.dirty = false;
@@ -441,6 +446,10 @@ impl Instance {
                     Slot::ForceXMean => mean.force[0],
                     Slot::ForceYMean => mean.force[1],
                     Slot::MomentZMean => mean.moment,
+                    Slot::FluidMass => self.rigid.mass,
+                    Slot::FluidCgX => self.rigid.cg[0],
+                    Slot::FluidCgY => self.rigid.cg[1],
+                    Slot::FluidInertia => self.rigid.inertia,
                     _ => return error(format!("`{}` has no Real value", v.name)),
                 }
             }

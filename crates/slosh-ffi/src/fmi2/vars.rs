@@ -58,6 +58,11 @@ pub enum Slot {
     ForceXMean,
     ForceYMean,
     MomentZMean,
+    /// The fluid's rigid-body mass properties at the start (`Simulation::fluid_mass_properties`).
+    FluidMass,
+    FluidCgX,
+    FluidCgY,
+    FluidInertia,
     Substeps,
     PpeIterations,
     FluidParticles,
@@ -147,6 +152,8 @@ pub const UNITS: &[(&str, [i32; 4])] = &[
     ("N", [1, 1, -2, 0]),
     ("N.m", [1, 2, -2, 0]),
     ("Pa", [1, -1, -2, 0]),
+    ("kg", [1, 0, 0, 0]),
+    ("kg.m2", [1, 2, 0, 0]),
 ];
 
 const INPUTS: [(&str, &str, &str); 9] = [
@@ -277,6 +284,42 @@ pub fn variables(scene: &Scene) -> Vec<Var> {
             None,
             Some(unit),
             format!("{what} of the fluid on the tank, {mean_note}"),
+            slot,
+        );
+    }
+    // What a ship model moves to its own left-hand side (docs/COUPLING.md): constant over a
+    // run, computed from the initial fill; per tank.breadth.
+    let rigid_note = "of the fluid as if frozen in the tank at the start (for tank.breadth): a \
+                      ship model moves this rigid-body part to its left-hand side";
+    for (name, unit, what, slot) in [
+        ("fluid.mass", "kg", "Mass".to_string(), Slot::FluidMass),
+        (
+            "fluid.cgX",
+            "m",
+            "Centre of mass along the tank's x axis, from the roll axis,".to_string(),
+            Slot::FluidCgX,
+        ),
+        (
+            "fluid.cgY",
+            "m",
+            "Centre of mass along the tank's y axis, from the roll axis,".to_string(),
+            Slot::FluidCgY,
+        ),
+        (
+            "fluid.inertia",
+            "kg.m2",
+            "Moment of inertia about the roll axis".to_string(),
+            Slot::FluidInertia,
+        ),
+    ] {
+        push(
+            name.into(),
+            VarType::Real,
+            Output,
+            Discrete,
+            None,
+            Some(unit),
+            format!("{what} {rigid_note}"),
             slot,
         );
     }
