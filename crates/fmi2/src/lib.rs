@@ -19,6 +19,7 @@ pub mod host;
 pub mod machine;
 pub mod model;
 pub mod types;
+pub mod xml;
 
 pub use host::Host;
 pub use machine::{Mode, Op};

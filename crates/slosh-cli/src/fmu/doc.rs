@@ -29,11 +29,7 @@ fn short(v: f64) -> String {
 }
 
 fn type_name(t: VarType) -> &'static str {
-    match t {
-        VarType::Real => "Real",
-        VarType::Integer => "Integer",
-        VarType::String => "String",
-    }
+    t.tag()
 }
 
 fn wall_name(w: Wall) -> &'static str {
@@ -73,6 +69,7 @@ fn table(out: &mut String, vars: &[Var], causality: Causality, with_start: bool)
             let start = match &v.start {
                 Some(Start::Real(r)) => short(*r),
                 Some(Start::Integer(n)) => n.to_string(),
+                Some(Start::Boolean(b)) => b.to_string(),
                 Some(Start::String(s)) if s.is_empty() => "(empty)".into(),
                 Some(Start::String(s)) => format!("<code>{}</code>", escape(s)),
                 None => "–".into(),

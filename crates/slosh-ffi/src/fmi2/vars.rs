@@ -3,46 +3,7 @@
 
 use slosh::scene::{Frame, Scene};
 
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum VarType {
-    Real,
-    Integer,
-    String,
-}
-
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Causality {
-    Parameter,
-    Input,
-    Output,
-}
-
-impl Causality {
-    pub fn as_str(self) -> &'static str {
-        match self {
-            Causality::Parameter => "parameter",
-            Causality::Input => "input",
-            Causality::Output => "output",
-        }
-    }
-}
-
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Variability {
-    Fixed,
-    Discrete,
-    Continuous,
-}
-
-impl Variability {
-    pub fn as_str(self) -> &'static str {
-        match self {
-            Variability::Fixed => "fixed",
-            Variability::Discrete => "discrete",
-            Variability::Continuous => "continuous",
-        }
-    }
-}
+pub use slosh_fmi2::xml::{Causality, Start, VarType, Variability};
 
 /// What a variable is bound to inside the instance.
 #[derive(Debug, Clone, PartialEq)]
@@ -74,14 +35,6 @@ pub enum Slot {
     Frame,
     Rerun,
     RerunCloudInterval,
-}
-
-/// A start value as written to the XML and used by the binary after instantiation/reset.
-#[derive(Debug, Clone, PartialEq)]
-pub enum Start {
-    Real(f64),
-    Integer(i32),
-    String(String),
 }
 
 #[derive(Debug, Clone, PartialEq)]
