@@ -7,12 +7,14 @@
 //! - [`model`]: the [`Fmi2Model`] trait a model implements;
 //! - [`entry`]: the 34 entry points, generic over the model (null checks, mode checks,
 //!   panics caught, every non-OK status logged);
+//! - [`binary`]: the packaged binary's hash (part of the guid) and resource locations;
 //! - [`guard`]: the panic guard and C-string helpers every `extern "C"` function needs.
 //!
 //! A model's `cdylib` exports the entry points with one line, `slosh_fmi2::export_fmi2!(M);`,
 //! which defines the `#[no_mangle] extern "C" fn fmi2*` functions calling [`entry`]. The
 //! layer keeps no global state: each instance is one boxed model.
 
+pub mod binary;
 pub mod entry;
 pub mod guard;
 pub mod host;

@@ -17,7 +17,7 @@
 //! the step as x + v·s + a·s²/2 (s = time since `t`), sub-stepping in equal solver steps
 //! that end exactly on `t + h`.
 
-use slosh::sim::state::{fnv1a, FNV_BASIS};
+pub use slosh_fmi2::binary::{guid_of_key, hash_bytes, own_binary};
 
 pub mod fmustate;
 pub mod instance;
@@ -59,59 +59,12 @@ pub const LOG_CATEGORIES: &[(&str, &str)] = &[
 /// instantiation the binary hashes its own file, checks it against `resources/binary.fnv1a`
 /// (written at packaging) and compares this guid with the host's.
 pub fn guid_for(scene_text: &str, binary: u64) -> String {
-    let key = format!(
+    guid_of_key(&format!(
         "slosh-fmu {} {} {binary:016x}\0{}",
         env!("CARGO_PKG_VERSION"),
         INTERFACE_VERSION,
         scene_text
-    );
-    // Two FNV-1a hashes from different bases give the guid's 128 bits.
-    let a = fnv1a(FNV_BASIS, key.as_bytes());
-    let b = fnv1a(0x84222325cbf29ce4, key.as_bytes());
-    format!(
-        "{{{:08x}-{:04x}-{:04x}-{:04x}-{:012x}}}",
-        a >> 32,
-        (a >> 16) & 0xffff,
-        a & 0xffff,
-        b >> 48,
-        b & 0xffff_ffff_ffff
-    )
-}
-
-/// The hash of a packaged binary's bytes that enters the guid (64-bit FNV-1a).
-pub fn hash_bytes(bytes: &[u8]) -> u64 {
-    fnv1a(FNV_BASIS, bytes)
-}
-
-/// The file this code was loaded from (the FMU's `slosh.so`, or the executable it is
-/// linked into) and the [`hash_bytes`] of its bytes; computed once per process (a loaded
-/// binary does not change), from the mapping of this function in /proc/self/maps.
-pub fn own_binary() -> Result<(std::path::PathBuf, u64), String> {
-    static OWN: std::sync::OnceLock<Result<(std::path::PathBuf, u64), String>> =
-        std::sync::OnceLock::new();
-    OWN.get_or_init(|| {
-        let here = own_binary as *const () as usize;
-        let maps = std::fs::read_to_string("/proc/self/maps")
-            .map_err(|e| format!("cannot read /proc/self/maps to find this binary: {e}"))?;
-        let path = maps
-            .lines()
-            .find_map(|l| {
-                let mut f = l.split_whitespace();
-                let (lo, hi) = f.next()?.split_once('-')?;
-                let (lo, hi) = (
-                    usize::from_str_radix(lo, 16).ok()?,
-                    usize::from_str_radix(hi, 16).ok()?,
-                );
-                let path = f.nth(4)?;
-                (lo <= here && here < hi && path.starts_with('/')).then(|| path.to_string())
-            })
-            .ok_or("this binary's file is not in /proc/self/maps")?;
-        let path = std::path::PathBuf::from(path);
-        let bytes = std::fs::read(&path)
-            .map_err(|e| format!("cannot read this binary {}: {e}", path.display()))?;
-        Ok((path, hash_bytes(&bytes)))
-    })
-    .clone()
+    ))
 }
 
 /// Default of the parameter `rerun.cloudInterval` [s]: the Rerun recorder's own default
