@@ -34,6 +34,17 @@ pub enum FmuCommand {
         #[arg(long)]
         lib: Option<PathBuf>,
     },
+    /// Package the ship roll model (crate slosh-ship-roll) as its own FMU, to couple the tank
+    /// FMU to (docs/COUPLING.md).
+    BuildShip {
+        /// Output file.
+        #[arg(short, long, default_value = "target/fmu/ship_roll.fmu")]
+        output: PathBuf,
+        /// The compiled `libship_roll.so` (crate slosh-ship-roll-fmu) to package (default: next
+        /// to this executable).
+        #[arg(long)]
+        lib: Option<PathBuf>,
+    },
     /// Time the FMU path (fmi2SetReal / fmi2DoStep / fmi2GetReal) against the Rust API
     /// (set_kinematics / advance_to / outputs) on the same sway run, and count sub-steps.
     Bench {
@@ -59,6 +70,11 @@ pub fn run_cli(cmd: FmuCommand) -> Result<(), String> {
             eprintln!("slosh: wrote {}", path.display());
             Ok(())
         }
+        FmuCommand::BuildShip { output, lib } => {
+            let path = build_ship_fmu(&output, lib.as_deref())?;
+            eprintln!("slosh: wrote {}", path.display());
+            Ok(())
+        }
         FmuCommand::Bench {
             until,
             step,
@@ -71,8 +87,13 @@ pub fn run_cli(cmd: FmuCommand) -> Result<(), String> {
 /// The `libslosh_ffi.so` built with the running executable (same profile): next to it, or one
 /// folder up (test executables live in `deps/`).
 pub fn default_lib() -> Result<PathBuf, String> {
+    built_lib("libslosh_ffi.so")
+}
+
+/// The library `name` built with the running executable (same profile).
+fn built_lib(name: &str) -> Result<PathBuf, String> {
     let exe = std::env::current_exe().map_err(|e| format!("cannot locate this executable: {e}"))?;
-    let name = "libslosh_ffi.so".to_string();
+    let name = name.to_string();
     let mut dir = exe.parent();
     for _ in 0..2 {
         if let Some(d) = dir {
@@ -198,6 +219,66 @@ pub fn build_fmu(
         &bundled,
     );
 
+    let mut files = vec![
+        ("modelDescription.xml".to_string(), md.into_bytes(), 0o644),
+        (format!("binaries/linux64/{MODEL_IDENTIFIER}.so"), so, 0o755),
+        (format!("resources/{PACKAGED_SCENE}"), text.into_bytes(), 0o644),
+        (
+            format!("resources/{BINARY_HASH}"),
+            binary_hash_text(binary_hash).into_bytes(),
+            0o644,
+        ),
+    ];
+    for (name, body) in BUNDLED {
+        files.push((
+            format!("resources/{SCENES_DIR}/{name}.toml"),
+            body.as_bytes().to_vec(),
+            0o644,
+        ));
+    }
+    files.push((doc::INDEX.into(), index.into_bytes(), 0o644));
+    files.push((doc::LICENSE.into(), doc::license_txt().into_bytes(), 0o644));
+    write_fmu(output, &files)
+}
+
+/// `slosh fmu build-ship`: the ship roll model's FMU (`modelDescription.xml`,
+/// `binaries/linux64/ship_roll.so`, `resources/binary.fnv1a`, the licence).
+pub fn build_ship_fmu(output: &Path, lib: Option<&Path>) -> Result<PathBuf, String> {
+    use slosh_ship_roll::fmu as ship;
+    let lib = match lib {
+        Some(l) if !l.is_file() => {
+            return Err(format!(
+                "--lib {}: no such file (the compiled libship_roll.so to package)",
+                l.display()
+            ))
+        }
+        Some(l) => l.to_path_buf(),
+        None => built_lib("libship_roll.so")?,
+    };
+    let lib = std::fs::canonicalize(&lib).map_err(|e| format!("--lib {}: {e}", lib.display()))?;
+    let so = read_stripped(&lib)?;
+    let binary_hash = hash_bytes(&so);
+    let guid = ship::guid_for(binary_hash);
+    let md = ship::model_description(&guid, generation_date()?.as_deref());
+    let files = vec![
+        ("modelDescription.xml".to_string(), md.into_bytes(), 0o644),
+        (
+            format!("binaries/linux64/{}.so", ship::MODEL_IDENTIFIER),
+            so,
+            0o755,
+        ),
+        (
+            format!("resources/{BINARY_HASH}"),
+            binary_hash_text(binary_hash).into_bytes(),
+            0o644,
+        ),
+        (doc::LICENSE.into(), doc::license_txt().into_bytes(), 0o644),
+    ];
+    write_fmu(output, &files)
+}
+
+/// Zips `files` (name, bytes, unix mode) to `output` through a temporary file.
+fn write_fmu(output: &Path, files: &[(String, Vec<u8>, u32)]) -> Result<PathBuf, String> {
     if let Some(dir) = output.parent() {
         if !dir.as_os_str().is_empty() {
             std::fs::create_dir_all(dir)
@@ -211,36 +292,11 @@ pub fn build_fmu(
     let opts = zip::write::SimpleFileOptions::default()
         .compression_method(zip::CompressionMethod::Deflated)
         .unix_permissions(0o644);
-    let mut add = |name: &str, data: &[u8], mode: u32| -> Result<(), String> {
-        zip.start_file(name, opts.unix_permissions(mode))
+    for (name, data, mode) in files {
+        zip.start_file(name.as_str(), opts.unix_permissions(*mode))
             .and_then(|_| zip.write_all(data).map_err(Into::into))
-            .map_err(|e| format!("zip {name}: {e}"))
-    };
-    add("modelDescription.xml", md.as_bytes(), 0o644)?;
-    add(
-        &format!("binaries/linux64/{MODEL_IDENTIFIER}.so"),
-        &so,
-        0o755,
-    )?;
-    add(
-        &format!("resources/{PACKAGED_SCENE}"),
-        text.as_bytes(),
-        0o644,
-    )?;
-    add(
-        &format!("resources/{BINARY_HASH}"),
-        binary_hash_text(binary_hash).as_bytes(),
-        0o644,
-    )?;
-    for (name, body) in BUNDLED {
-        add(
-            &format!("resources/{SCENES_DIR}/{name}.toml"),
-            body.as_bytes(),
-            0o644,
-        )?;
+            .map_err(|e| format!("zip {name}: {e}"))?;
     }
-    add(doc::INDEX, index.as_bytes(), 0o644)?;
-    add(doc::LICENSE, doc::license_txt().as_bytes(), 0o644)?;
     zip.finish().map_err(|e| format!("zip: {e}"))?;
     std::fs::rename(&tmp, output)
         .map_err(|e| format!("cannot move {} to {}: {e}", tmp.display(), output.display()))?;
