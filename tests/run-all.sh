@@ -31,6 +31,8 @@ fi
 
 echo "== FMU (target/fmu/slosh.fmu from the build above: dev profile, rerun feature)"
 "$TARGET/slosh" fmu build
+echo "== Ship FMU (target/fmu/ship_roll.fmu, for tests/python/test_ship_coupling.py)"
+"$TARGET/slosh" fmu build-ship
 
 echo "== Rerun viewer: a Vulkan driver for the headless viewer (tests/python/test_rerun_viewer.py)"
 # `rerun --headless` renders with wgpu/Vulkan; without a GPU it needs Mesa's software driver

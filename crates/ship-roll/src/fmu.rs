@@ -8,9 +8,11 @@
 //! for the tank's next step.
 
 use crate::model::{ShipParams, ShipRoll};
-use slosh_fmi2::binary::{guid_of_key, own_binary, recorded_binary_hash, resource_dir, BINARY_HASH};
+use slosh_fmi2::binary::{
+    guid_of_key, own_binary, recorded_binary_hash, resource_dir, BINARY_HASH,
+};
 use slosh_fmi2::xml::{Causality, ModelDescription, ScalarVariable, Start, VarType, Variability};
-use slosh_fmi2::{error, FmiResult, Fmi2Model, Fmi2Status, Host, Logger, Mode, Op};
+use slosh_fmi2::{error, Fmi2Model, Fmi2Status, FmiResult, Host, Logger, Mode, Op};
 
 /// `modelIdentifier`: the binary is `binaries/linux64/ship_roll.so`.
 pub const MODEL_IDENTIFIER: &str = "ship_roll";
@@ -20,9 +22,15 @@ pub const INTERFACE_VERSION: u32 = 1;
 
 /// Log categories (name, description).
 pub const LOG_CATEGORIES: &[(&str, &str)] = &[
-    ("logEvents", "Instantiation, initialization, resets and state handling"),
+    (
+        "logEvents",
+        "Instantiation, initialization, resets and state handling",
+    ),
     ("logStatusWarning", "Warnings"),
-    ("logStatusDiscard", "Steps discarded because the model stopped"),
+    (
+        "logStatusDiscard",
+        "Steps discarded because the model stopped",
+    ),
     ("logStatusError", "Errors (always logged)"),
     ("logStatusFatal", "Fatal errors (always logged)"),
 ];
@@ -63,18 +71,78 @@ pub enum Slot {
 /// The Real parameters: name, unit, start, description, and whether it must be > 0 (else ≥ 0
 /// or any sign, as [`ShipParams::validate`] says).
 pub const REAL_PARAMETERS: [(&str, &str, f64, &str); 14] = [
-    ("inertia", "kg.m2", 100.0, "I44, roll inertia of the ship about the roll axis, without the tank's fluid (> 0)"),
-    ("addedInertia", "kg.m2", 20.0, "A44, added inertia in roll (>= 0)"),
-    ("damping", "N.m.s/rad", 10.0, "B44, linear roll damping (>= 0)"),
-    ("restoring", "N.m/rad", 1850.0, "C44 = rho g V GM, roll restoring without the tank fluid's weight (> 0)"),
-    ("wave.moment", "N.m", 0.0, "M0, amplitude of the wave roll moment M0 sin(2 pi t / Tw)"),
-    ("wave.period", "s", 1.6, "Tw, period of the wave moment (> 0 when wave.moment is not 0)"),
-    ("wave.ramp", "s", 0.0, "Duration of the half-cosine ramp of the wave moment, 0 -> 1 (>= 0)"),
-    ("fluid.mass", "kg", 0.0, "Mass of the tank's fluid for the tank's breadth (the tank FMU's fluid.mass)"),
-    ("fluid.cgX", "m", 0.0, "Fluid centre of mass from the roll axis, tank x axis (the tank FMU's fluid.cgX)"),
-    ("fluid.cgY", "m", 0.0, "Fluid centre of mass from the roll axis, tank y axis (the tank FMU's fluid.cgY)"),
-    ("fluid.inertia", "kg.m2", 0.0, "Moment of inertia of the frozen fluid about the roll axis (the tank FMU's fluid.inertia)"),
-    ("g", "m/s2", 9.81, "Gravitational acceleration, the same as the tank's"),
+    (
+        "inertia",
+        "kg.m2",
+        100.0,
+        "I44, roll inertia of the ship about the roll axis, without the tank's fluid (> 0)",
+    ),
+    (
+        "addedInertia",
+        "kg.m2",
+        20.0,
+        "A44, added inertia in roll (>= 0)",
+    ),
+    (
+        "damping",
+        "N.m.s/rad",
+        10.0,
+        "B44, linear roll damping (>= 0)",
+    ),
+    (
+        "restoring",
+        "N.m/rad",
+        1850.0,
+        "C44 = rho g V GM, roll restoring without the tank fluid's weight (> 0)",
+    ),
+    (
+        "wave.moment",
+        "N.m",
+        0.0,
+        "M0, amplitude of the wave roll moment M0 sin(2 pi t / Tw)",
+    ),
+    (
+        "wave.period",
+        "s",
+        1.6,
+        "Tw, period of the wave moment (> 0 when wave.moment is not 0)",
+    ),
+    (
+        "wave.ramp",
+        "s",
+        0.0,
+        "Duration of the half-cosine ramp of the wave moment, 0 -> 1 (>= 0)",
+    ),
+    (
+        "fluid.mass",
+        "kg",
+        0.0,
+        "Mass of the tank's fluid for the tank's breadth (the tank FMU's fluid.mass)",
+    ),
+    (
+        "fluid.cgX",
+        "m",
+        0.0,
+        "Fluid centre of mass from the roll axis, tank x axis (the tank FMU's fluid.cgX)",
+    ),
+    (
+        "fluid.cgY",
+        "m",
+        0.0,
+        "Fluid centre of mass from the roll axis, tank y axis (the tank FMU's fluid.cgY)",
+    ),
+    (
+        "fluid.inertia",
+        "kg.m2",
+        0.0,
+        "Moment of inertia of the frozen fluid about the roll axis (the tank FMU's fluid.inertia)",
+    ),
+    (
+        "g",
+        "m/s2",
+        9.81,
+        "Gravitational acceleration, the same as the tank's",
+    ),
     ("roll0", "rad", 0.0, "Initial roll angle"),
     ("rollRate0", "rad/s", 0.0, "Initial roll rate"),
 ];
@@ -297,7 +365,12 @@ impl Instance {
         let v = vr
             .checked_sub(1)
             .and_then(|i| self.vars.get(i as usize))
-            .ok_or_else(|| (Fmi2Status::Error, format!("{func}: unknown value reference {vr}")))?;
+            .ok_or_else(|| {
+                (
+                    Fmi2Status::Error,
+                    format!("{func}: unknown value reference {vr}"),
+                )
+            })?;
         if v.desc.ty != ty {
             return error(format!(
                 "{func}: value reference {vr} (`{}`) is a {}, not a {}",
@@ -314,7 +387,8 @@ impl Instance {
     fn current(&self) -> FmiResult<ShipRoll> {
         match &self.model {
             Some(m) => Ok(m.clone()),
-            None => ShipRoll::new(self.params).map_err(|e| (Fmi2Status::Error, format!("parameters: {e}"))),
+            None => ShipRoll::new(self.params)
+                .map_err(|e| (Fmi2Status::Error, format!("parameters: {e}"))),
         }
     }
 
@@ -336,8 +410,8 @@ impl Fmi2Model for Instance {
         guid: &str,
         resource_location: Option<&str>,
     ) -> Result<Self, String> {
-        let uri = resource_location
-            .ok_or("fmuResourceLocation is NULL: the FMU needs its resources/")?;
+        let uri =
+            resource_location.ok_or("fmuResourceLocation is NULL: the FMU needs its resources/")?;
         let dir = resource_dir(uri)?;
         let recorded = recorded_binary_hash(&dir)?;
         let (path, own) = own_binary()?;
@@ -377,7 +451,8 @@ impl Fmi2Model for Instance {
     }
 
     fn setup_experiment(&mut self, start: f64, stop: Option<f64>) -> FmiResult<()> {
-        self.host.check(Op::SetupExperiment, "fmi2SetupExperiment")?;
+        self.host
+            .check(Op::SetupExperiment, "fmi2SetupExperiment")?;
         if !start.is_finite() {
             return error(format!("startTime {start} is not finite"));
         }
@@ -460,7 +535,8 @@ impl Fmi2Model for Instance {
         self.var(vr, VarType::Integer, "fmi2SetInteger").map(|_| ())
     }
     fn get_string(&mut self, vr: u32) -> FmiResult<String> {
-        self.var(vr, VarType::String, "fmi2GetString").map(|_| String::new())
+        self.var(vr, VarType::String, "fmi2GetString")
+            .map(|_| String::new())
     }
     fn set_string(&mut self, vr: u32, _value: &str) -> FmiResult<()> {
         self.var(vr, VarType::String, "fmi2SetString").map(|_| ())
@@ -483,10 +559,10 @@ impl Fmi2Model for Instance {
                 "communicationStepSize must be positive and finite, got {h}"
             ));
         }
-        let model = self.model.as_mut().ok_or((
-            Fmi2Status::Error,
-            "no model (not initialized)".to_string(),
-        ))?;
+        let model = self
+            .model
+            .as_mut()
+            .ok_or((Fmi2Status::Error, "no model (not initialized)".to_string()))?;
         let t = self.t_start + model.time();
         // Hosts accumulate the communication time in floating point: tolerate round-off.
         let tol = 1e-9 * t.abs().max(1.0) + 1e-6 * h;
@@ -551,8 +627,10 @@ impl Fmi2Model for Instance {
     }
 
     fn restore_state(&mut self, bytes: &[u8]) -> FmiResult<()> {
-        let (mode, terminated, t_start, last_ok, moment, model_bytes) = parse_state(bytes, &self.guid)?;
-        let mut model = ShipRoll::new(self.params).or_else(|_| ShipRoll::new(start_params()))
+        let (mode, terminated, t_start, last_ok, moment, model_bytes) =
+            parse_state(bytes, &self.guid)?;
+        let mut model = ShipRoll::new(self.params)
+            .or_else(|_| ShipRoll::new(start_params()))
             .map_err(|e| (Fmi2Status::Error, e))?;
         model
             .restore(model_bytes)
@@ -563,7 +641,10 @@ impl Fmi2Model for Instance {
         self.last_successful_time = last_ok;
         self.tank_moment = moment;
         self.terminated = terminated;
-        if !matches!(self.host.mode, Mode::Instantiated | Mode::InitializationMode) {
+        if !matches!(
+            self.host.mode,
+            Mode::Instantiated | Mode::InitializationMode
+        ) {
             self.host.mode = mode;
         }
         Ok(())

@@ -2,6 +2,7 @@
 //! `resources/scene.toml`, `resources/scenes/*.toml` and `documentation/`), and
 //! `slosh fmu bench`: the cost of the FMU path against the Rust API on the same run.
 
+mod cosim;
 mod doc;
 
 use crate::host_logger::{slosh_host_logger, LogSink};
@@ -45,6 +46,9 @@ pub enum FmuCommand {
         #[arg(long)]
         lib: Option<PathBuf>,
     },
+    /// A ship rolling in waves with the sloshing tank: loads the ship FMU and the tank FMU
+    /// and steps both through their fmi2 C entry points (docs/COUPLING.md).
+    Couple(cosim::CoupleArgs),
     /// Time the FMU path (fmi2SetReal / fmi2DoStep / fmi2GetReal) against the Rust API
     /// (set_kinematics / advance_to / outputs) on the same sway run, and count sub-steps.
     Bench {
@@ -70,6 +74,7 @@ pub fn run_cli(cmd: FmuCommand) -> Result<(), String> {
             eprintln!("slosh: wrote {}", path.display());
             Ok(())
         }
+        FmuCommand::Couple(a) => cosim::couple(&a),
         FmuCommand::BuildShip { output, lib } => {
             let path = build_ship_fmu(&output, lib.as_deref())?;
             eprintln!("slosh: wrote {}", path.display());
@@ -222,7 +227,11 @@ pub fn build_fmu(
     let mut files = vec![
         ("modelDescription.xml".to_string(), md.into_bytes(), 0o644),
         (format!("binaries/linux64/{MODEL_IDENTIFIER}.so"), so, 0o755),
-        (format!("resources/{PACKAGED_SCENE}"), text.into_bytes(), 0o644),
+        (
+            format!("resources/{PACKAGED_SCENE}"),
+            text.into_bytes(),
+            0o644,
+        ),
         (
             format!("resources/{BINARY_HASH}"),
             binary_hash_text(binary_hash).into_bytes(),
@@ -341,7 +350,7 @@ fn read_stripped(lib: &Path) -> Result<Vec<u8>, String> {
 // ---- benchmark -----------------------------------------------------------------------------
 
 /// The bench's FMI callbacks: the C logger (host_logger.c) printing non-OK messages.
-fn bench_callbacks(sink: &LogSink) -> Fmi2CallbackFunctions {
+pub(crate) fn bench_callbacks(sink: &LogSink) -> Fmi2CallbackFunctions {
     Fmi2CallbackFunctions {
         logger: Some(slosh_host_logger),
         allocate_memory: None,
@@ -351,7 +360,7 @@ fn bench_callbacks(sink: &LogSink) -> Fmi2CallbackFunctions {
     }
 }
 
-unsafe extern "C" fn print_unless_ok(
+pub(crate) unsafe extern "C" fn print_unless_ok(
     _ctx: *mut c_void,
     status: std::ffi::c_int,
     _category: *const std::ffi::c_char,

@@ -1,0 +1,425 @@
+//! `slosh fmu couple`: a Rust co-simulation host that loads the ship FMU and the tank FMU
+//! from their `.fmu` files and steps them through their fmi2 C entry points (libloading),
+//! exchanging values every communication step (Jacobi: both step from t with the values
+//! exchanged at t), as fmi/ship_roll.py does with fmpy and fmi/osp/ with OSP libcosim.
+
+use super::{bench_callbacks, print_unless_ok};
+use crate::host_logger::LogSink;
+use libloading::Library;
+use slosh_ffi::fmi2::types::*;
+use std::collections::HashMap;
+use std::ffi::{c_int, CString};
+use std::io::{Read, Write};
+use std::path::{Path, PathBuf};
+
+type Instantiate = unsafe extern "C" fn(
+    Fmi2String,
+    c_int,
+    Fmi2String,
+    Fmi2String,
+    *const Fmi2CallbackFunctions,
+    Fmi2Boolean,
+    Fmi2Boolean,
+) -> Fmi2Component;
+type Free = unsafe extern "C" fn(Fmi2Component);
+type Setup =
+    unsafe extern "C" fn(Fmi2Component, Fmi2Boolean, f64, f64, Fmi2Boolean, f64) -> Fmi2Status;
+type NoArg = unsafe extern "C" fn(Fmi2Component) -> Fmi2Status;
+type GetReal = unsafe extern "C" fn(Fmi2Component, *const u32, usize, *mut f64) -> Fmi2Status;
+type SetReal = unsafe extern "C" fn(Fmi2Component, *const u32, usize, *const f64) -> Fmi2Status;
+type SetBoolean =
+    unsafe extern "C" fn(Fmi2Component, *const u32, usize, *const Fmi2Boolean) -> Fmi2Status;
+type DoStep = unsafe extern "C" fn(Fmi2Component, f64, f64, Fmi2Boolean) -> Fmi2Status;
+type RealStatus = unsafe extern "C" fn(Fmi2Component, c_int, *mut f64) -> Fmi2Status;
+
+/// The entry points a co-simulation master needs.
+struct Api {
+    instantiate: Instantiate,
+    free: Free,
+    setup: Setup,
+    enter_init: NoArg,
+    exit_init: NoArg,
+    terminate: NoArg,
+    get_real: GetReal,
+    set_real: SetReal,
+    set_boolean: SetBoolean,
+    do_step: DoStep,
+    real_status: RealStatus,
+}
+
+/// One FMU instance loaded from a `.fmu`: its unpacked folder, library, variables and
+/// component. Freed (and its folder removed) on drop.
+pub struct LoadedFmu {
+    name: String,
+    dir: PathBuf,
+    api: Api,
+    vars: HashMap<String, (u32, String)>,
+    component: Fmi2Component,
+    _sink: Box<LogSink>,
+    _callbacks: Box<Fmi2CallbackFunctions>,
+    _lib: Library,
+}
+
+fn unzip(fmu: &Path, dir: &Path) -> Result<(), String> {
+    let file = std::fs::File::open(fmu).map_err(|e| format!("{}: {e}", fmu.display()))?;
+    let mut zip = zip::ZipArchive::new(file).map_err(|e| format!("{}: {e}", fmu.display()))?;
+    for i in 0..zip.len() {
+        let mut entry = zip
+            .by_index(i)
+            .map_err(|e| format!("{}: {e}", fmu.display()))?;
+        let Some(rel) = entry.enclosed_name() else {
+            return Err(format!("{}: an entry with an unsafe path", fmu.display()));
+        };
+        let out = dir.join(rel);
+        if entry.is_dir() {
+            std::fs::create_dir_all(&out).map_err(|e| e.to_string())?;
+            continue;
+        }
+        if let Some(p) = out.parent() {
+            std::fs::create_dir_all(p).map_err(|e| e.to_string())?;
+        }
+        let mut bytes = Vec::new();
+        entry.read_to_end(&mut bytes).map_err(|e| e.to_string())?;
+        std::fs::write(&out, bytes).map_err(|e| format!("{}: {e}", out.display()))?;
+    }
+    Ok(())
+}
+
+fn status(s: Fmi2Status, what: &str, name: &str) -> Result<(), String> {
+    match s {
+        Fmi2Status::Ok | Fmi2Status::Warning => Ok(()),
+        s => Err(format!("{name}: {what} returned {}", s.label())),
+    }
+}
+
+impl LoadedFmu {
+    /// Unpacks `fmu` into a fresh folder, loads its linux64 binary and instantiates it as
+    /// `name` (co-simulation, messages other than OK printed to stderr).
+    pub fn load(fmu: &Path, name: &str) -> Result<LoadedFmu, String> {
+        let dir = std::env::temp_dir().join(format!(
+            "slosh-couple-{}-{name}-{}",
+            std::process::id(),
+            fmu.file_stem().and_then(|s| s.to_str()).unwrap_or("fmu")
+        ));
+        let _ = std::fs::remove_dir_all(&dir);
+        unzip(fmu, &dir)?;
+        let xml_path = dir.join("modelDescription.xml");
+        let xml = std::fs::read_to_string(&xml_path)
+            .map_err(|e| format!("{}: no modelDescription.xml: {e}", fmu.display()))?;
+        let doc = roxmltree::Document::parse(&xml)
+            .map_err(|e| format!("{}: modelDescription.xml: {e}", fmu.display()))?;
+        let root = doc.root_element();
+        let guid = root
+            .attribute("guid")
+            .ok_or("modelDescription.xml: no guid")?;
+        let id = root
+            .descendants()
+            .find(|n| n.has_tag_name("CoSimulation"))
+            .and_then(|n| n.attribute("modelIdentifier"))
+            .ok_or_else(|| format!("{}: not a co-simulation FMU", fmu.display()))?;
+        let mut vars = HashMap::new();
+        for v in root
+            .descendants()
+            .filter(|n| n.has_tag_name("ScalarVariable"))
+        {
+            let (Some(n), Some(vr)) = (v.attribute("name"), v.attribute("valueReference")) else {
+                continue;
+            };
+            let vr: u32 = vr
+                .parse()
+                .map_err(|_| format!("{}: bad valueReference of `{n}`", fmu.display()))?;
+            let ty = v
+                .children()
+                .find(|c| c.is_element())
+                .map(|c| c.tag_name().name().to_string())
+                .unwrap_or_default();
+            vars.insert(n.to_string(), (vr, ty));
+        }
+        let so = dir.join("binaries/linux64").join(format!("{id}.so"));
+        // SAFETY: loading an FMU binary runs its initialisers; that is what a host does.
+        let lib = unsafe { Library::new(&so) }.map_err(|e| format!("{}: {e}", so.display()))?;
+        macro_rules! sym {
+            ($n:literal) => {
+                // SAFETY: the FMI 2.0 signature of the named function.
+                *unsafe { lib.get($n.as_bytes()) }
+                    .map_err(|e| format!("{}: no {}: {e}", so.display(), $n))?
+            };
+        }
+        let api = Api {
+            instantiate: sym!("fmi2Instantiate"),
+            free: sym!("fmi2FreeInstance"),
+            setup: sym!("fmi2SetupExperiment"),
+            enter_init: sym!("fmi2EnterInitializationMode"),
+            exit_init: sym!("fmi2ExitInitializationMode"),
+            terminate: sym!("fmi2Terminate"),
+            get_real: sym!("fmi2GetReal"),
+            set_real: sym!("fmi2SetReal"),
+            set_boolean: sym!("fmi2SetBoolean"),
+            do_step: sym!("fmi2DoStep"),
+            real_status: sym!("fmi2GetRealStatus"),
+        };
+        let sink = Box::new(LogSink {
+            sink: print_unless_ok,
+            ctx: std::ptr::null_mut(),
+        });
+        let callbacks = Box::new(bench_callbacks(&sink));
+        let c_name = CString::new(name).map_err(|_| "instance name with a NUL")?;
+        let c_guid = CString::new(guid).map_err(|_| "guid with a NUL")?;
+        let uri = CString::new(format!("file://{}", dir.join("resources").display()))
+            .map_err(|_| "path with a NUL")?;
+        // SAFETY: every pointer is a live NUL-terminated string or the boxed callbacks,
+        // which outlive the instance (both are kept in the returned struct).
+        let component = unsafe {
+            (api.instantiate)(
+                c_name.as_ptr(),
+                FMI2_COSIMULATION,
+                c_guid.as_ptr(),
+                uri.as_ptr(),
+                &*callbacks,
+                FMI2_FALSE,
+                FMI2_FALSE,
+            )
+        };
+        if component.is_null() {
+            return Err(format!(
+                "{name}: fmi2Instantiate of {} failed",
+                fmu.display()
+            ));
+        }
+        Ok(LoadedFmu {
+            name: name.to_string(),
+            dir,
+            api,
+            vars,
+            component,
+            _sink: sink,
+            _callbacks: callbacks,
+            _lib: lib,
+        })
+    }
+
+    fn vr(&self, name: &str, ty: &str) -> Result<u32, String> {
+        match self.vars.get(name) {
+            Some((vr, t)) if t == ty => Ok(*vr),
+            Some((_, t)) => Err(format!("{}: `{name}` is a {t}, not a {ty}", self.name)),
+            None => Err(format!("{}: no variable `{name}`", self.name)),
+        }
+    }
+
+    /// Sets Real variables by name.
+    pub fn set(&self, values: &[(&str, f64)]) -> Result<(), String> {
+        for (n, v) in values {
+            let vr = self.vr(n, "Real")?;
+            // SAFETY: one value reference and one value.
+            let s = unsafe { (self.api.set_real)(self.component, &vr, 1, v) };
+            status(s, &format!("fmi2SetReal of `{n}`"), &self.name)?;
+        }
+        Ok(())
+    }
+
+    /// Sets a Boolean variable by name.
+    pub fn set_bool(&self, name: &str, value: bool) -> Result<(), String> {
+        let vr = self.vr(name, "Boolean")?;
+        let b = if value { FMI2_TRUE } else { FMI2_FALSE };
+        // SAFETY: one value reference and one value.
+        let s = unsafe { (self.api.set_boolean)(self.component, &vr, 1, &b) };
+        status(s, &format!("fmi2SetBoolean of `{name}`"), &self.name)
+    }
+
+    /// Reads Real variables by name.
+    pub fn get(&self, names: &[&str]) -> Result<Vec<f64>, String> {
+        let vrs = names
+            .iter()
+            .map(|n| self.vr(n, "Real"))
+            .collect::<Result<Vec<_>, _>>()?;
+        let mut out = vec![0.0; vrs.len()];
+        // SAFETY: as many value references as values.
+        let s = unsafe {
+            (self.api.get_real)(self.component, vrs.as_ptr(), vrs.len(), out.as_mut_ptr())
+        };
+        status(s, "fmi2GetReal", &self.name)?;
+        Ok(out)
+    }
+
+    /// fmi2SetupExperiment from 0 to `stop`, then initialization.
+    pub fn initialize(&self, stop: f64) -> Result<(), String> {
+        // SAFETY: a live component.
+        unsafe {
+            status(
+                (self.api.setup)(self.component, FMI2_FALSE, 0.0, 0.0, FMI2_TRUE, stop),
+                "fmi2SetupExperiment",
+                &self.name,
+            )?;
+            status(
+                (self.api.enter_init)(self.component),
+                "fmi2EnterInitializationMode",
+                &self.name,
+            )?;
+            status(
+                (self.api.exit_init)(self.component),
+                "fmi2ExitInitializationMode",
+                &self.name,
+            )
+        }
+    }
+
+    /// fmi2DoStep; on fmi2Discard, Err with the last successful time.
+    pub fn step(&self, t: f64, h: f64) -> Result<(), (String, Option<f64>)> {
+        // SAFETY: a live component.
+        let s = unsafe { (self.api.do_step)(self.component, t, h, FMI2_TRUE) };
+        match s {
+            Fmi2Status::Ok | Fmi2Status::Warning => Ok(()),
+            Fmi2Status::Discard => {
+                let mut last = f64::NAN;
+                // SAFETY: a live component and one value.
+                let ok = unsafe {
+                    (self.api.real_status)(self.component, FMI2_LAST_SUCCESSFUL_TIME, &mut last)
+                };
+                let last = (ok == Fmi2Status::Ok).then_some(last);
+                Err((
+                    format!(
+                        "{}: fmi2DoStep from t = {t} s returned fmi2Discard",
+                        self.name
+                    ),
+                    last,
+                ))
+            }
+            s => Err((
+                format!(
+                    "{}: fmi2DoStep from t = {t} s returned {}",
+                    self.name,
+                    s.label()
+                ),
+                None,
+            )),
+        }
+    }
+}
+
+impl Drop for LoadedFmu {
+    fn drop(&mut self) {
+        // SAFETY: the component is live until here; terminate may refuse (already stopped).
+        unsafe {
+            let _ = (self.api.terminate)(self.component);
+            (self.api.free)(self.component);
+        }
+        let _ = std::fs::remove_dir_all(&self.dir);
+    }
+}
+
+const TANK_MOTION: [&str; 9] = ["x", "y", "theta", "vx", "vy", "omega", "ax", "ay", "alpha"];
+const FLUID: [&str; 4] = ["fluid.mass", "fluid.cgX", "fluid.cgY", "fluid.inertia"];
+
+/// The options of `slosh fmu couple`.
+#[derive(clap::Args, Debug, Clone)]
+pub struct CoupleArgs {
+    /// The ship FMU (`slosh fmu build-ship`).
+    #[arg(long, default_value = "target/fmu/ship_roll.fmu")]
+    pub ship: PathBuf,
+    /// The tank FMU (`slosh fmu build`); `none` runs the ship alone.
+    #[arg(long, default_value = "target/fmu/slosh.fmu")]
+    pub tank: PathBuf,
+    /// Simulated time [s].
+    #[arg(long, default_value_t = 20.0)]
+    pub stop: f64,
+    /// Communication step [s].
+    #[arg(long, default_value_t = 0.01)]
+    pub step: f64,
+    /// Tank particle spacing [m].
+    #[arg(long, default_value_t = 0.01)]
+    pub l0: f64,
+    /// Wave roll moment amplitude [N m].
+    #[arg(long, default_value_t = 20.0)]
+    pub wave_moment: f64,
+    /// Wave period [s] (the ramp is two periods).
+    #[arg(long, default_value_t = 1.6)]
+    pub wave_period: f64,
+    /// Exchange the whole tank moment (rigidFluidOnLhs = false).
+    #[arg(long)]
+    pub no_lhs: bool,
+    /// Write t, roll and the tank moment per communication point.
+    #[arg(long)]
+    pub csv: Option<PathBuf>,
+}
+
+/// Runs the coupled case; Err when it could not start or a model stopped (every row
+/// computed before the stop is written first).
+pub fn couple(a: &CoupleArgs) -> Result<(), String> {
+    if !(a.step.is_finite() && a.step > 0.0 && a.stop.is_finite() && a.stop > 0.0) {
+        return Err(format!(
+            "--step {} and --stop {} must be positive times",
+            a.step, a.stop
+        ));
+    }
+    let ship = LoadedFmu::load(&a.ship, "ship")?;
+    let tank = if a.tank.as_os_str() == "none" {
+        None
+    } else {
+        Some(LoadedFmu::load(&a.tank, "tank")?)
+    };
+    if let Some(tank) = &tank {
+        tank.set(&[("l0", a.l0)])?;
+        tank.initialize(a.stop)?;
+        // The frozen fluid goes to the ship's left-hand side (docs/COUPLING.md).
+        let fluid = tank.get(&FLUID)?;
+        let pairs: Vec<(&str, f64)> = FLUID.iter().copied().zip(fluid).collect();
+        ship.set(&pairs)?;
+    }
+    ship.set(&[
+        ("wave.moment", a.wave_moment),
+        ("wave.period", a.wave_period),
+        ("wave.ramp", 2.0 * a.wave_period),
+    ])?;
+    ship.set_bool("rigidFluidOnLhs", !a.no_lhs)?;
+    ship.initialize(a.stop)?;
+    let motion_out: Vec<String> = TANK_MOTION.iter().map(|m| format!("tank.{m}")).collect();
+    let motion_out: Vec<&str> = motion_out.iter().map(String::as_str).collect();
+    let mut rows: Vec<[f64; 3]> = Vec::new();
+    let n = (a.stop / a.step).round() as usize;
+    let mut stopped = None;
+    for k in 0..=n {
+        let t = k as f64 * a.step;
+        let motion = ship.get(&motion_out)?;
+        let moment = match &tank {
+            Some(tank) => tank.get(&["moment.z.mean"])?[0],
+            None => 0.0,
+        };
+        rows.push([t, ship.get(&["roll"])?[0], moment]);
+        if k == n {
+            break;
+        }
+        if let Some(tank) = &tank {
+            let pairs: Vec<(&str, f64)> = motion_out.iter().copied().zip(motion).collect();
+            tank.set(&pairs)?;
+            ship.set(&[("tank.moment", moment)])?;
+        }
+        let result = ship
+            .step(t, a.step)
+            .and_then(|_| tank.as_ref().map_or(Ok(()), |tk| tk.step(t, a.step)));
+        if let Err((why, last)) = result {
+            stopped = Some(match last {
+                Some(l) => format!("{why}; last good time {l} s"),
+                None => why,
+            });
+            break;
+        }
+    }
+    if let Some(path) = &a.csv {
+        let mut text = String::from("t,roll,tank_moment\n");
+        for [t, r, m] in &rows {
+            text += &format!("{t:.9},{r:e},{m:e}\n");
+        }
+        std::fs::write(path, text).map_err(|e| format!("cannot write {}: {e}", path.display()))?;
+    }
+    let max_roll = rows.iter().map(|r| r[1].abs()).fold(0.0, f64::max);
+    let t_end = rows.last().map_or(0.0, |r| r[0]);
+    eprintln!("slosh: coupled to t = {t_end} s, max |roll| = {max_roll:.5} rad");
+    if let Some(path) = &a.csv {
+        eprintln!("slosh: wrote {}", path.display());
+    }
+    let _ = std::io::stderr().flush();
+    match stopped {
+        Some(why) => Err(format!("the coupled run stopped: {why}")),
+        None => Ok(()),
+    }
+}
