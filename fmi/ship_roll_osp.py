@@ -42,8 +42,9 @@ def fluid_of(tank_fmu: Path, l0: float) -> dict:
 
 
 def run(stop: float, l0: float, structure: Path = HERE / "osp" / "OspSystemStructure.xml",
-        tank_fmu: Path = Path("target/fmu/slosh.fmu")):
-    """Rows (t, roll, tank moment) at every step of the OSP execution."""
+        tank_fmu: Path = Path("target/fmu/slosh.fmu"), ship_params: dict | None = None):
+    """Rows (t, roll, tank moment) at every step of the OSP execution, and the status: "ok",
+    or where it stopped (the rows up to the last good time are kept)."""
     log_output_level(CosimLogLevel.WARNING)
     ex = CosimExecution.from_osp_config_file(str(structure))
     infos = {s.name.decode(): s.index for s in ex.slave_infos()}
@@ -54,18 +55,25 @@ def run(stop: float, l0: float, structure: Path = HERE / "osp" / "OspSystemStruc
     assert ex.real_initial_value(tank, var[tank]["l0"], l0)
     for name, value in fluid_of(tank_fmu, l0).items():
         assert ex.real_initial_value(ship, var[ship][name], value)
+    for name, value in (ship_params or {}).items():
+        if isinstance(value, bool):
+            assert ex.boolean_initial_value(ship, var[ship][name], value)
+        else:
+            assert ex.real_initial_value(ship, var[ship][name], float(value))
     obs = CosimObserver.create_last_value()
     ex.add_observer(observer=obs)
     h = 0.01
     rows = []
+    status = "ok"
     for k in range(int(round(stop / h)) + 1):
         if k > 0 and not ex.step():
-            raise SystemExit(f"the OSP execution stopped after t = {rows[-1][0]} s")
+            status = f"stopped: the step from t = {rows[-1][0]} s failed; last good time {rows[-1][0]} s"
+            break
         roll = obs.last_real_values(ship, [var[ship]["roll"]])[0]
         moment = obs.last_real_values(tank, [var[tank]["moment.z.mean"]])[0]
         rows.append((round(k * h, 9), roll, moment))
     ex.stop()
-    return rows
+    return rows, status
 
 
 def main(argv=None) -> int:
@@ -74,14 +82,14 @@ def main(argv=None) -> int:
     ap.add_argument("--l0", type=float, default=0.01)
     ap.add_argument("--csv", type=Path)
     a = ap.parse_args(argv)
-    rows = run(a.stop, a.l0)
-    print(f"OSP: to t = {rows[-1][0]} s, max |roll| = {max(abs(r[1]) for r in rows):.5f} rad")
+    rows, status = run(a.stop, a.l0)
+    print(f"OSP: {status}, to t = {rows[-1][0]} s, max |roll| = {max(abs(r[1]) for r in rows):.5f} rad")
     if a.csv:
         with open(a.csv, "w", newline="") as f:
             w = csv.writer(f)
             w.writerow(["t", "roll", "tank_moment"])
             w.writerows(rows)
-    return 0
+    return 0 if status == "ok" else 1
 
 
 if __name__ == "__main__":

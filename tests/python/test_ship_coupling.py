@@ -56,7 +56,9 @@ def test_osp_agrees_with_fmpy_within_the_step_error(ship_fmu, fmu_path):
     more closely than fmpy at 10 ms agrees with fmpy at 5 ms (the co-simulation's own step
     error)."""
     t, roll, _ = fmpy_run(ship_fmu, fmu_path)
-    osp = np.array(ship_roll_osp.run(STOP, L0, tank_fmu=fmu_path))
+    rows, status = ship_roll_osp.run(STOP, L0, tank_fmu=fmu_path)
+    assert status == "ok", status
+    osp = np.array(rows)
     assert osp.shape[0] == t.shape[0]
     np.testing.assert_allclose(osp[:, 0], t, atol=1e-9)
     t5, roll5, _ = fmpy_run(ship_fmu, fmu_path, h=H / 2)
@@ -75,3 +77,109 @@ def test_the_tank_changes_the_roll(ship_fmu, fmu_path):
     assert bare.status == "ok"
     diff = np.max(np.abs(roll - np.array(bare.roll))) / np.max(np.abs(bare.roll))
     assert diff > 0.01, diff
+
+
+def ship_slave(ship_fmu, name="ship"):
+    from fmpy import extract, read_model_description
+    from fmpy.fmi2 import FMU2Slave
+    md = read_model_description(str(ship_fmu))
+    s = FMU2Slave(guid=md.guid, unzipDirectory=extract(str(ship_fmu)),
+                  modelIdentifier=md.coSimulation.modelIdentifier, instanceName=name)
+    s.instantiate()
+    return s, {v.name: v.valueReference for v in md.modelVariables}
+
+
+def test_ship_fmu_validates_refuses_bad_values_and_restores_its_state(ship_fmu):
+    from fmpy.validation import validate_fmu
+    assert validate_fmu(str(ship_fmu)) == []
+    s, vr = ship_slave(ship_fmu)
+    # A parameter the model refuses is named at initialization.
+    s.setReal([vr["inertia"]], [-1.0])
+    s.setupExperiment(startTime=0.0)
+    s.enterInitializationMode()
+    with pytest.raises(Exception):
+        s.exitInitializationMode()
+    s.freeInstance()
+
+    s, vr = ship_slave(ship_fmu)
+    s.setReal([vr["wave.moment"]], [20.0])
+    s.setupExperiment(startTime=0.0)
+    s.enterInitializationMode()
+    s.exitInitializationMode()
+    with pytest.raises(Exception):  # NaN input: fmi2Error
+        s.setReal([vr["tank.moment"]], [float("nan")])
+    with pytest.raises(Exception):  # a fixed parameter after initialization: fmi2Error
+        s.setReal([vr["inertia"]], [50.0])
+    for k in range(50):
+        s.setReal([vr["tank.moment"]], [0.5 * np.sin(k / 7)])
+        s.doStep(currentCommunicationPoint=k * H, communicationStepSize=H)
+    state = s.getFMUstate()
+    blob = s.serializeFMUstate(state)
+
+    def run_on(slave, k0):
+        out = []
+        for k in range(k0, k0 + 50):
+            slave.setReal([vr["tank.moment"]], [0.5 * np.sin(k / 7)])
+            slave.doStep(currentCommunicationPoint=k * H, communicationStepSize=H)
+            out.append(slave.getReal([vr["roll"], vr["tank.alpha"]]))
+        return np.array(out)
+
+    first = run_on(s, 50)
+    s.setFMUstate(state)
+    again = run_on(s, 50)
+    np.testing.assert_array_equal(first, again)
+    # In another instance, from the serialized bytes; a flipped byte is refused.
+    t, vr2 = ship_slave(ship_fmu, "restored")
+    t.setupExperiment(startTime=0.0)
+    t.enterInitializationMode()
+    t.exitInitializationMode()
+    bad = bytearray(blob)
+    bad[0] ^= 0xFF
+    with pytest.raises(Exception):
+        t.setFMUstate(t.deSerializeFMUstate(bytes(bad)))
+    t.setFMUstate(t.deSerializeFMUstate(blob))
+    np.testing.assert_array_equal(run_on(t, 50), first)
+    s.freeInstance()
+    t.freeInstance()
+
+
+LIGHT = {"wave.moment": 5.0, "wave.period": 1.6, "wave.ramp": 3.2, "inertia": 0.5,
+         "addedInertia": 0.0}
+
+
+def test_a_light_ship_needs_the_frozen_fluid_on_its_left_hand_side(ship_fmu, fmu_path):
+    """I_f = 1.12 kg m² against I44 + A44 = 0.5: the whole tank moment, one step late,
+    makes the loop diverge (measured: the roll passes the tank's π/2 limit at 3.6 s and the
+    tank refuses the input); with the frozen fluid on the ship's side the same run stays
+    below 0.01 rad (measured 0.0043)."""
+    bare = ship_roll.run(ship_fmu, fmu_path, 4.0, H, dict(LIGHT, rigidFluidOnLhs=False), {"l0": L0})
+    assert bare.status != "ok" and bare.t_last_good < 4.0, bare.status
+    # Every row up to the stop is kept.
+    assert len(bare.t) == round(bare.t_last_good / H) + 1
+    fixed = ship_roll.run(ship_fmu, fmu_path, 4.0, H, dict(LIGHT, rigidFluidOnLhs=True), {"l0": L0})
+    assert fixed.status == "ok", fixed.status
+    assert max(abs(r) for r in fixed.roll) < 0.01
+
+
+def test_a_diverging_loop_stops_cleanly_in_every_host(ship_fmu, fmu_path, slosh_bin, tmp_path):
+    """The same diverging loop in the Rust host and in OSP: a non-zero exit (Rust) or a
+    stopped status (OSP) that names the last good time, with the rows up to it kept. The
+    Rust host stops where fmpy does, to the step (the same calls in the same order); OSP's
+    nanosecond time points start the divergence from other round-off, which it amplifies
+    (measured: OSP stopped at 3.29 s, fmpy at 3.61 s), so OSP is only held to stopping."""
+    ref = ship_roll.run(ship_fmu, fmu_path, 4.0, H, dict(LIGHT, rigidFluidOnLhs=False), {"l0": L0})
+    out = tmp_path / "rust.csv"
+    args = [str(slosh_bin), "fmu", "couple", "--ship", str(ship_fmu), "--tank", str(fmu_path),
+            "--stop", "4", "--step", str(H), "--l0", str(L0), "--wave-moment", "5",
+            "--wave-period", "1.6", "--no-lhs", "--ship-param", "inertia=0.5",
+            "--ship-param", "addedInertia=0", "--csv", str(out)]
+    p = subprocess.run(args, capture_output=True, text=True)
+    assert p.returncode != 0
+    assert f"last good time {ref.t_last_good} s" in p.stderr, p.stderr
+    rows = np.loadtxt(out, delimiter=",", skiprows=1)
+    assert rows[-1, 0] == pytest.approx(ref.t_last_good)
+    np.testing.assert_allclose(rows[:, 1], ref.roll, rtol=1e-12, atol=1e-15)
+    osp, status = ship_roll_osp.run(4.0, L0, tank_fmu=fmu_path,
+                                    ship_params=dict(LIGHT, rigidFluidOnLhs=False))
+    assert status.startswith("stopped") and "last good time" in status, status
+    assert osp[-1][0] < 4.0 and len(osp) == round(osp[-1][0] / H) + 1

@@ -18,7 +18,7 @@ use slosh_fmi2::{error, Fmi2Model, Fmi2Status, FmiResult, Host, Logger, Mode, Op
 pub const MODEL_IDENTIFIER: &str = "ship_roll";
 
 /// Bumped whenever the variable table or the state layout changes meaning.
-pub const INTERFACE_VERSION: u32 = 1;
+pub const INTERFACE_VERSION: u32 = 2;
 
 /// Log categories (name, description).
 pub const LOG_CATEGORIES: &[(&str, &str)] = &[
@@ -58,6 +58,8 @@ pub enum Slot {
     Param(usize),
     /// The Boolean parameter `rigidFluidOnLhs`.
     RigidFluidOnLhs,
+    /// The Boolean parameter `tankMomentIsMean`.
+    TankMomentIsMean,
     /// The input `tank.moment`.
     TankMoment,
     /// Output k of the tank motion (x, y, theta, vx, vy, omega, ax, ay, alpha).
@@ -262,6 +264,16 @@ pub fn variables() -> Vec<Var> {
         "Put the frozen fluid's inertia and restoring on the ship's left-hand side and take only the sloshing part of tank.moment as excitation (false: the raw tank.moment, which feeds the fluid's inertia back one step late)".into(),
         Slot::RigidFluidOnLhs,
     );
+    push(
+        "tankMomentIsMean".into(),
+        VarType::Boolean,
+        Parameter,
+        Fixed,
+        Some(Start::Boolean(true)),
+        None,
+        "tank.moment is the tank's mean over its last step (moment.z.mean, the default); false: its end-of-step value (moment.z). The frozen fluid's part is subtracted along the same motion, so it must match what is connected".into(),
+        Slot::TankMomentIsMean,
+    );
     v
 }
 
@@ -336,6 +348,7 @@ fn start_params() -> ShipParams {
         phi0: p(12),
         omega0: p(13),
         rigid_fluid_on_lhs: true,
+        moment_is_step_mean: true,
     }
 }
 
@@ -505,7 +518,9 @@ impl Fmi2Model for Instance {
             Slot::Tank(k) => self.current()?.tank_motion().to_array()[k],
             Slot::Roll => self.current()?.phi(),
             Slot::RollRate => self.current()?.phi_dot(),
-            Slot::RigidFluidOnLhs => unreachable!("a Boolean"),
+            Slot::RigidFluidOnLhs | Slot::TankMomentIsMean => {
+                return error(format!("`{}` is a Boolean", v.desc.name))
+            }
         })
     }
 
@@ -542,13 +557,19 @@ impl Fmi2Model for Instance {
         self.var(vr, VarType::String, "fmi2SetString").map(|_| ())
     }
     fn get_boolean(&mut self, vr: u32) -> FmiResult<bool> {
-        self.var(vr, VarType::Boolean, "fmi2GetBoolean")?;
-        Ok(self.params.rigid_fluid_on_lhs)
+        let v = self.var(vr, VarType::Boolean, "fmi2GetBoolean")?;
+        Ok(match v.slot {
+            Slot::TankMomentIsMean => self.params.moment_is_step_mean,
+            _ => self.params.rigid_fluid_on_lhs,
+        })
     }
     fn set_boolean(&mut self, vr: u32, value: bool) -> FmiResult<()> {
         let v = self.var(vr, VarType::Boolean, "fmi2SetBoolean")?;
         self.set_parameter(&v.desc.name)?;
-        self.params.rigid_fluid_on_lhs = value;
+        match v.slot {
+            Slot::TankMomentIsMean => self.params.moment_is_step_mean = value,
+            _ => self.params.rigid_fluid_on_lhs = value,
+        }
         Ok(())
     }
 

@@ -5,13 +5,22 @@
 //!
 //! ```text
 //! (I44 + A44 + I_f) φ'' + B44 φ' + (C44 + C_f) φ = M_wave(t) − m_f g x_G + M_slosh
-//! M_slosh = M_tank − M_rigid(φ_k, φ''_k),   M_rigid(φ, φ'') = −I_f φ'' − C_f φ − m_f g x_G
+//! M_slosh = M_tank − M_rigid(θ_p, φ''_p),   M_rigid(θ, φ'') = −I_f φ'' − C_f θ − m_f g x_G
 //! C_f = −m_f g y_G
 //! ```
 //!
-//! with (φ_k, φ''_k) the motion sent to the tank for the step that produced M_tank. The
-//! constant −m_f g x_G cancels between the two lines, so the excitation held over a step is
-//! M_tank + I_f φ''_k + C_f φ_k. With `rigid_fluid_on_lhs = false` the equation is the plain
+//! The host is assumed to use the Jacobi exchange: at each communication point t_n the ship
+//! and the tank exchange their outputs, then both step from t_n to t_n + h_n. The M_tank the
+//! ship receives at t_n is then the tank's output at t_n, which the tank computed over its
+//! previous step [t_{n−1}, t_n] following the motion the ship output at t_{n−1},
+//! θ(s) = φ_p + φ'_p s + φ''_p s²/2 (s ∈ [0, h_p], (φ_p, φ'_p, φ''_p) that motion, h_p that
+//! step's length). θ_p is that path's mean φ_p + φ'_p h_p/2 + φ''_p h_p²/6 when the host
+//! connects the tank's `moment.z.mean` (`moment_is_step_mean`), its end value
+//! φ_p + φ'_p h_p + φ''_p h_p²/2 when it connects `moment.z`. Before the first step the
+//! remembered motion is the initial one with h_p = 0 (θ_p = φ0), matching the tank's initial
+//! output. The constant −m_f g x_G cancels between the two lines, so the excitation held
+//! over a step is M_tank + I_f φ''_p + C_f θ_p: for a frozen fluid exactly −m_f g x_G. With
+//! `rigid_fluid_on_lhs = false` the equation is the plain
 //! (I44 + A44) φ'' + B44 φ' + C44 φ = M_wave(t) + M_tank. See docs/COUPLING.md.
 //!
 //! Integration: classical RK4 over sub-steps of at most h/10, T/200 (T the shorter of the
@@ -52,6 +61,11 @@ pub struct ShipParams {
     /// M_slosh = M_tank − M_rigid as excitation (the remedy against the lagged inertia);
     /// false takes the raw tank moment as excitation.
     pub rigid_fluid_on_lhs: bool,
+    /// Which of the tank's moment outputs the host connects to the ship's moment input, so
+    /// that the remedy subtracts the frozen fluid's moment the same way the tank reports it:
+    /// true for `moment.z.mean` (the mean over the tank's last step), false for `moment.z`
+    /// (the value at the end of that step). Used only with `rigid_fluid_on_lhs`.
+    pub moment_is_step_mean: bool,
     /// Initial roll angle [rad].
     pub phi0: f64,
     /// Initial roll rate [rad/s].
@@ -150,6 +164,18 @@ impl ShipParams {
         -self.fluid_mass * self.g * self.fluid_cg_y
     }
 
+    /// The roll angle the tank's frozen-fluid moment is for when it followed `prev` over
+    /// its step: the path θ(s) = φ + φ' s + φ'' s²/2, s ∈ [0, h], averaged
+    /// (`moment_is_step_mean`) or at s = h.
+    fn tank_angle(&self, prev: &Previous) -> f64 {
+        let h = prev.h;
+        if self.moment_is_step_mean {
+            prev.phi + prev.omega * h / 2.0 + prev.alpha * h * h / 6.0
+        } else {
+            prev.phi + prev.omega * h + prev.alpha * h * h / 2.0
+        }
+    }
+
     /// Inertia and restoring of the left-hand side the model integrates.
     fn lhs(&self) -> (f64, f64) {
         let (i, c) = (self.inertia + self.added_inertia, self.restoring);
@@ -223,29 +249,45 @@ impl TankMotion {
     }
 }
 
-/// The roll model stepped by a host: state (t, φ, φ', φ'') and its parameters.
+/// The motion the model output at the previous communication point and the length of the
+/// step that followed it: what the tank followed over that step.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Previous {
+    phi: f64,
+    omega: f64,
+    alpha: f64,
+    h: f64,
+}
+
+/// The roll model stepped by a host: state (t, φ, φ', φ''), the motion it output at the
+/// previous communication point with the length of the step after it, and its parameters.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ShipRoll {
     params: ShipParams,
     t: f64,
     phi: f64,
     omega: f64,
-    /// φ'' sent to the tank with the current (t, φ, φ'); enters the next subtraction.
+    /// φ'' output (to the tank) with the current (t, φ, φ').
     alpha: f64,
+    /// The motion output at the previous communication point and the step after it (the
+    /// initial motion and 0 before the first step): enters the next subtraction.
+    prev: Previous,
 }
 
 /// Leading bytes of a saved state.
 const MAGIC: &[u8; 8] = b"SHIPROLL";
 /// Layout version of a saved state.
-const VERSION: u32 = 1;
-/// Saved state length: magic, version, 14 f64 parameters, the switch byte, t, φ, φ', φ''.
-const SAVED_LEN: usize = 8 + 4 + 14 * 8 + 1 + 4 * 8;
+const VERSION: u32 = 2;
+/// Saved state length: magic, version, 14 f64 parameters, the two switch bytes, t, φ, φ',
+/// φ'', then the previous point's φ, φ', φ'' and step length.
+const SAVED_LEN: usize = 8 + 4 + 14 * 8 + 2 + 8 * 8;
 /// More sub-steps than this in one communication step is refused (h far too long).
 const MAX_SUBSTEPS: f64 = 1e6;
 
 impl ShipRoll {
     /// A model at t = 0 with φ = phi0, φ' = omega0, and φ'' from the equation of motion
-    /// with the frozen fluid (M_slosh = 0), whichever the switch.
+    /// with the frozen fluid (M_slosh = 0), whichever the switch. The remembered previous
+    /// motion is this initial motion with a step length of 0.
     pub fn new(params: ShipParams) -> Result<ShipRoll, String> {
         params.validate()?;
         let p = &params;
@@ -265,6 +307,12 @@ impl ShipRoll {
             phi: params.phi0,
             omega: params.omega0,
             alpha,
+            prev: Previous {
+                phi: params.phi0,
+                omega: params.omega0,
+                alpha,
+                h: 0.0,
+            },
         })
     }
 
@@ -289,7 +337,10 @@ impl ShipRoll {
     }
 
     /// The motion to send to the tank now: θ = φ, ω = φ', α = φ'' (from the equation of
-    /// motion at the end of the last step with its inputs held), translations zero.
+    /// motion at the end of the last step with its inputs held), translations zero. Under
+    /// the Jacobi exchange this is the ship's output at the current communication point,
+    /// which the tank follows over the step that starts now; the next [`ShipRoll::step`]
+    /// after that one subtracts the frozen fluid's moment along it.
     pub fn tank_motion(&self) -> TankMotion {
         TankMotion {
             theta: self.phi,
@@ -300,9 +351,25 @@ impl ShipRoll {
     }
 
     /// Advances from time() to time() + h with the tank's total moment `tank_moment` [N m]
-    /// about O held over the step. `tank_moment` is the one the tank returned for the
-    /// motion [`ShipRoll::tank_motion`] gave before this call. On an error the state is
-    /// left as it was.
+    /// about O held over the step.
+    ///
+    /// The exchange assumed is Jacobi's: `tank_moment` must be the tank's output at the
+    /// current communication point time(), exchanged before either model steps. Before the
+    /// first step that is the tank's initial output, its load for the initial motion; after
+    /// it, the output the tank computed over its own previous step, which it took with the
+    /// motion [`ShipRoll::tank_motion`] gave before the previous call of `step` and of that
+    /// call's length. Which output it is, `moment.z.mean` or `moment.z`, is set by
+    /// [`ShipParams::moment_is_step_mean`]. With `rigid_fluid_on_lhs` the frozen fluid's
+    /// moment along that remembered motion is subtracted, which is exact for a frozen fluid.
+    /// This call then remembers the motion at its start and `h` for the next call.
+    ///
+    /// A host that steps the tank first and then hands the ship the fresh moment (computed
+    /// for the motion [`ShipRoll::tank_motion`] gives now) is not this model's exchange:
+    /// the subtraction is then one step older than the moment, the residual
+    /// −I_f (φ''_n − φ''_{n−1}) is a lagged inertia again, and the loop diverges once
+    /// I_f > I44 + A44.
+    ///
+    /// On an error the state is left as it was.
     pub fn step(&mut self, h: f64, tank_moment: f64) -> Result<(), String> {
         if !h.is_finite() || h <= 0.0 {
             return Err(format!("h must be finite and > 0, got {h}"));
@@ -312,16 +379,19 @@ impl ShipRoll {
         }
         let p = self.params;
         let (i_lhs, c_lhs) = p.lhs();
-        // The held excitation besides the wave: M_tank − m_f g x_G − M_rigid(φ_k, φ''_k)
-        // = M_tank + I_f φ''_k + C_f φ_k with the fluid on the left, else M_tank.
+        // The held excitation besides the wave: M_tank − m_f g x_G − M_rigid(θ_p, φ''_p)
+        // = M_tank + I_f φ''_p + C_f θ_p with the fluid on the left, else M_tank; θ_p and
+        // φ''_p along the motion the tank followed to produce M_tank.
         let held = if p.rigid_fluid_on_lhs {
-            tank_moment + p.fluid_inertia * self.alpha + p.fluid_restoring() * self.phi
+            tank_moment
+                + p.fluid_inertia * self.prev.alpha
+                + p.fluid_restoring() * p.tank_angle(&self.prev)
         } else {
             tank_moment
         };
         if !held.is_finite() {
             return Err(format!(
-                "tank_moment {tank_moment} N m less the frozen fluid's moment is not finite"
+                "tank_moment {tank_moment:e} N m less the frozen fluid's moment is not finite"
             ));
         }
         let n = (h / p.max_substep(h)).ceil().max(1.0);
@@ -356,13 +426,21 @@ impl ShipRoll {
                 self.t, self.t
             ));
         }
+        self.prev = Previous {
+            phi: self.phi,
+            omega: self.omega,
+            alpha: self.alpha,
+            h,
+        };
         (self.t, self.phi, self.omega, self.alpha) = (t_end, phi, om, alpha);
         Ok(())
     }
 
     /// The whole model (parameters and state) as bytes: [`ShipRoll::restore`] brings it back
-    /// bit for bit. Layout v1: b"SHIPROLL", u32 version, the 14 f64 parameters in declaration
-    /// order, the switch as one byte, then t, φ, φ', φ''; little-endian.
+    /// bit for bit. Layout v2, 190 bytes: b"SHIPROLL", u32 version 2, the 14 f64 parameters
+    /// in declaration order, the switches `rigid_fluid_on_lhs` and `moment_is_step_mean` as
+    /// one byte each (0 or 1), then t, φ, φ', φ'', then the motion output at the previous
+    /// communication point φ, φ', φ'' and the length of the step after it; little-endian.
     pub fn save(&self) -> Vec<u8> {
         let p = &self.params;
         let mut out = Vec::with_capacity(SAVED_LEN);
@@ -387,16 +465,22 @@ impl ShipRoll {
             out.extend_from_slice(&v.to_le_bytes());
         }
         out.push(u8::from(p.rigid_fluid_on_lhs));
-        for v in [self.t, self.phi, self.omega, self.alpha] {
+        out.push(u8::from(p.moment_is_step_mean));
+        let q = &self.prev;
+        for v in [
+            self.t, self.phi, self.omega, self.alpha, q.phi, q.omega, q.alpha, q.h,
+        ] {
             out.extend_from_slice(&v.to_le_bytes());
         }
         out
     }
 
-    /// Replaces the model with one [`ShipRoll::save`] wrote. Refuses a wrong length, magic
-    /// or version, bad parameters and a non-finite state; on an error nothing changes.
+    /// Replaces the model with one [`ShipRoll::save`] wrote. Refuses a wrong magic, version
+    /// (version 1, without the previous point's motion, included) or length, bad parameters,
+    /// a non-finite state and a previous step length outside [0, t]; on an error nothing
+    /// changes.
     pub fn restore(&mut self, bytes: &[u8]) -> Result<(), String> {
-        if bytes.len() != SAVED_LEN {
+        if bytes.len() < 12 {
             return Err(format!(
                 "saved ship state must be {SAVED_LEN} bytes, got {}",
                 bytes.len()
@@ -406,24 +490,38 @@ impl ShipRoll {
             return Err("saved ship state: wrong leading bytes (not a ship-roll state)".into());
         }
         let version = u32::from_le_bytes(bytes[8..12].try_into().expect("4 bytes"));
+        if version == 1 {
+            return Err(format!(
+                "saved ship state has layout version 1, from a build that assumed the tank \
+                 steps first and did not save the motion of the previous communication point \
+                 the Jacobi exchange needs; this build reads only version {VERSION} and cannot \
+                 restore it"
+            ));
+        }
         if version != VERSION {
             return Err(format!(
                 "saved ship state has layout version {version}, this build reads {VERSION}"
+            ));
+        }
+        if bytes.len() != SAVED_LEN {
+            return Err(format!(
+                "saved ship state must be {SAVED_LEN} bytes, got {}",
+                bytes.len()
             ));
         }
         let f = |k: usize| {
             let at = 12 + 8 * k;
             f64::from_le_bytes(bytes[at..at + 8].try_into().expect("8 bytes"))
         };
-        let switch = match bytes[12 + 14 * 8] {
-            0 => false,
-            1 => true,
-            b => {
-                return Err(format!(
-                    "saved ship state: switch byte must be 0 or 1, got {b}"
-                ))
-            }
+        let switch = |at: usize, name: &str| match bytes[at] {
+            0 => Ok(false),
+            1 => Ok(true),
+            b => Err(format!(
+                "saved ship state: switch byte {name} must be 0 or 1, got {b}"
+            )),
         };
+        let on_lhs = switch(12 + 14 * 8, "rigid_fluid_on_lhs")?;
+        let step_mean = switch(12 + 14 * 8 + 1, "moment_is_step_mean")?;
         let params = ShipParams {
             inertia: f(0),
             added_inertia: f(1),
@@ -439,21 +537,32 @@ impl ShipRoll {
             g: f(11),
             phi0: f(12),
             omega0: f(13),
-            rigid_fluid_on_lhs: switch,
+            rigid_fluid_on_lhs: on_lhs,
+            moment_is_step_mean: step_mean,
         };
         params
             .validate()
             .map_err(|e| format!("saved ship state: {e}"))?;
         let s = |k: usize| {
-            let at = 12 + 14 * 8 + 1 + 8 * k;
+            let at = 12 + 14 * 8 + 2 + 8 * k;
             f64::from_le_bytes(bytes[at..at + 8].try_into().expect("8 bytes"))
         };
         let (t, phi, omega, alpha) = (s(0), s(1), s(2), s(3));
+        let prev = Previous {
+            phi: s(4),
+            omega: s(5),
+            alpha: s(6),
+            h: s(7),
+        };
         for (name, v) in [
             ("t", t),
             ("phi", phi),
             ("phi_dot", omega),
             ("phi_ddot", alpha),
+            ("previous phi", prev.phi),
+            ("previous phi_dot", prev.omega),
+            ("previous phi_ddot", prev.alpha),
+            ("previous step length", prev.h),
         ] {
             if !v.is_finite() {
                 return Err(format!("saved ship state: {name} must be finite, got {v}"));
@@ -462,12 +571,20 @@ impl ShipRoll {
         if t < 0.0 {
             return Err(format!("saved ship state: t must be >= 0, got {t}"));
         }
+        // The previous step ended at t and began at t − h_p ≥ 0.
+        if prev.h < 0.0 || prev.h > t {
+            return Err(format!(
+                "saved ship state: previous step length must be in [0, t = {t}] s, got {}",
+                prev.h
+            ));
+        }
         *self = ShipRoll {
             params,
             t,
             phi,
             omega,
             alpha,
+            prev,
         };
         Ok(())
     }

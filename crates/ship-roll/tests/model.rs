@@ -1,7 +1,9 @@
-//! The roll model against closed-form solutions, the lagged-inertia loop and bad inputs.
+//! The roll model against closed-form solutions, the co-simulation loop with an emulated
+//! frozen-fluid tank under the Jacobi exchange (and under a tank-first host, which is not
+//! this model's exchange), and bad inputs.
 //! Run with `--nocapture` to see the measured figures each test prints.
 
-use slosh_ship_roll::model::{ShipParams, ShipRoll};
+use slosh_ship_roll::model::{ShipParams, ShipRoll, TankMotion};
 use std::f64::consts::PI;
 
 /// A ship section with no tank: I44 + A44 = 1.5e7 kg m², C44 = 6e6 N m/rad,
@@ -21,6 +23,7 @@ fn ship() -> ShipParams {
         fluid_inertia: 0.0,
         g: 9.81,
         rigid_fluid_on_lhs: true,
+        moment_is_step_mean: true,
         phi0: 0.1,
         omega0: 0.0,
     }
@@ -274,8 +277,9 @@ fn forced_response_matches_rao() {
 
 /// The loop case: I44 + A44 = 1.5e7 kg m², C44 = 6e6 N m/rad, a fluid of 2e5 kg with G at
 /// (0.5, 1.5) m from O and I_f = μ (I44 + A44); C_f = −2.943e6 N m/rad. ζ = 0.05 of the
-/// ship with the frozen fluid. Wave 1e5 N m at Tw = 15 s, no ramp; φ0 = 0.05 rad.
-fn loop_ship(mu: f64, rigid_fluid_on_lhs: bool) -> ShipParams {
+/// ship with the frozen fluid at μ = 2 (B44 = 1.1729e6 N m s/rad whatever μ). Wave 1e5 N m
+/// at Tw = 15 s, no ramp; φ0 = 0.05 rad. `step_mean`: the moment output the ship assumes.
+fn loop_ship(mu: f64, rigid_fluid_on_lhs: bool, step_mean: bool) -> ShipParams {
     let mut p = ShipParams {
         fluid_mass: 2.0e5,
         fluid_cg_x: 0.5,
@@ -284,6 +288,7 @@ fn loop_ship(mu: f64, rigid_fluid_on_lhs: bool) -> ShipParams {
         wave_moment: 1.0e5,
         wave_period: 15.0,
         rigid_fluid_on_lhs,
+        moment_is_step_mean: step_mean,
         phi0: 0.05,
         ..ship()
     };
@@ -293,32 +298,95 @@ fn loop_ship(mu: f64, rigid_fluid_on_lhs: bool) -> ShipParams {
     p
 }
 
+/// The loop case without wave and x_G (a linear, homogeneous loop), without the remedy.
+fn free_loop_ship(mu: f64, step_mean: bool) -> ShipParams {
+    ShipParams {
+        wave_moment: 0.0,
+        fluid_cg_x: 0.0,
+        ..loop_ship(mu, false, step_mean)
+    }
+}
+
 /// The frozen fluid's moment about O, linearised: −I_f α − C_f θ − m_f g x_G.
 fn frozen_moment(p: &ShipParams, theta: f64, alpha: f64) -> f64 {
     let cf = -p.fluid_mass * p.g * p.fluid_cg_y;
     -p.fluid_inertia * alpha - cf * theta - p.fluid_mass * p.g * p.fluid_cg_x
 }
 
-/// How the emulated tank answers the motion it was sent for a step of h.
-#[derive(Clone, Copy, Debug)]
-enum Tank {
-    /// The moment for the motion it was sent (θ_k, α_k): what the brief's loop prescribes.
-    AsSent,
-    /// The mean over the step of the frozen fluid's moment along the tank's extrapolated
-    /// path θ_k + ω_k s + α_k s²/2: what `moment.z.mean` of the slosh FMU would report.
-    StepMean,
+/// Which moment output of the tank FMU the emulated host connects to the ship.
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum Output {
+    /// `moment.z.mean`: the mean over the tank's last step.
+    Mean,
+    /// `moment.z`: the value at the end of the tank's last step.
+    End,
 }
 
-fn tank_moment(tank: Tank, p: &ShipParams, s: &ShipRoll, h: f64) -> f64 {
-    let m = s.tank_motion();
-    match tank {
-        Tank::AsSent => frozen_moment(p, m.theta, m.alpha),
-        Tank::StepMean => frozen_moment(
+/// An emulated tank FMU holding a frozen fluid (its fluid parameters from `p`). It steps
+/// from one communication point to the next with the motion it was sent at the first,
+/// following θ(s) = θ + ω s + α s²/2, and outputs at the second the frozen fluid's moment
+/// along that path: its mean or its end value. Before its first step (h = 0) both are the
+/// load of the initial motion.
+#[derive(Clone, Debug, PartialEq)]
+struct FrozenTank {
+    p: ShipParams,
+    theta: f64,
+    omega: f64,
+    alpha: f64,
+    h: f64,
+}
+
+impl FrozenTank {
+    /// Initialised with the ship's initial outputs.
+    fn new(p: ShipParams, ship: &ShipRoll) -> FrozenTank {
+        let m = ship.tank_motion();
+        FrozenTank {
             p,
-            m.theta + m.omega * h / 2.0 + m.alpha * h * h / 6.0,
-            m.alpha,
-        ),
+            theta: m.theta,
+            omega: m.omega,
+            alpha: m.alpha,
+            h: 0.0,
+        }
     }
+
+    /// The output at the current communication point.
+    fn output(&self, out: Output) -> f64 {
+        let (w, a) = match out {
+            Output::Mean => (self.h / 2.0, self.h * self.h / 6.0),
+            Output::End => (self.h, self.h * self.h / 2.0),
+        };
+        frozen_moment(
+            &self.p,
+            self.theta + self.omega * w + self.alpha * a,
+            self.alpha,
+        )
+    }
+
+    /// Steps over h with the motion it is sent at the start of the step.
+    fn step(&mut self, m: TankMotion, h: f64) {
+        (self.theta, self.omega, self.alpha, self.h) = (m.theta, m.omega, m.alpha, h);
+    }
+}
+
+/// One communication step of a Jacobi host: both exchange at t_n, then both step over h.
+fn jacobi_step(
+    ship: &mut ShipRoll,
+    tank: &mut FrozenTank,
+    out: Output,
+    h: f64,
+) -> Result<(), String> {
+    let moment = tank.output(out);
+    let sent = ship.tank_motion();
+    ship.step(h, moment)?;
+    tank.step(sent, h);
+    Ok(())
+}
+
+/// One communication step of a host that steps the tank first and hands the ship the fresh
+/// moment, computed for the motion the ship gives now (the frozen fluid at that motion).
+fn tank_first_step(ship: &mut ShipRoll, p: &ShipParams, h: f64) -> Result<(), String> {
+    let m = ship.tank_motion();
+    ship.step(h, frozen_moment(p, m.theta, m.alpha))
 }
 
 /// φ(t) of the ship with the frozen fluid, (I44 + A44 + I_f) φ'' + B44 φ' + (C44 + C_f) φ
@@ -340,14 +408,15 @@ fn exact(p: &ShipParams, t: f64) -> f64 {
     part(t) + (-sigma * t).exp() * (c1 * (wd * t).cos() + c2 * (wd * t).sin())
 }
 
-/// Closes the loop for `t_end` seconds; returns the largest |φ − φ_exact| over the run
-/// relative to the largest |φ_exact|, φ_exact of the ship with the frozen fluid.
-fn loop_error(p: ShipParams, tank: Tank, h: f64, t_end: f64) -> f64 {
+/// Closes the Jacobi loop with the frozen tank over the given step lengths; returns the
+/// largest |φ − φ_exact| over the run relative to the largest |φ_exact|, φ_exact of the
+/// ship with the frozen fluid.
+fn loop_error(p: ShipParams, out: Output, steps: impl IntoIterator<Item = f64>) -> f64 {
     let mut s = ShipRoll::new(p).unwrap();
+    let mut tank = FrozenTank::new(p, &s);
     let (mut err, mut scale): (f64, f64) = (0.0, 0.0);
-    for _ in 0..(t_end / h).round() as usize {
-        let m = tank_moment(tank, &p, &s, h);
-        s.step(h, m).unwrap();
+    for h in steps {
+        jacobi_step(&mut s, &mut tank, out, h).unwrap();
         let e = exact(&p, s.time());
         err = err.max((s.phi() - e).abs());
         scale = scale.max(e.abs());
@@ -355,48 +424,207 @@ fn loop_error(p: ShipParams, tank: Tank, h: f64, t_end: f64) -> f64 {
     err / scale
 }
 
+/// Steps of h up to t_end.
+fn uniform(h: f64, t_end: f64) -> impl Iterator<Item = f64> {
+    std::iter::repeat_n(h, (t_end / h).round() as usize)
+}
+
 #[test]
-fn lagged_inertia_diverges_and_the_remedy_converges() {
-    let h = 0.01;
+fn jacobi_remedy_is_exact_for_a_frozen_fluid() {
     // The first φ'' sent is that of the ship with the frozen fluid, either way.
     for on_lhs in [false, true] {
-        let p = loop_ship(2.0, on_lhs);
+        let p = loop_ship(2.0, on_lhs, true);
         let i = p.inertia + p.added_inertia + p.fluid_inertia;
         let c = p.restoring - p.fluid_mass * p.g * p.fluid_cg_y;
         let a0 = (-p.fluid_mass * p.g * p.fluid_cg_x - c * p.phi0) / i;
         let got = ShipRoll::new(p).unwrap().tank_motion().alpha;
         assert!((got / a0 - 1.0).abs() < 1e-15, "{got} vs {a0}");
     }
-    // Without the remedy: the tank's −I_f α_k, one step late, drives α_{k+1} ≈ −μ α_k.
-    for tank in [Tank::AsSent, Tank::StepMean] {
-        let p = loop_ship(2.0, false);
-        let mut s = ShipRoll::new(p).unwrap();
-        let mut alphas = vec![s.tank_motion().alpha];
-        let mut failed = None;
-        for _ in 0..2000 {
-            let m = tank_moment(tank, &p, &s, h);
-            if let Err(e) = s.step(h, m) {
-                failed = Some(e);
-                break;
-            }
-            alphas.push(s.tank_motion().alpha);
+    // The switch matching the output connected: the subtraction is the tank's frozen moment
+    // along the very path it followed, M_slosh = 0 up to rounding, and only RK4 (sub-steps
+    // of h/10, ω dt ≤ 2.6e-4) and rounding remain.
+    let mut worst: f64 = 0.0;
+    for mu in [2.0, 10.0] {
+        for (out, mean) in [(Output::Mean, true), (Output::End, false)] {
+            let p = loop_ship(mu, true, mean);
+            let e10 = loop_error(p, out, uniform(0.01, 60.0));
+            let e5 = loop_error(p, out, uniform(0.005, 60.0));
+            // Steps of varying length: 4, 13, 7, 10 ms in turn (the tank's step length is
+            // the one remembered).
+            let varied = [0.004, 0.013, 0.007, 0.01].into_iter().cycle().take(6400);
+            let ev = loop_error(p, out, varied);
+            println!(
+                "Jacobi, remedy, μ = {mu}, output {out:?}, matching switch: relative error \
+                 h = 10 ms {e10:.2e}, 5 ms {e5:.2e}, varied steps {ev:.2e}"
+            );
+            worst = worst.max(e10).max(e5).max(ev);
         }
-        // Over the last 100 steps the sign of φ'' flips every step (a period of 2h) and
-        // |φ''| grows by |λ| = μ / (1 + (B44 h/(I44 + A44)) μ/(1 + μ)) = 1.99896 a step.
-        let n = alphas.len();
-        let last = &alphas[n - 101..];
-        let flips = last.windows(2).all(|w| w[0] * w[1] < 0.0);
-        let growth = (last[100].abs() / last[0].abs()).powf(1.0 / 100.0);
-        let b_h = p.damping * h / (p.inertia + p.added_inertia);
-        let predicted = 2.0 / (1.0 + b_h * 2.0 / 3.0);
+    }
+    // Measured at most 7.4e-13: rounding in the exact solution and in the 6e3 to 1.2e4
+    // steps.
+    assert!(worst < 1e-11, "worst {worst:e}");
+}
+
+#[test]
+fn jacobi_remedy_with_the_mismatched_switch_is_first_order() {
+    // The tank reports the mean, the ship assumes the end value: the residual is
+    // M_slosh = −C_f (θ̄ − θ(h)) = C_f (ω_p h/2 + α_p h²/3), a lagged spring of first order
+    // in h.
+    for mu in [2.0, 10.0] {
+        let p = loop_ship(mu, true, false);
+        let e10 = loop_error(p, Output::Mean, uniform(0.01, 60.0));
+        let e5 = loop_error(p, Output::Mean, uniform(0.005, 60.0));
+        let order = (e10 / e5).log2();
         println!(
-            "no remedy, μ = 2, tank {tank:?}: φ'' alternates each step: {flips}, grows \
-             ×{growth:.6} a step (predicted {predicted:.6}); ended at t = {:.2} s by: {}",
-            s.time(),
+            "Jacobi, remedy, μ = {mu}, mean reported, end assumed: relative error \
+             h = 10 ms {e10:.3e}, 5 ms {e5:.3e}, observed order {order:.4}"
+        );
+        // Measured 2.61e-3 and 1.31e-3 at μ = 2 (order 0.996), 9.8e-4 and 4.9e-4 at μ = 10
+        // (order 0.999).
+        assert!(e10 < 1e-2 && e10 > 1e-4, "{e10:e}");
+        assert!((order - 1.0).abs() < 0.02, "order {order}");
+    }
+}
+
+/// Fits f_{n+2} = P f_{n+1} + Q f_n, f the fourth difference of α (which leaves the roll
+/// mode at (ω h)⁴ ≤ 1e-8 and the step-frequency pair at 4), over the last `window` values
+/// of `alphas`; the pair is then λ² − P λ − Q = 0: returns (|λ| = sqrt(−Q), Re λ = P/2,
+/// the fit's relative rms residual).
+fn parasitic_pair(alphas: &[f64], window: usize) -> (f64, f64, f64) {
+    let f: Vec<f64> = alphas
+        .windows(5)
+        .map(|a| a[4] - 4.0 * a[3] + 6.0 * a[2] - 4.0 * a[1] + a[0])
+        .collect();
+    let f = &f[f.len() - window..];
+    // Scaled to the last value so that growing windows do not overflow the sums.
+    let scale = f[f.len() - 1].abs().max(f[f.len() - 2].abs());
+    let (mut s11, mut s12, mut s22, mut y1, mut y2) = (0.0, 0.0, 0.0, 0.0, 0.0);
+    for w in f.windows(3) {
+        let (a, b, y) = (w[1] / scale, w[0] / scale, w[2] / scale);
+        s11 += a * a;
+        s12 += a * b;
+        s22 += b * b;
+        y1 += a * y;
+        y2 += b * y;
+    }
+    let det = s11 * s22 - s12 * s12;
+    let pp = (y1 * s22 - y2 * s12) / det;
+    let q = (s11 * y2 - s12 * y1) / det;
+    let (mut res, mut norm) = (0.0, 0.0);
+    for w in f.windows(3) {
+        let (a, b, y) = (w[1] / scale, w[0] / scale, w[2] / scale);
+        res += (y - pp * a - q * b).powi(2);
+        norm += y * y;
+    }
+    ((-q).sqrt(), pp / 2.0, (res / norm).sqrt())
+}
+
+/// A free Jacobi run of the loop without the remedy (no wave, no x_G, φ0 = 0.05 rad):
+/// the φ'' output at every point, t = 0 included, until `n` steps or the first refused step.
+fn free_jacobi_run(mu: f64, h: f64, out: Output, n: usize) -> (Vec<f64>, Option<String>) {
+    let p = free_loop_ship(mu, out == Output::Mean);
+    let mut s = ShipRoll::new(p).unwrap();
+    let mut tank = FrozenTank::new(p, &s);
+    let mut alphas = vec![s.tank_motion().alpha];
+    for _ in 0..n {
+        if let Err(e) = jacobi_step(&mut s, &mut tank, out, h) {
+            return (alphas, Some(e));
+        }
+        alphas.push(s.tank_motion().alpha);
+    }
+    (alphas, None)
+}
+
+/// Complex numbers as (re, im), for [`predicted_pair`].
+fn cmul(a: (f64, f64), b: (f64, f64)) -> (f64, f64) {
+    (a.0 * b.0 - a.1 * b.1, a.0 * b.1 + a.1 * b.0)
+}
+
+fn cinv(a: (f64, f64)) -> (f64, f64) {
+    let d = a.0 * a.0 + a.1 * a.1;
+    (a.0 / d, -a.1 / d)
+}
+
+/// The parasitic pair of the Jacobi loop without the remedy, to second order in h.
+///
+/// The ship's step n takes M_n = −I_f α_{n−1} − C_f θ_{n−1} (the tank followed the motion
+/// of t_{n−1}), and α_{n+1} = (M_n − B44 ω_{n+1} − C44 φ_{n+1})/(I44 + A44). Modes λⁿ give
+/// λ² = −(μ + c_f a)(1 − λ g(λ)) − λ k(λ), with β = B44 h/I, c = C44 h²/I, c_f = C_f h²/I
+/// (I = I44 + A44), u = 1/(λ − 1), g = β u + c (u/2 + u²) the response of B44 ω + C44 φ to
+/// the held moment, k = c_f ((1/2 + w) u + u²) that of the tank's C_f θ, (w, a) = (1/2, 1/6)
+/// for the mean and (1, 1/2) for the end value. At leading order λ² = −μ: the inertia
+/// arrives two steps after the α it answers. The right-hand side is evaluated at
+/// λ = i sqrt(μ); to first order |λ|² = μ / (1 + β μ/(1 + μ)), Re λ = −β μ/(2 (1 + μ)).
+/// Returns (|λ|, Re λ) of the root near i sqrt(μ).
+fn predicted_pair(mu: f64, h: f64, out: Output) -> (f64, f64) {
+    let p = free_loop_ship(mu, out == Output::Mean);
+    let i = p.inertia + p.added_inertia;
+    let beta = p.damping * h / i;
+    let c = p.restoring * h * h / i;
+    let cf = -p.fluid_mass * p.g * p.fluid_cg_y * h * h / i;
+    let (w, a) = match out {
+        Output::Mean => (0.5, 1.0 / 6.0),
+        Output::End => (1.0, 0.5),
+    };
+    let l0 = (0.0, mu.sqrt());
+    let u = cinv((l0.0 - 1.0, l0.1));
+    let u2 = cmul(u, u);
+    let g = (
+        beta * u.0 + c * (u.0 / 2.0 + u2.0),
+        beta * u.1 + c * (u.1 / 2.0 + u2.1),
+    );
+    let k = (cf * ((0.5 + w) * u.0 + u2.0), cf * ((0.5 + w) * u.1 + u2.1));
+    let (lg, lk) = (cmul(l0, g), cmul(l0, k));
+    let m = mu + cf * a;
+    let l2 = (-m * (1.0 - lg.0) - lk.0, m * lg.1 - lk.1);
+    // The square root near i sqrt(μ): |λ| = |λ²|^½, arg λ = arg(λ²)/2 with arg(λ²) near π.
+    let modulus = l2.0.hypot(l2.1).sqrt();
+    let arg = l2.1.atan2(l2.0).rem_euclid(2.0 * PI) / 2.0;
+    (modulus, modulus * arg.cos())
+}
+
+/// μ* from [`predicted_pair`] at |λ| = 1: 1 + β/2 − c/4 − c_f a − c_f (w/2 − 1/4).
+fn predicted_threshold(h: f64, out: Output) -> f64 {
+    let p = free_loop_ship(1.0, out == Output::Mean);
+    let i = p.inertia + p.added_inertia;
+    let beta = p.damping * h / i;
+    let c = p.restoring * h * h / i;
+    let cf = -p.fluid_mass * p.g * p.fluid_cg_y * h * h / i;
+    let (w, a) = match out {
+        Output::Mean => (0.5, 1.0 / 6.0),
+        Output::End => (1.0, 0.5),
+    };
+    1.0 + beta / 2.0 - c / 4.0 - cf * a - cf * (w / 2.0 - 0.25)
+}
+
+#[test]
+fn jacobi_loop_without_the_remedy_diverges() {
+    let h = 0.01;
+    for out in [Output::Mean, Output::End] {
+        let (alphas, failed) = free_jacobi_run(2.0, h, out, 5000);
+        // λ² ≈ −μ: φ'' changes sign every second step (a period of 4h).
+        let n = alphas.len();
+        let last = &alphas[n - 201..];
+        let alternates = last.windows(3).all(|w| w[0] * w[2] < 0.0);
+        let (growth, re, resid) = parasitic_pair(&alphas, 200);
+        let (g_pred, re_pred) = predicted_pair(2.0, h, out);
+        // First order: |λ|² = μ / (1 + β μ/(1 + μ)), β = B44 h/(I44 + A44).
+        let beta = free_loop_ship(2.0, true).damping * h / 1.5e7;
+        let first_order = (2.0 / (1.0 + beta * 2.0 / 3.0)).sqrt();
+        println!(
+            "Jacobi, no remedy, μ = 2, h = 10 ms, output {out:?}: φ''_(n+2)/φ''_n < 0: \
+             {alternates}; |λ| = {growth:.9} (predicted {g_pred:.9}, first order \
+             {first_order:.6}), Re λ = {re:.4e} (predicted {re_pred:.4e}), fit residual \
+             {resid:.1e}; ended at t = {:.2} s by: {}",
+            (n - 1) as f64 * h,
             failed.as_deref().unwrap_or("(no error)")
         );
-        assert!(flips, "no step-frequency oscillation");
-        assert!((growth / predicted - 1.0).abs() < 1e-4, "growth {growth}");
+        assert!(alternates, "no 4h oscillation");
+        assert!(resid < 1e-9, "fit residual {resid:e}");
+        // Measured 1.7e-8 from the second-order |λ| (the first order is 3e-6 off for the end
+        // value), and Re λ 7e-4 from its second-order value (the first order is 6 % off).
+        assert!((growth / g_pred - 1.0).abs() < 1e-7, "growth {growth}");
+        assert!((re / re_pred - 1.0).abs() < 5e-3, "Re λ {re}");
         // The tank's moment overflows first (I_f α), or the state does.
         let e = failed.expect("the diverging loop is refused once it overflows");
         assert!(
@@ -404,26 +632,100 @@ fn lagged_inertia_diverges_and_the_remedy_converges() {
             "{e}"
         );
     }
+}
 
-    // With the remedy: the tank that returns the moment for what it was sent leaves
-    // M_slosh = 0 up to rounding, so only RK4's error (sub-steps of h/10) remains.
-    let p = loop_ship(2.0, true);
-    let e10 = loop_error(p, Tank::AsSent, 0.01, 60.0);
-    let e5 = loop_error(p, Tank::AsSent, 0.005, 60.0);
-    println!("remedy, μ = 2, tank AsSent: relative error h = 10 ms {e10:.2e}, 5 ms {e5:.2e}");
-    assert!(e10 < 1e-9 && e5 < 1e-9, "{e10:e} {e5:e}");
+/// |λ| of the step-frequency pair of a free Jacobi run without the remedy: fitted over the
+/// last 1000 of 4000 steps.
+fn measured_growth(mu: f64, h: f64, out: Output) -> f64 {
+    let (alphas, failed) = free_jacobi_run(mu, h, out, 4000);
+    assert!(failed.is_none(), "{failed:?}");
+    let (growth, _, resid) = parasitic_pair(&alphas, 1000);
+    assert!(resid < 1e-5, "μ = {mu}, h = {h}: fit residual {resid:e}");
+    growth
+}
 
-    // A tank that reports the mean over its extrapolated path differs from the subtracted
-    // M_rigid(φ_k, φ''_k) by −C_f (ω_k h/2 + α_k h²/6): a lagged spring of first order in h.
-    let e10 = loop_error(p, Tank::StepMean, 0.01, 60.0);
-    let e5 = loop_error(p, Tank::StepMean, 0.005, 60.0);
-    let order = (e10 / e5).log2();
+#[test]
+fn instability_threshold_of_the_jacobi_loop() {
+    let mut worst: f64 = 0.0;
+    for out in [Output::Mean, Output::End] {
+        for h in [0.005, 0.01, 0.02] {
+            // Bisection on μ for |λ| = 1, between a stable and an unstable loop.
+            let (mut lo, mut hi) = (1.0, 1.01);
+            assert!(measured_growth(lo, h, out) < 1.0);
+            assert!(measured_growth(hi, h, out) > 1.0);
+            for _ in 0..30 {
+                let m = 0.5 * (lo + hi);
+                if measured_growth(m, h, out) > 1.0 {
+                    hi = m;
+                } else {
+                    lo = m;
+                }
+            }
+            let mu = 0.5 * (lo + hi);
+            let predicted = predicted_threshold(h, out);
+            let b_h = free_loop_ship(1.0, true).damping * h / 1.5e7;
+            let rel = (mu - predicted) / (predicted - 1.0);
+            println!(
+                "Jacobi threshold I_f/(I44+A44), output {out:?}, h = {} ms: {mu:.9} \
+                 (second order {predicted:.9}, off by {rel:.1e} of μ* − 1; \
+                 1 + B44 h/(2 (I44+A44)) = {:.9})",
+                h * 1e3,
+                1.0 + b_h / 2.0
+            );
+            worst = worst.max(rel.abs());
+        }
+    }
+    assert!(worst < 5e-3, "worst {worst:e}");
+}
+
+#[test]
+fn a_tank_first_host_is_not_this_models_exchange() {
+    // Handed the fresh moment for its current motion, the model still subtracts the frozen
+    // moment of the previous point: M_slosh = −I_f (α_n − α_{n−1}) − C_f (…) and, with
+    // μ' = I_f/(I44 + A44 + I_f), α_{n+1} ≈ −μ' (α_n − α_{n−1}): λ² + μ' λ − μ' = 0, whose
+    // root λ = −(μ' + sqrt(μ'² + 4 μ'))/2 leaves the unit circle at μ' = 1/2, I_f = I44 + A44.
+    let h = 0.01;
+    let p = loop_ship(2.0, true, true);
+    let mut s = ShipRoll::new(p).unwrap();
+    let mut alphas = vec![s.tank_motion().alpha];
+    let mut failed = None;
+    for _ in 0..10_000 {
+        if let Err(e) = tank_first_step(&mut s, &p, h) {
+            failed = Some(e);
+            break;
+        }
+        alphas.push(s.tank_motion().alpha);
+    }
+    let n = alphas.len();
+    let last = &alphas[n - 101..];
+    let flips = last.windows(2).all(|w| w[0] * w[1] < 0.0);
+    let growth = (last[100].abs() / last[0].abs()).powf(1.0 / 100.0);
+    let mp: f64 = 2.0 / 3.0;
+    let predicted = (mp + (mp * mp + 4.0 * mp).sqrt()) / 2.0;
     println!(
-        "remedy, μ = 2, tank StepMean: relative error h = 10 ms {e10:.3e}, 5 ms {e5:.3e}, \
-         observed order {order:.3}"
+        "tank-first host, remedy, μ = 2, h = 10 ms: φ'' alternates each step: {flips}, \
+         grows ×{growth:.6} a step (zeroth order {predicted:.6}); ended at t = {:.2} s by: {}",
+        s.time(),
+        failed.as_deref().unwrap_or("(no error)")
     );
-    assert!(e10 < 1e-2, "{e10:e}");
-    assert!((order - 1.0).abs() < 0.1, "order {order}");
+    assert!(flips, "no step-frequency oscillation");
+    // Measured 1e-4 below: the O(B44 h/I) corrections.
+    assert!((growth / predicted - 1.0).abs() < 1e-3, "growth {growth}");
+    assert!(
+        failed.is_some(),
+        "the diverging loop is refused once it overflows"
+    );
+}
+
+/// How the tank of a tank-first host answers the motion it is sent for a step of h (not
+/// this model's exchange; without the remedy the ship does not use its memory, so these
+/// figures hold for it).
+#[derive(Clone, Copy, Debug)]
+enum Fresh {
+    /// The moment for the motion it was sent (θ_k, α_k).
+    AsSent,
+    /// The mean over the step along the extrapolated path θ_k + ω_k s + α_k s²/2.
+    StepMean,
 }
 
 /// Spectral radius of a real 3×3 matrix (roots of its characteristic polynomial).
@@ -460,14 +762,11 @@ fn spectral_radius(a: [[f64; 3]; 3]) -> f64 {
     r.abs().max(other)
 }
 
-/// The one-step map of the loop without the remedy, on (φ, φ', φ'') sent to the tank:
-/// built column by column from the model itself (wave and x_G off so that it is linear).
-fn loop_map(mu: f64, h: f64, tank: Tank) -> [[f64; 3]; 3] {
-    let p = ShipParams {
-        wave_moment: 0.0,
-        fluid_cg_x: 0.0,
-        ..loop_ship(mu, false)
-    };
+/// The one-step map of a tank-first loop without the remedy, on (φ, φ', φ'') sent to the
+/// tank: built column by column from the model itself (wave and x_G off so that it is
+/// linear).
+fn tank_first_map(mu: f64, h: f64, tank: Fresh) -> [[f64; 3]; 3] {
+    let p = free_loop_ship(mu, true);
     // Without the remedy the step depends on (φ, φ') and the moment only.
     let step = |phi0: f64, omega0: f64, moment: f64| {
         let mut s = ShipRoll::new(ShipParams { phi0, omega0, ..p }).unwrap();
@@ -483,8 +782,8 @@ fn loop_map(mu: f64, h: f64, tank: Tank) -> [[f64; 3]; 3] {
     // The tank's moment as a linear form of (θ, ω, α).
     let cf = -p.fluid_mass * p.g * p.fluid_cg_y;
     let (w, a) = match tank {
-        Tank::AsSent => (0.0, 0.0),
-        Tank::StepMean => (h / 2.0, h * h / 6.0),
+        Fresh::AsSent => (0.0, 0.0),
+        Fresh::StepMean => (h / 2.0, h * h / 6.0),
     };
     let tank_row = [-cf, -cf * w, -p.fluid_inertia - cf * a];
     let mut j = [[0.0; 3]; 3];
@@ -496,34 +795,29 @@ fn loop_map(mu: f64, h: f64, tank: Tank) -> [[f64; 3]; 3] {
     j
 }
 
-/// I_f / (I44 + A44) at which the loop without the remedy turns unstable.
-fn threshold(h: f64, tank: Tank) -> f64 {
-    let (mut lo, mut hi) = (0.5, 2.0);
-    assert!(spectral_radius(loop_map(lo, h, tank)) < 1.0);
-    assert!(spectral_radius(loop_map(hi, h, tank)) > 1.0);
-    for _ in 0..60 {
-        let m = 0.5 * (lo + hi);
-        if spectral_radius(loop_map(m, h, tank)) > 1.0 {
-            hi = m;
-        } else {
-            lo = m;
-        }
-    }
-    0.5 * (lo + hi)
-}
-
 #[test]
-fn instability_threshold_of_the_lagged_loop() {
-    let b_over_i = loop_ship(1.0, false).damping / 1.5e7;
-    for tank in [Tank::AsSent, Tank::StepMean] {
+fn instability_threshold_of_a_tank_first_loop() {
+    let b_over_i = free_loop_ship(1.0, true).damping / 1.5e7;
+    for tank in [Fresh::AsSent, Fresh::StepMean] {
         for h in [0.005, 0.01, 0.02] {
-            let mu = threshold(h, tank);
+            let (mut lo, mut hi) = (0.5, 2.0);
+            assert!(spectral_radius(tank_first_map(lo, h, tank)) < 1.0);
+            assert!(spectral_radius(tank_first_map(hi, h, tank)) > 1.0);
+            for _ in 0..60 {
+                let m = 0.5 * (lo + hi);
+                if spectral_radius(tank_first_map(m, h, tank)) > 1.0 {
+                    hi = m;
+                } else {
+                    lo = m;
+                }
+            }
+            let mu = 0.5 * (lo + hi);
             // The parasitic root is λ ≈ −μ / (1 + (B44 h/(I44 + A44)) μ/(1 + μ)): |λ| = 1
             // at μ = 1 + B44 h / (2 (I44 + A44)) + O(h²).
             let predicted = 1.0 + b_over_i * h / 2.0;
             println!(
-                "threshold I_f/(I44+A44), tank {tank:?}, h = {} ms: {mu:.7} \
-                 (1 + B44 h/(2 (I44+A44)) = {predicted:.7})",
+                "tank-first threshold I_f/(I44+A44), no remedy, tank {tank:?}, h = {} ms: \
+                 {mu:.7} (1 + B44 h/(2 (I44+A44)) = {predicted:.7})",
                 h * 1e3
             );
             assert!(
@@ -532,14 +826,6 @@ fn instability_threshold_of_the_lagged_loop() {
             );
         }
     }
-    // With the remedy the same loop at μ = 10 follows the ship with the frozen fluid.
-    let p = loop_ship(10.0, true);
-    let e_sent = loop_error(p, Tank::AsSent, 0.01, 120.0);
-    let e_mean = loop_error(p, Tank::StepMean, 0.01, 120.0);
-    println!(
-        "remedy, μ = 10, h = 10 ms: relative error AsSent {e_sent:.2e}, StepMean {e_mean:.2e}"
-    );
-    assert!(e_sent < 1e-9 && e_mean < 1e-2, "{e_sent:e} {e_mean:e}");
 }
 
 #[test]
@@ -679,13 +965,16 @@ fn bad_parameters_are_refused_by_name() {
         let e2 = ShipRoll::new(p).expect_err(name);
         assert_eq!(e, e2);
     }
-    // The switch off changes nothing in what is valid.
-    ShipParams {
-        rigid_fluid_on_lhs: false,
-        ..ship()
+    // The switches change nothing in what is valid.
+    for (on_lhs, mean) in [(false, true), (true, false), (false, false)] {
+        ShipParams {
+            rigid_fluid_on_lhs: on_lhs,
+            moment_is_step_mean: mean,
+            ..ship()
+        }
+        .validate()
+        .unwrap();
     }
-    .validate()
-    .unwrap();
     // No wave: its period is not needed.
     ShipParams {
         wave_moment: 0.0,
@@ -731,54 +1020,103 @@ fn bad_step_inputs_are_refused_and_leave_the_state() {
 
 #[test]
 fn save_restore_round_trips_bit_for_bit() {
-    let p = loop_ship(2.0, true);
-    let mut a = ShipRoll::new(p).unwrap();
-    let run = |s: &mut ShipRoll, n: usize| -> Vec<[u64; 4]> {
+    let p = loop_ship(2.0, true, true);
+    let run = |s: &mut ShipRoll, tank: &mut FrozenTank, n: usize| -> Vec<[u64; 4]> {
         (0..n)
             .map(|_| {
-                let m = tank_moment(Tank::StepMean, &p, s, 0.01);
-                s.step(0.01, m).unwrap();
+                jacobi_step(s, tank, Output::Mean, 0.01).unwrap();
                 let k = s.tank_motion();
                 [s.time(), k.theta, k.omega, k.alpha].map(f64::to_bits)
             })
             .collect()
     };
-    run(&mut a, 137);
+    // Layout v2: 8 + 4 + 14·8 + 2 + 8·8 bytes; the state from byte 126 on.
+    const STATE: usize = 12 + 14 * 8 + 2;
+    let mut a = ShipRoll::new(p).unwrap();
+    let mut tank_a = FrozenTank::new(p, &a);
+    // Before the first step too (the remembered motion is the initial one, length 0).
+    let at_start = a.save();
+    assert_eq!(at_start.len(), 190);
+    let mut z = ShipRoll::new(ship()).unwrap();
+    z.restore(&at_start).unwrap();
+    assert_eq!(z, a);
+
+    run(&mut a, &mut tank_a, 137);
     let bytes = a.save();
-    let first = run(&mut a, 200);
+    let tank_at_save = tank_a.clone();
+    let first = run(&mut a, &mut tank_a, 200);
     // Into the same instance and into one with other parameters and state.
-    let mut b = ShipRoll::new(ship()).unwrap();
+    let mut b = ShipRoll::new(ShipParams {
+        moment_is_step_mean: false,
+        ..ship()
+    })
+    .unwrap();
     b.step(0.3, 5.0).unwrap();
     b.restore(&bytes).unwrap();
     a.restore(&bytes).unwrap();
     assert_eq!(a, b);
-    assert_eq!(run(&mut a, 200), first);
-    assert_eq!(run(&mut b, 200), first);
+    assert_eq!(b.params(), &p);
+    assert_eq!(run(&mut a, &mut tank_at_save.clone(), 200), first);
+    assert_eq!(run(&mut b, &mut tank_at_save.clone(), 200), first);
     assert_eq!(a.save(), b.save());
+
+    // The remembered motion is part of the state: the same (t, φ, φ', φ'') with another
+    // previous φ'' takes another step.
+    let mut v = bytes.clone();
+    let prev_alpha = f64::from_le_bytes(v[STATE + 48..STATE + 56].try_into().unwrap());
+    v[STATE + 48..STATE + 56].copy_from_slice(&(prev_alpha * 1.5).to_le_bytes());
+    let mut c = ShipRoll::new(p).unwrap();
+    c.restore(&v).unwrap();
+    assert_ne!(
+        run(&mut c, &mut tank_at_save.clone(), 1),
+        first[..1].to_vec()
+    );
 
     // Truncated, extended, foreign and corrupted bytes are refused, the state kept.
     let keep = a.save();
     let mut bad: Vec<(&str, Vec<u8>)> = vec![
         ("bytes", bytes[..bytes.len() - 1].to_vec()),
         ("bytes", bytes[..0].to_vec()),
+        ("bytes", bytes[..11].to_vec()),
         ("bytes", [bytes.as_slice(), &[0]].concat()),
     ];
     let mut v = bytes.clone();
     v[0] ^= 1;
     bad.push(("leading bytes", v));
+    // A version-1 state (157 bytes: one switch byte, no remembered motion), and the v1
+    // number on a v2 length.
+    let mut v = bytes[..157].to_vec();
+    v[8..12].copy_from_slice(&1u32.to_le_bytes());
+    bad.push(("layout version 1,", v.clone()));
+    v.resize(190, 0);
+    bad.push(("layout version 1,", v));
     let mut v = bytes.clone();
-    v[8] = 2;
-    bad.push(("version", v));
+    v[8] = 3;
+    bad.push(("layout version 3,", v));
     let mut v = bytes.clone();
     v[12..20].copy_from_slice(&(-1.0f64).to_le_bytes()); // inertia
     bad.push(("inertia", v));
     let mut v = bytes.clone();
     v[12 + 14 * 8] = 7;
-    bad.push(("switch", v));
+    bad.push(("switch byte rigid_fluid_on_lhs", v));
     let mut v = bytes.clone();
-    let at = bytes.len() - 8;
-    v[at..].copy_from_slice(&f64::NAN.to_le_bytes()); // φ''
-    bad.push(("phi_ddot", v));
+    v[12 + 14 * 8 + 1] = 2;
+    bad.push(("switch byte moment_is_step_mean", v));
+    let mut v = bytes.clone();
+    v[STATE + 24..STATE + 32].copy_from_slice(&f64::NAN.to_le_bytes()); // φ''
+    bad.push(("phi_ddot must be finite", v));
+    let mut v = bytes.clone();
+    v[STATE + 32..STATE + 40].copy_from_slice(&f64::INFINITY.to_le_bytes());
+    bad.push(("previous phi must be finite", v));
+    let mut v = bytes.clone();
+    v[STATE + 48..STATE + 56].copy_from_slice(&f64::NAN.to_le_bytes());
+    bad.push(("previous phi_ddot must be finite", v));
+    for h_prev in [-0.01, 1.38] {
+        // t = 1.37 s at the save.
+        let mut v = bytes.clone();
+        v[STATE + 56..].copy_from_slice(&f64::to_le_bytes(h_prev));
+        bad.push(("previous step length must be in [0, t", v));
+    }
     for (what, v) in bad {
         let e = a.restore(&v).expect_err(what);
         assert!(e.contains(what), "{what}: {e}");
@@ -846,6 +1184,7 @@ fn no_input_panics() {
             }
         }
         p.rigid_fluid_on_lhs = k % 2 == 0;
+        p.moment_is_step_mean = k % 3 == 0;
         let _ = p.natural_period();
         if let Ok(mut s) = ShipRoll::new(p) {
             accepted += 1;

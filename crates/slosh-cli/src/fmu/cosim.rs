@@ -340,6 +340,9 @@ pub struct CoupleArgs {
     /// Write t, roll and the tank moment per communication point.
     #[arg(long)]
     pub csv: Option<PathBuf>,
+    /// Another ship parameter, NAME=VALUE (repeatable), e.g. `--ship-param inertia=50`.
+    #[arg(long, value_name = "NAME=VALUE")]
+    pub ship_param: Vec<String>,
 }
 
 /// Runs the coupled case; Err when it could not start or a model stopped (every row
@@ -371,6 +374,16 @@ pub fn couple(a: &CoupleArgs) -> Result<(), String> {
         ("wave.ramp", 2.0 * a.wave_period),
     ])?;
     ship.set_bool("rigidFluidOnLhs", !a.no_lhs)?;
+    for kv in &a.ship_param {
+        let (k, v) = kv
+            .split_once('=')
+            .ok_or_else(|| format!("--ship-param `{kv}`: expected NAME=VALUE"))?;
+        let v: f64 = v
+            .trim()
+            .parse()
+            .map_err(|_| format!("--ship-param `{kv}`: `{v}` is not a number"))?;
+        ship.set(&[(k.trim(), v)])?;
+    }
     ship.initialize(a.stop)?;
     let motion_out: Vec<String> = TANK_MOTION.iter().map(|m| format!("tank.{m}")).collect();
     let motion_out: Vec<&str> = motion_out.iter().map(String::as_str).collect();
@@ -379,29 +392,40 @@ pub fn couple(a: &CoupleArgs) -> Result<(), String> {
     let mut stopped = None;
     for k in 0..=n {
         let t = k as f64 * a.step;
-        let motion = ship.get(&motion_out)?;
-        let moment = match &tank {
-            Some(tank) => tank.get(&["moment.z.mean"])?[0],
-            None => 0.0,
+        // One communication point: read, record, exchange, step. Any refusal ends the run
+        // with the rows so far kept (written below).
+        let mut point = || -> Result<bool, (String, Option<f64>)> {
+            let plain = |e: String| (e, None);
+            let motion = ship.get(&motion_out).map_err(plain)?;
+            let moment = match &tank {
+                Some(tank) => tank.get(&["moment.z.mean"]).map_err(plain)?[0],
+                None => 0.0,
+            };
+            rows.push([t, ship.get(&["roll"]).map_err(plain)?[0], moment]);
+            if k == n {
+                return Ok(false);
+            }
+            if let Some(tank) = &tank {
+                let pairs: Vec<(&str, f64)> = motion_out.iter().copied().zip(motion).collect();
+                tank.set(&pairs).map_err(plain)?;
+                ship.set(&[("tank.moment", moment)]).map_err(plain)?;
+            }
+            ship.step(t, a.step)?;
+            if let Some(tank) = &tank {
+                tank.step(t, a.step)?;
+            }
+            Ok(true)
         };
-        rows.push([t, ship.get(&["roll"])?[0], moment]);
-        if k == n {
-            break;
-        }
-        if let Some(tank) = &tank {
-            let pairs: Vec<(&str, f64)> = motion_out.iter().copied().zip(motion).collect();
-            tank.set(&pairs)?;
-            ship.set(&[("tank.moment", moment)])?;
-        }
-        let result = ship
-            .step(t, a.step)
-            .and_then(|_| tank.as_ref().map_or(Ok(()), |tk| tk.step(t, a.step)));
-        if let Err((why, last)) = result {
-            stopped = Some(match last {
-                Some(l) => format!("{why}; last good time {l} s"),
-                None => why,
-            });
-            break;
+        match point() {
+            Ok(true) => {}
+            Ok(false) => break,
+            Err((why, last)) => {
+                stopped = Some(match last {
+                    Some(l) => format!("{why}; last good time {l} s"),
+                    None => format!("{why}; last good time {t} s"),
+                });
+                break;
+            }
         }
     }
     if let Some(path) = &a.csv {
