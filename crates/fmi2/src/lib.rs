@@ -25,7 +25,7 @@ pub mod xml;
 
 pub use host::Host;
 pub use machine::{Mode, Op};
-pub use model::{error, Fmi2Model, FmiResult};
+pub use model::{check_experiment, check_step, error, Fmi2Model, FmiResult};
 pub use types::{Fmi2Status, Logger};
 
 /// Exports the 34 FMI 2.0 co-simulation functions of model type `$model` from the crate

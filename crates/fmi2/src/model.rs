@@ -93,3 +93,48 @@ pub trait Fmi2Model: Sized {
     /// fmi2DeSerializeFMUstate's check of bytes from another process.
     fn check_state_bytes(&self, bytes: &[u8]) -> FmiResult<()>;
 }
+
+/// fmi2SetupExperiment's checks: a finite start time, and a stop time (when defined) that is
+/// finite and not before it.
+pub fn check_experiment(start: f64, stop: Option<f64>) -> FmiResult<()> {
+    if !start.is_finite() {
+        return error(format!("startTime {start} is not finite"));
+    }
+    if let Some(stop) = stop {
+        if !(stop.is_finite() && stop >= start) {
+            return error(format!(
+                "stopTime {stop} s must be a finite time at or after startTime {start} s"
+            ));
+        }
+    }
+    Ok(())
+}
+
+/// fmi2DoStep's checks of its times: a positive finite step `h` from the model's own time
+/// `t`, and (FMI 2.0.5 §2.1.6) no step past `stop`. Hosts accumulate the communication time
+/// in floating point, so both comparisons tolerate 1e-9 s relative plus 1e-6 of the step.
+pub fn check_step(tc: f64, h: f64, t: f64, stop: Option<f64>) -> FmiResult<()> {
+    if !(h.is_finite() && h > 0.0) {
+        return error(format!(
+            "communicationStepSize must be positive and finite, got {h}"
+        ));
+    }
+    if !tc.is_finite() {
+        return error(format!("currentCommunicationPoint {tc} is not finite"));
+    }
+    let tol = 1e-9 * t.abs().max(1.0) + 1e-6 * h;
+    if (tc - t).abs() > tol {
+        return error(format!(
+            "currentCommunicationPoint {tc} s is not the FMU's time {t} s"
+        ));
+    }
+    if let Some(stop) = stop {
+        let end = tc + h;
+        if end > stop + 1e-9 * stop.abs().max(1.0) + 1e-6 * h {
+            return error(format!(
+                "the step from {tc} s to {end} s ends after stopTime = {stop} s (set by fmi2SetupExperiment with stopTimeDefined)"
+            ));
+        }
+    }
+    Ok(())
+}

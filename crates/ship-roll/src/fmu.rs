@@ -12,7 +12,9 @@ use slosh_fmi2::binary::{
     guid_of_key, own_binary, recorded_binary_hash, resource_dir, BINARY_HASH,
 };
 use slosh_fmi2::xml::{Causality, ModelDescription, ScalarVariable, Start, VarType, Variability};
-use slosh_fmi2::{error, Fmi2Model, Fmi2Status, FmiResult, Host, Logger, Mode, Op};
+use slosh_fmi2::{
+    check_experiment, check_step, error, Fmi2Model, Fmi2Status, FmiResult, Host, Logger, Mode, Op,
+};
 
 /// `modelIdentifier`: the binary is `binaries/linux64/ship_roll.so`.
 pub const MODEL_IDENTIFIER: &str = "ship_roll";
@@ -466,16 +468,7 @@ impl Fmi2Model for Instance {
     fn setup_experiment(&mut self, start: f64, stop: Option<f64>) -> FmiResult<()> {
         self.host
             .check(Op::SetupExperiment, "fmi2SetupExperiment")?;
-        if !start.is_finite() {
-            return error(format!("startTime {start} is not finite"));
-        }
-        if let Some(stop) = stop {
-            if !(stop.is_finite() && stop >= start) {
-                return error(format!(
-                    "stopTime {stop} s must be a finite time at or after startTime {start} s"
-                ));
-            }
-        }
+        check_experiment(start, stop)?;
         self.t_start = start;
         self.stop_time = stop;
         Ok(())
@@ -575,31 +568,11 @@ impl Fmi2Model for Instance {
 
     fn do_step(&mut self, tc: f64, h: f64) -> FmiResult<Fmi2Status> {
         self.host.check(Op::DoStep, "fmi2DoStep")?;
-        if !(h.is_finite() && h > 0.0) {
-            return error(format!(
-                "communicationStepSize must be positive and finite, got {h}"
-            ));
-        }
         let model = self
             .model
             .as_mut()
             .ok_or((Fmi2Status::Error, "no model (not initialized)".to_string()))?;
-        let t = self.t_start + model.time();
-        // Hosts accumulate the communication time in floating point: tolerate round-off.
-        let tol = 1e-9 * t.abs().max(1.0) + 1e-6 * h;
-        if !tc.is_finite() || (tc - t).abs() > tol {
-            return error(format!(
-                "currentCommunicationPoint {tc} s is not the FMU's time {t} s"
-            ));
-        }
-        if let Some(stop) = self.stop_time {
-            let end = tc + h;
-            if end > stop + 1e-9 * stop.abs().max(1.0) + 1e-6 * h {
-                return error(format!(
-                    "the step from {tc} s to {end} s ends after stopTime = {stop} s"
-                ));
-            }
-        }
+        check_step(tc, h, self.t_start + model.time(), self.stop_time)?;
         match model.step(h, self.tank_moment) {
             Ok(()) => {
                 self.last_successful_time = tc + h;

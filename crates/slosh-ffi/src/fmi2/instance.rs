@@ -10,8 +10,8 @@ use slosh::motion::Kinematics;
 use slosh::scene::{MotionSpec, Overrides, Scene, Variant};
 use slosh::sim::MassProperties;
 use slosh::SloshError;
+use slosh_fmi2::{check_experiment, check_step, Fmi2Model, Fmi2Status, Host, Logger, Mode, Op};
 pub use slosh_fmi2::{error, FmiResult};
-use slosh_fmi2::{Fmi2Model, Fmi2Status, Host, Logger, Mode, Op};
 use std::collections::HashMap;
 use std::path::PathBuf;
 
@@ -239,16 +239,7 @@ impl Instance {
     /// fmi2SetupExperiment. After a state was set, the start time must be the state's time.
     pub fn setup_experiment(&mut self, start: f64, stop: Option<f64>) -> FmiResult<()> {
         self.check(Op::SetupExperiment, "fmi2SetupExperiment")?;
-        if !start.is_finite() {
-            return error(format!("startTime {start} is not finite"));
-        }
-        if let Some(stop) = stop {
-            if !(stop.is_finite() && stop >= start) {
-                return error(format!(
-                    "stopTime {stop} s must be a finite time at or after startTime {start} s"
-                ));
-            }
-        }
+        check_experiment(start, stop)?;
         if self.restored.is_some() {
             let t = self.fmu_time().unwrap_or(self.t_start);
             if (start - t).abs() > 1e-9 * t.abs().max(1.0) {
@@ -616,34 +607,11 @@ impl Instance {
         if !finish_init {
             self.check(Op::DoStep, "fmi2DoStep")?;
         }
-        if !(h.is_finite() && h > 0.0) {
-            return error(format!(
-                "communicationStepSize must be positive and finite, got {h}"
-            ));
-        }
-        if !tc.is_finite() {
-            return error(format!("currentCommunicationPoint {tc} is not finite"));
-        }
         let t = self.fmu_time().ok_or((
             Fmi2Status::Error,
             "no simulation (not initialized)".to_string(),
         ))?;
-        // Hosts accumulate the communication time in floating point: tolerate round-off.
-        let tol = 1e-9 * t.abs().max(1.0) + 1e-6 * h;
-        if (tc - t).abs() > tol {
-            return error(format!(
-                "currentCommunicationPoint {tc} s is not the FMU's time {t} s"
-            ));
-        }
-        if let Some(stop) = self.stop_time {
-            // FMI 2.0.5 §2.1.6: no step past stopTime, up to the same round-off.
-            let end = tc + h;
-            if end > stop + 1e-9 * stop.abs().max(1.0) + 1e-6 * h {
-                return error(format!(
-                    "the step from {tc} s to {end} s ends after stopTime = {stop} s (set by fmi2SetupExperiment with stopTimeDefined)"
-                ));
-            }
-        }
+        check_step(tc, h, t, self.stop_time)?;
         if finish_init {
             self.exit_initialization()?;
         }
