@@ -130,8 +130,16 @@ mod tests {
             let inertia = mass * ((l * l + h * h) / 12.0 + dx * dx + dy * dy);
             let rel = |a: f64, b: f64| (a - b).abs() / b.abs().max(1e-300);
             assert!(rel(p.mass, mass) < 1e-12, "{axis:?}: {} vs {mass}", p.mass);
-            assert!((p.cg[0] - dx).abs() < 1e-12 && (p.cg[1] - dy).abs() < 1e-12, "{axis:?}: {:?}", p.cg);
-            assert!(rel(p.inertia, inertia) < 1e-12, "{axis:?}: {} vs {inertia}", p.inertia);
+            assert!(
+                (p.cg[0] - dx).abs() < 1e-12 && (p.cg[1] - dy).abs() < 1e-12,
+                "{axis:?}: {:?}",
+                p.cg
+            );
+            assert!(
+                rel(p.inertia, inertia) < 1e-12,
+                "{axis:?}: {} vs {inertia}",
+                p.inertia
+            );
         }
     }
 }
