@@ -1,6 +1,9 @@
 //! Checkpoints: a run's saved state together with what the runner needs to continue it, so
-//! that a long run stopped by anything (a reboot, a killed job, a full queue) resumes where
-//! it was and writes the same rows it would have written without the stop.
+//! that a long run stopped by a killed job, a full queue or a crash of the process resumes
+//! where it was and writes the same rows it would have written without the stop. (After a
+//! power loss the checkpoint file itself is whole, being synced before it replaces the old
+//! one; CSV rows the system had not yet written out are then missing, and the resume refuses
+//! the files by name rather than splice them.)
 //!
 //! Layout of `checkpoint.slosh` (little endian): magic `SLOSHCK1`, the length of a TOML
 //! header (u64), the header ([`CheckpointMeta`]: the scene, the output index, the health so
@@ -60,7 +63,12 @@ impl Checkpoint {
             meta: CheckpointMeta {
                 slosh_version: env!("CARGO_PKG_VERSION").into(),
                 scene_toml: toml::to_string(sim.scene()).unwrap_or_default(),
-                base_dir: sim.scene().base_dir.clone(),
+                // Absolute, so that a resume from another folder finds the motion tables.
+                base_dir: sim
+                    .scene()
+                    .base_dir
+                    .as_ref()
+                    .map(|d| std::fs::canonicalize(d).unwrap_or_else(|_| d.clone())),
                 t: sim.time(),
                 next_output,
                 end,
@@ -102,9 +110,15 @@ impl Checkpoint {
 
     /// Writes the checkpoint to `path` through a temporary file and a rename.
     pub fn write(&self, path: &Path) -> Result<(), String> {
+        use std::io::Write;
         let tmp = path.with_extension("slosh.tmp");
-        std::fs::write(&tmp, self.to_bytes())
-            .map_err(|e| format!("cannot write {}: {e}", tmp.display()))?;
+        let written = std::fs::File::create(&tmp).and_then(|mut f| {
+            f.write_all(&self.to_bytes())?;
+            // On disk before it replaces the old one: a rename of unsynced data can leave
+            // an empty file after a power loss.
+            f.sync_all()
+        });
+        written.map_err(|e| format!("cannot write {}: {e}", tmp.display()))?;
         std::fs::rename(&tmp, path)
             .map_err(|e| format!("cannot rename {} to {}: {e}", tmp.display(), path.display()))
     }

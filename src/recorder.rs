@@ -105,18 +105,22 @@ pub fn resume_csv(
 /// A CSV file of an earlier part of a run, checked and cut back to a checkpoint's time.
 pub struct Continuation {
     path: std::path::PathBuf,
-    kept: String,
+    /// Bytes of the file up to and including the checkpoint's row.
+    kept: u64,
 }
 
 impl Continuation {
-    /// Writes the rows kept and opens the file for appending.
+    /// Cuts the file after the checkpoint's row and opens it for appending. The rows kept
+    /// are a prefix of the file, so cutting is one truncation: a stop meanwhile cannot lose
+    /// them.
     pub fn open(self) -> Result<BufWriter<File>, String> {
         let name = self.path.display();
-        std::fs::write(&self.path, &self.kept).map_err(|e| format!("cannot write {name}: {e}"))?;
         let f = std::fs::OpenOptions::new()
             .append(true)
             .open(&self.path)
             .map_err(|e| format!("cannot open {name}: {e}"))?;
+        f.set_len(self.kept)
+            .map_err(|e| format!("cannot cut {name} back to the checkpoint: {e}"))?;
         Ok(BufWriter::new(f))
     }
 }
@@ -136,10 +140,11 @@ pub fn check_continuation(path: &Path, header: &str, t: f64) -> Result<Continuat
              the run the checkpoint belongs to"
         ));
     }
-    let mut kept = String::with_capacity(text.len());
-    kept.push_str(header);
-    kept.push('\n');
+    // Rows up to and including the one at `t`; the scan stops there, so a torn row after
+    // it (a stop while writing) is never kept.
+    let mut kept = found.len() + 1;
     let mut last = f64::NEG_INFINITY;
+    let mut reached = false;
     for (i, line) in lines.enumerate() {
         let time: f64 = line
             .split(',')
@@ -151,18 +156,27 @@ pub fn check_continuation(path: &Path, header: &str, t: f64) -> Result<Continuat
             break;
         }
         last = time;
-        kept.push_str(line);
-        kept.push('\n');
+        kept += line.len() + 1;
+        if (time - t).abs() <= 1e-9 {
+            reached = true;
+            break;
+        }
     }
-    if (last - t).abs() > 1e-9 {
+    if !reached {
         return Err(format!(
             "{name} ends at t = {last} s, the checkpoint is at t = {t} s: the rows between are \
              missing"
         ));
     }
+    if !text.is_char_boundary(kept.min(text.len())) || text.as_bytes().get(kept - 1) != Some(&b'\n')
+    {
+        return Err(format!(
+            "{name}: the row at t = {t} s is not a whole line (the file was cut while it was written)"
+        ));
+    }
     Ok(Continuation {
         path: path.to_path_buf(),
-        kept,
+        kept: kept as u64,
     })
 }
 

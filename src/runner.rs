@@ -162,6 +162,9 @@ pub fn run_with(
             rec_error = Some(e);
         }
     }
+    // The index of the first output time after the state's: a run that ended off the grid
+    // (an `until` between two output times) continues on the grid.
+    let next_output = |t: f64| (t / interval + 1e-9).floor() as u64 + 1;
     let mut last_checkpoint = Instant::now();
     let mut diverged = false;
     while rec_error.is_none() && sim.time() < end - 1e-12 {
@@ -190,7 +193,9 @@ pub fn run_with(
         }
         if let (None, Some(policy)) = (&rec_error, &options.checkpoint) {
             if policy.every > 0.0 && last_checkpoint.elapsed().as_secs_f64() >= policy.every {
-                if let Err(e) = Checkpoint::capture(sim, k, end, wall(), health).write(&policy.path)
+                if let Err(e) =
+                    Checkpoint::capture(sim, next_output(sim.time()), end, wall(), health)
+                        .write(&policy.path)
                 {
                     rec_error = Some(e);
                 }
@@ -207,7 +212,9 @@ pub fn run_with(
     // A run that finished can be continued past its end; a stopped one keeps its last
     // checkpoint before the stop (continuing from the stop would only stop again).
     if let (None, false, Some(policy)) = (&rec_error, diverged, &options.checkpoint) {
-        if let Err(e) = Checkpoint::capture(sim, k, end, wall(), health).write(&policy.path) {
+        if let Err(e) = Checkpoint::capture(sim, next_output(sim.time()), end, wall(), health)
+            .write(&policy.path)
+        {
             rec_error = Some(e);
         }
     }

@@ -144,6 +144,11 @@ fn apply_overrides(scene: &mut Scene, a: &RunArgs) -> Result<(), String> {
 }
 
 fn run_scene(a: RunArgs) -> Result<Summary, String> {
+    if let Some(u) = a.until {
+        if !(u.is_finite() && u > 0.0) {
+            return Err(format!("--until: must be a positive time, got {u}"));
+        }
+    }
     if !(a.checkpoint_every.is_finite() && a.checkpoint_every >= 0.0) {
         return Err(format!(
             "--checkpoint-every: must be a number of seconds >= 0, got {}",
@@ -170,6 +175,15 @@ fn run_scene(a: RunArgs) -> Result<Summary, String> {
         }
     };
     std::fs::create_dir_all(&out).map_err(|e| format!("cannot create {}: {e}", out.display()))?;
+    if resume.is_none() {
+        // A checkpoint left by an earlier run in this folder belongs to that run: resuming
+        // from it would splice its rows onto this run's.
+        let stale = out.join(checkpoint::FILE_NAME);
+        if stale.exists() {
+            std::fs::remove_file(&stale)
+                .map_err(|e| format!("cannot remove the old {}: {e}", stale.display()))?;
+        }
+    }
     let end = a
         .until
         .or(resume.as_ref().map(|m| m.end))

@@ -213,3 +213,127 @@ fn bad_resumptions_are_refused_by_name() {
     assert!(err.contains("not a slosh checkpoint"), "{err}");
     let _ = std::fs::remove_dir_all(&d);
 }
+
+/// Rows written after the checkpoint (the run went on, then stopped before its next
+/// checkpoint) are cut back and written again: built deterministically by putting an earlier
+/// checkpoint back into a folder whose CSVs run past it.
+#[test]
+fn rows_past_the_checkpoint_are_cut_back_and_written_again() {
+    let d = scratch("cut");
+    let common = ["--threads", "1", "-q"];
+    ok(
+        &d,
+        &[
+            &["run", "default", "--until", "0.5", "--out", "full"][..],
+            &common,
+        ]
+        .concat(),
+    );
+    ok(
+        &d,
+        &[
+            &["run", "default", "--until", "0.2", "--out", "part"][..],
+            &common,
+        ]
+        .concat(),
+    );
+    let ck = d.join("part/checkpoint.slosh");
+    let early = std::fs::read(&ck).unwrap();
+    ok(&d, &["run", "--resume", "part", "--until", "0.4", "-q"]);
+    let rows = |p: &str| std::fs::read_to_string(d.join(p)).unwrap().lines().count();
+    assert!(rows("part/probes.csv") > rows("full/probes.csv") * 3 / 5);
+    std::fs::write(&ck, early).unwrap();
+    ok(&d, &["run", "--resume", "part", "--until", "0.5", "-q"]);
+    same_file(&d.join("full/probes.csv"), &d.join("part/probes.csv"));
+    same_file(
+        &d.join("full/diagnostics.csv"),
+        &d.join("part/diagnostics.csv"),
+    );
+    let _ = std::fs::remove_dir_all(&d);
+}
+
+/// A run that ended between two output times continues on the output grid, with no row
+/// skipped.
+#[test]
+fn a_run_ended_off_the_grid_continues_on_it() {
+    let d = scratch("offgrid");
+    ok(
+        &d,
+        &[
+            "run",
+            "default",
+            "--until",
+            "0.1025",
+            "--threads",
+            "1",
+            "-q",
+            "--out",
+            "a",
+        ],
+    );
+    ok(&d, &["run", "--resume", "a", "--until", "0.2", "-q"]);
+    let text = std::fs::read_to_string(d.join("a/probes.csv")).unwrap();
+    let times: Vec<f64> = text
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').next().unwrap().parse().unwrap())
+        .collect();
+    let k = times
+        .iter()
+        .position(|&t| (t - 0.1025).abs() < 1e-9)
+        .unwrap();
+    let interval = times[1] - times[0];
+    // After the off-grid row: the next grid time, then every one to the end.
+    assert!((times[k + 1] - 0.1025_f64.div_euclid(interval) * interval - interval).abs() < 1e-9);
+    for w in times[k + 1..].windows(2) {
+        assert!((w[1] - w[0] - interval).abs() < 1e-9, "{w:?}");
+    }
+    assert!((times.last().unwrap() - 0.2).abs() < 1e-9);
+    let _ = std::fs::remove_dir_all(&d);
+}
+
+/// A fresh run in a folder removes the checkpoint an earlier run left there: a resume after
+/// a stop of the new run cannot continue the old one.
+#[test]
+fn a_fresh_run_removes_an_old_checkpoint() {
+    let d = scratch("stale");
+    ok(
+        &d,
+        &[
+            "run",
+            "default",
+            "--until",
+            "0.1",
+            "--l0",
+            "0.02",
+            "--threads",
+            "1",
+            "-q",
+            "--out",
+            "a",
+        ],
+    );
+    assert!(d.join("a/checkpoint.slosh").exists());
+    let mut child = Command::new(env!("CARGO_BIN_EXE_slosh"))
+        .current_dir(&d)
+        .args(["run", "default", "--threads", "1", "-q", "--out", "a"])
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    let start = Instant::now();
+    while d.join("a/checkpoint.slosh").exists() {
+        assert!(
+            start.elapsed() < Duration::from_secs(60),
+            "old checkpoint kept"
+        );
+        std::thread::sleep(Duration::from_millis(10));
+    }
+    child.kill().unwrap();
+    child.wait().unwrap();
+    let err = refused(&d, &["run", "--resume", "a"]);
+    assert!(err.contains("checkpoint.slosh"), "{err}");
+    let err = refused(&d, &["run", "--resume", "a", "--until", "nan"]);
+    assert!(err.contains("--until"), "{err}");
+    let _ = std::fs::remove_dir_all(&d);
+}
