@@ -81,7 +81,15 @@ class Result:
 
 def run(ship_fmu: Path, tank_fmu: Path | None, stop: float, h: float, ship_params: dict,
         tank_params: dict, moment_output: str = "moment.z.mean") -> Result:
-    """Runs the ship (with the tank when `tank_fmu` is given) to `stop` in steps of `h`."""
+    """Runs the ship (with the tank when `tank_fmu` is given) to `stop` in steps of `h`.
+    `moment_output` is the tank output given to the ship (the ship subtracts its frozen
+    fluid along the same motion: its parameter tankMomentIsMean follows it)."""
+    if moment_output not in ("moment.z.mean", "moment.z"):
+        raise ValueError(f"moment_output must be moment.z.mean or moment.z, got {moment_output}")
+    steps = stop / h
+    if abs(steps - round(steps)) > 1e-9 * max(steps, 1.0):
+        raise ValueError(f"stop {stop} is not a whole number of steps h = {h}")
+    ship_params = dict(ship_params, tankMomentIsMean=(moment_output == "moment.z.mean"))
     ship = Fmu(ship_fmu, "ship")
     tank = Fmu(tank_fmu, "tank") if tank_fmu else None
     res = Result()

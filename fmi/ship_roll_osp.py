@@ -12,6 +12,7 @@ initialized with the same l0), as the fmpy and Rust hosts do.
 import argparse
 import csv
 import sys
+import tempfile
 from pathlib import Path
 
 from fmpy import extract, read_model_description
@@ -42,11 +43,23 @@ def fluid_of(tank_fmu: Path, l0: float) -> dict:
 
 
 def run(stop: float, l0: float, structure: Path = HERE / "osp" / "OspSystemStructure.xml",
-        tank_fmu: Path = Path("target/fmu/slosh.fmu"), ship_params: dict | None = None):
+        tank_fmu: Path = Path("target/fmu/slosh.fmu"), ship_params: dict | None = None,
+        ship_fmu: Path = Path("target/fmu/ship_roll.fmu")):
     """Rows (t, roll, tank moment) at every step of the OSP execution, and the status: "ok",
-    or where it stopped (the rows up to the last good time are kept)."""
+    or where it stopped (the rows up to the last good time are kept). The structure's FMU
+    sources are replaced by `ship_fmu` and `tank_fmu` (a copy of the file is run)."""
     log_output_level(CosimLogLevel.WARNING)
-    ex = CosimExecution.from_osp_config_file(str(structure))
+    text = structure.read_text()
+    text = text.replace('source="../../target/fmu/ship_roll.fmu"', f'source="{Path(ship_fmu).resolve()}"')
+    text = text.replace('source="../../target/fmu/slosh.fmu"', f'source="{Path(tank_fmu).resolve()}"')
+    with tempfile.TemporaryDirectory() as tmp:
+        copy = Path(tmp) / "OspSystemStructure.xml"
+        copy.write_text(text)
+        ex = CosimExecution.from_osp_config_file(str(copy))
+        return _run(ex, stop, l0, tank_fmu, ship_params)
+
+
+def _run(ex, stop, l0, tank_fmu, ship_params):
     infos = {s.name.decode(): s.index for s in ex.slave_infos()}
     ship, tank = infos["ship"], infos["tank"]
     var = {}

@@ -52,11 +52,12 @@ def test_fmpy_and_the_rust_host_give_the_same_roll(ship_fmu, fmu_path, slosh_bin
 
 def test_osp_agrees_with_fmpy_within_the_step_error(ship_fmu, fmu_path):
     """OSP counts time in integer nanoseconds, so its communication points differ from
-    fmpy's by round-off, which the particle solver amplifies; the two must still agree
-    more closely than fmpy at 10 ms agrees with fmpy at 5 ms (the co-simulation's own step
-    error)."""
+    fmpy's by round-off, which the particle solver amplifies over time; over 2 s the two
+    agree to 2e-11–4e-11 of the largest roll (measured), where exchanging one step late
+    or early would differ by the step error, 1e-2 (fmpy at 10 ms against 5 ms): the test
+    holds them to 1e-6, and to less than the step error."""
     t, roll, _ = fmpy_run(ship_fmu, fmu_path)
-    rows, status = ship_roll_osp.run(STOP, L0, tank_fmu=fmu_path)
+    rows, status = ship_roll_osp.run(STOP, L0, tank_fmu=fmu_path, ship_fmu=ship_fmu)
     assert status == "ok", status
     osp = np.array(rows)
     assert osp.shape[0] == t.shape[0]
@@ -66,7 +67,7 @@ def test_osp_agrees_with_fmpy_within_the_step_error(ship_fmu, fmu_path):
     osp_diff = np.max(np.abs(osp[:, 1] - roll)) / scale
     step_err = np.max(np.abs(roll5[::2] - roll)) / scale
     print(f"OSP vs fmpy {osp_diff:.2e}, fmpy 10 ms vs 5 ms {step_err:.2e} (of max |roll| {scale:.4f} rad)")
-    assert osp_diff < step_err
+    assert osp_diff < 1e-6 and osp_diff < step_err
 
 
 def test_the_tank_changes_the_roll(ship_fmu, fmu_path):
@@ -128,8 +129,11 @@ def test_ship_fmu_validates_refuses_bad_values_and_restores_its_state(ship_fmu):
     s.setFMUstate(state)
     again = run_on(s, 50)
     np.testing.assert_array_equal(first, again)
-    # In another instance, from the serialized bytes; a flipped byte is refused.
+    # In another instance, from the serialized bytes; a flipped byte is refused, and so is a
+    # state set before initialization (this FMU restores only once it runs).
     t, vr2 = ship_slave(ship_fmu, "restored")
+    with pytest.raises(Exception):
+        t.setFMUstate(t.deSerializeFMUstate(blob))
     t.setupExperiment(startTime=0.0)
     t.enterInitializationMode()
     t.exitInitializationMode()
@@ -149,13 +153,16 @@ LIGHT = {"wave.moment": 5.0, "wave.period": 1.6, "wave.ramp": 3.2, "inertia": 0.
 
 def test_a_light_ship_needs_the_frozen_fluid_on_its_left_hand_side(ship_fmu, fmu_path):
     """I_f = 1.12 kg m² against I44 + A44 = 0.5: the whole tank moment, one step late,
-    makes the loop diverge (measured: the roll passes the tank's π/2 limit at 3.6 s and the
-    tank refuses the input); with the frozen fluid on the ship's side the same run stays
-    below 0.01 rad (measured 0.0043)."""
+    makes the loop diverge (measured: the roll rate passes the tank's 100 rad/s input limit
+    at 3.61 s and the tank refuses it); with the frozen fluid on the ship's side the same run
+    stays below 0.01 rad (measured 0.0043)."""
     bare = ship_roll.run(ship_fmu, fmu_path, 4.0, H, dict(LIGHT, rigidFluidOnLhs=False), {"l0": L0})
     assert bare.status != "ok" and bare.t_last_good < 4.0, bare.status
-    # Every row up to the stop is kept.
-    assert len(bare.t) == round(bare.t_last_good / H) + 1
+    # The rows kept up to the stop are the run's own: a run stopped at 1 s by its stop time
+    # wrote the same first second.
+    short = ship_roll.run(ship_fmu, fmu_path, 1.0, H, dict(LIGHT, rigidFluidOnLhs=False), {"l0": L0})
+    assert short.status == "ok"
+    np.testing.assert_array_equal(np.array(bare.roll[: len(short.roll)]), np.array(short.roll))
     fixed = ship_roll.run(ship_fmu, fmu_path, 4.0, H, dict(LIGHT, rigidFluidOnLhs=True), {"l0": L0})
     assert fixed.status == "ok", fixed.status
     assert max(abs(r) for r in fixed.roll) < 0.01
@@ -179,7 +186,14 @@ def test_a_diverging_loop_stops_cleanly_in_every_host(ship_fmu, fmu_path, slosh_
     rows = np.loadtxt(out, delimiter=",", skiprows=1)
     assert rows[-1, 0] == pytest.approx(ref.t_last_good)
     np.testing.assert_allclose(rows[:, 1], ref.roll, rtol=1e-12, atol=1e-15)
-    osp, status = ship_roll_osp.run(4.0, L0, tank_fmu=fmu_path,
+    osp, status = ship_roll_osp.run(4.0, L0, tank_fmu=fmu_path, ship_fmu=ship_fmu,
                                     ship_params=dict(LIGHT, rigidFluidOnLhs=False))
     assert status.startswith("stopped") and "last good time" in status, status
-    assert osp[-1][0] < 4.0 and len(osp) == round(osp[-1][0] / H) + 1
+    assert osp[-1][0] < 4.0
+    # Its rows up to the stop are the run's own: an OSP run stopped at 1 s by its stop time
+    # wrote the same first second. (Not fmpy's: in this unstable loop the nanosecond
+    # round-off grows to 0.06 rad within the first second.)
+    short, short_status = ship_roll_osp.run(1.0, L0, tank_fmu=fmu_path, ship_fmu=ship_fmu,
+                                            ship_params=dict(LIGHT, rigidFluidOnLhs=False))
+    assert short_status == "ok", short_status
+    np.testing.assert_array_equal(np.array(osp[: len(short)]), np.array(short))

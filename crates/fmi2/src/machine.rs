@@ -3,7 +3,9 @@
 //!
 //! One leniency, documented in fmi/README.md: a call that returns fmi2Error leaves the mode
 //! as it was (the Reference FMUs enter an error state). Every entry point checks arguments
-//! and mode before changing anything, so the instance is exactly as before the refused call.
+//! and mode before changing anything, so the instance is as before the refused call — except
+//! that fmi2Set* of several values applies them in order, so the values before a refused one
+//! stay set.
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Mode {

@@ -621,6 +621,18 @@ impl Fmi2Model for Instance {
     }
 
     fn restore_state(&mut self, bytes: &[u8]) -> FmiResult<()> {
+        // A state carries its own parameters, time and mode; set before initialization they
+        // would be overwritten by fmi2SetupExperiment and the parameters set after it. This
+        // model restores states only once it runs.
+        if matches!(
+            self.host.mode,
+            Mode::Instantiated | Mode::InitializationMode
+        ) {
+            return error(
+                "fmi2SetFMUstate before initialization ends is not supported by the ship FMU: \
+                 initialize it first, then set the state",
+            );
+        }
         let (mode, terminated, t_start, last_ok, moment, model_bytes) =
             parse_state(bytes, &self.guid)?;
         let mut model = ShipRoll::new(self.params)

@@ -22,15 +22,16 @@ type Instantiate = unsafe extern "C" fn(
     Fmi2Boolean,
 ) -> Fmi2Component;
 type Free = unsafe extern "C" fn(Fmi2Component);
-type Setup =
-    unsafe extern "C" fn(Fmi2Component, Fmi2Boolean, f64, f64, Fmi2Boolean, f64) -> Fmi2Status;
-type NoArg = unsafe extern "C" fn(Fmi2Component) -> Fmi2Status;
-type GetReal = unsafe extern "C" fn(Fmi2Component, *const u32, usize, *mut f64) -> Fmi2Status;
-type SetReal = unsafe extern "C" fn(Fmi2Component, *const u32, usize, *const f64) -> Fmi2Status;
+// The statuses come back as the C int they are: a foreign FMU could return any value, and a
+// Rust enum holding one outside its variants would be undefined behaviour.
+type Setup = unsafe extern "C" fn(Fmi2Component, Fmi2Boolean, f64, f64, Fmi2Boolean, f64) -> c_int;
+type NoArg = unsafe extern "C" fn(Fmi2Component) -> c_int;
+type GetReal = unsafe extern "C" fn(Fmi2Component, *const u32, usize, *mut f64) -> c_int;
+type SetReal = unsafe extern "C" fn(Fmi2Component, *const u32, usize, *const f64) -> c_int;
 type SetBoolean =
-    unsafe extern "C" fn(Fmi2Component, *const u32, usize, *const Fmi2Boolean) -> Fmi2Status;
-type DoStep = unsafe extern "C" fn(Fmi2Component, f64, f64, Fmi2Boolean) -> Fmi2Status;
-type RealStatus = unsafe extern "C" fn(Fmi2Component, c_int, *mut f64) -> Fmi2Status;
+    unsafe extern "C" fn(Fmi2Component, *const u32, usize, *const Fmi2Boolean) -> c_int;
+type DoStep = unsafe extern "C" fn(Fmi2Component, f64, f64, Fmi2Boolean) -> c_int;
+type RealStatus = unsafe extern "C" fn(Fmi2Component, c_int, *mut f64) -> c_int;
 
 /// The entry points a co-simulation master needs.
 struct Api {
@@ -85,10 +86,27 @@ fn unzip(fmu: &Path, dir: &Path) -> Result<(), String> {
     Ok(())
 }
 
-fn status(s: Fmi2Status, what: &str, name: &str) -> Result<(), String> {
-    match s {
-        Fmi2Status::Ok | Fmi2Status::Warning => Ok(()),
-        s => Err(format!("{name}: {what} returned {}", s.label())),
+/// The name of an fmi2Status value, or the number when it is none.
+fn status_name(code: c_int) -> String {
+    [
+        Fmi2Status::Ok,
+        Fmi2Status::Warning,
+        Fmi2Status::Discard,
+        Fmi2Status::Error,
+        Fmi2Status::Fatal,
+        Fmi2Status::Pending,
+    ]
+    .iter()
+    .find(|s| **s as c_int == code)
+    .map(|s| s.label().to_string())
+    .unwrap_or_else(|| format!("status {code}, which is no fmi2Status"))
+}
+
+fn status(code: c_int, what: &str, name: &str) -> Result<(), String> {
+    if code == Fmi2Status::Ok as c_int || code == Fmi2Status::Warning as c_int {
+        Ok(())
+    } else {
+        Err(format!("{name}: {what} returned {}", status_name(code)))
     }
 }
 
@@ -268,14 +286,14 @@ impl LoadedFmu {
         // SAFETY: a live component.
         let s = unsafe { (self.api.do_step)(self.component, t, h, FMI2_TRUE) };
         match s {
-            Fmi2Status::Ok | Fmi2Status::Warning => Ok(()),
-            Fmi2Status::Discard => {
+            s if s == Fmi2Status::Ok as c_int || s == Fmi2Status::Warning as c_int => Ok(()),
+            s if s == Fmi2Status::Discard as c_int => {
                 let mut last = f64::NAN;
                 // SAFETY: a live component and one value.
                 let ok = unsafe {
                     (self.api.real_status)(self.component, FMI2_LAST_SUCCESSFUL_TIME, &mut last)
                 };
-                let last = (ok == Fmi2Status::Ok).then_some(last);
+                let last = (ok == Fmi2Status::Ok as c_int).then_some(last);
                 Err((
                     format!(
                         "{}: fmi2DoStep from t = {t} s returned fmi2Discard",
@@ -288,7 +306,7 @@ impl LoadedFmu {
                 format!(
                     "{}: fmi2DoStep from t = {t} s returned {}",
                     self.name,
-                    s.label()
+                    status_name(s)
                 ),
                 None,
             )),
@@ -352,6 +370,13 @@ pub fn couple(a: &CoupleArgs) -> Result<(), String> {
         return Err(format!(
             "--step {} and --stop {} must be positive times",
             a.step, a.stop
+        ));
+    }
+    let steps = a.stop / a.step;
+    if (steps - steps.round()).abs() > 1e-9 * steps.max(1.0) {
+        return Err(format!(
+            "--stop {} is not a whole number of --step {} ({steps} steps)",
+            a.stop, a.step
         ));
     }
     let ship = LoadedFmu::load(&a.ship, "ship")?;
