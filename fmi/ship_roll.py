@@ -56,9 +56,12 @@ class Fmu:
     def get(self, names):
         return self.slave.getReal([self.vr[n] for n in names])
 
-    def init(self, stop: float):
+    def enter_init(self, stop: float):
         self.slave.setupExperiment(startTime=0.0, stopTime=stop)
         self.slave.enterInitializationMode()
+
+    def init(self, stop: float):
+        self.enter_init(stop)
         self.slave.exitInitializationMode()
 
     def close(self):
@@ -94,13 +97,20 @@ def run(ship_fmu: Path, tank_fmu: Path | None, stop: float, h: float, ship_param
     tank = Fmu(tank_fmu, "tank") if tank_fmu else None
     res = Result()
     try:
+        # Both in Initialization Mode first: the tank's frozen fluid goes to the ship's
+        # left-hand side (docs/COUPLING.md), and the ship's initial motion (roll0, rollRate0)
+        # places the tank's initial state, before either leaves it.
         if tank:
             tank.set(tank_params)
-            tank.init(stop)
-            # The frozen fluid goes to the ship's left-hand side (docs/COUPLING.md).
+            tank.enter_init(stop)
             ship.set(dict(zip(FLUID, tank.get(FLUID))))
         ship.set(ship_params)
-        ship.init(stop)
+        ship.enter_init(stop)
+        if tank:
+            motion = ship.get([f"tank.{m}" for m in TANK_MOTION])
+            tank.set(dict(zip([f"tank.{m}" for m in TANK_MOTION], motion)))
+            tank.slave.exitInitializationMode()
+        ship.slave.exitInitializationMode()
         n = int(round(stop / h))
         for k in range(n + 1):
             t = k * h

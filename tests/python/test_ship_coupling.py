@@ -197,3 +197,23 @@ def test_a_diverging_loop_stops_cleanly_in_every_host(ship_fmu, fmu_path, slosh_
                                             ship_params=dict(LIGHT, rigidFluidOnLhs=False))
     assert short_status == "ok", short_status
     np.testing.assert_array_equal(np.array(osp[: len(short)]), np.array(short))
+
+
+def test_an_initial_heel_places_the_tank_heeled(ship_fmu, fmu_path, slosh_bin, tmp_path):
+    """roll0 = 0.05 rad: both hosts hand the ship's initial motion to the tank before it
+    leaves Initialization Mode, so the tank starts heeled with a level surface and its first
+    moment is the heeled still-water one, (m g y_G + ρ g L³/12) θ0 = 9.36 N·m for the 0.6 m
+    tank with 0.06 m of water (measured 9.23 N·m at l0 = 20 mm, −1.4 %: three particle rows
+    place the level to a fraction of a row; held to 3 %)."""
+    res = ship_roll.run(ship_fmu, fmu_path, 0.1, H, dict(SHIP, roll0=0.05), {"l0": L0})
+    assert res.status == "ok", res.status
+    m, yg, length = 36.0, 0.03, 0.6
+    expected = (m * 9.81 * yg + 1000 * 9.81 * length**3 / 12) * 0.05
+    assert abs(res.moment[0] / expected - 1) < 0.03, (res.moment[0], expected)
+    out = tmp_path / "rust.csv"
+    subprocess.run([str(slosh_bin), "fmu", "couple", "--ship", str(ship_fmu), "--tank", str(fmu_path),
+                    "--stop", "0.1", "--step", str(H), "--l0", str(L0), "--wave-moment", "20",
+                    "--wave-period", "1.6", "--ship-param", "roll0=0.05", "--csv", str(out)],
+                   check=True, capture_output=True)
+    rows = np.loadtxt(out, delimiter=",", skiprows=1)
+    np.testing.assert_allclose(rows[:, 2], res.moment, rtol=1e-12, atol=1e-12)

@@ -259,8 +259,8 @@ impl LoadedFmu {
         Ok(out)
     }
 
-    /// fmi2SetupExperiment from 0 to `stop`, then initialization.
-    pub fn initialize(&self, stop: f64) -> Result<(), String> {
+    /// fmi2SetupExperiment from 0 to `stop`, then fmi2EnterInitializationMode.
+    pub fn enter_initialization(&self, stop: f64) -> Result<(), String> {
         // SAFETY: a live component.
         unsafe {
             status(
@@ -272,13 +272,15 @@ impl LoadedFmu {
                 (self.api.enter_init)(self.component),
                 "fmi2EnterInitializationMode",
                 &self.name,
-            )?;
-            status(
-                (self.api.exit_init)(self.component),
-                "fmi2ExitInitializationMode",
-                &self.name,
             )
         }
+    }
+
+    /// fmi2ExitInitializationMode.
+    pub fn exit_initialization(&self) -> Result<(), String> {
+        // SAFETY: a live component.
+        let s = unsafe { (self.api.exit_init)(self.component) };
+        status(s, "fmi2ExitInitializationMode", &self.name)
     }
 
     /// fmi2DoStep; on fmi2Discard, Err with the last successful time.
@@ -385,10 +387,12 @@ pub fn couple(a: &CoupleArgs) -> Result<(), String> {
     } else {
         Some(LoadedFmu::load(&a.tank, "tank")?)
     };
+    // Both in Initialization Mode first: the tank's frozen fluid goes to the ship's
+    // left-hand side (docs/COUPLING.md), and the ship's initial motion (roll0, rollRate0)
+    // places the tank's initial state, before either leaves it.
     if let Some(tank) = &tank {
         tank.set(&[("l0", a.l0)])?;
-        tank.initialize(a.stop)?;
-        // The frozen fluid goes to the ship's left-hand side (docs/COUPLING.md).
+        tank.enter_initialization(a.stop)?;
         let fluid = tank.get(&FLUID)?;
         let pairs: Vec<(&str, f64)> = FLUID.iter().copied().zip(fluid).collect();
         ship.set(&pairs)?;
@@ -409,9 +413,16 @@ pub fn couple(a: &CoupleArgs) -> Result<(), String> {
             .map_err(|_| format!("--ship-param `{kv}`: `{v}` is not a number"))?;
         ship.set(&[(k.trim(), v)])?;
     }
-    ship.initialize(a.stop)?;
+    ship.enter_initialization(a.stop)?;
     let motion_out: Vec<String> = TANK_MOTION.iter().map(|m| format!("tank.{m}")).collect();
     let motion_out: Vec<&str> = motion_out.iter().map(String::as_str).collect();
+    if let Some(tank) = &tank {
+        let motion = ship.get(&motion_out)?;
+        let pairs: Vec<(&str, f64)> = motion_out.iter().copied().zip(motion).collect();
+        tank.set(&pairs)?;
+        tank.exit_initialization()?;
+    }
+    ship.exit_initialization()?;
     let mut rows: Vec<[f64; 3]> = Vec::new();
     let n = (a.stop / a.step).round() as usize;
     let mut stopped = None;
