@@ -134,6 +134,25 @@ pub fn resource_dir(uri: &str) -> Result<PathBuf, String> {
     Ok(path)
 }
 
+/// fmi2Instantiate's check of the packaging: the resource folder of `resource_location`,
+/// whose `resources/binary.fnv1a` must record this very binary (else binaries/ and resources/
+/// come from different FMUs, and the guid the model computes would not be the packaged one).
+/// Returns the folder and the binary's hash (for the guid).
+pub fn packaged_resources(resource_location: Option<&str>) -> Result<(PathBuf, u64), String> {
+    let uri =
+        resource_location.ok_or("fmuResourceLocation is NULL: the FMU needs its resources/")?;
+    let dir = resource_dir(uri)?;
+    let recorded = recorded_binary_hash(&dir)?;
+    let (path, own) = own_binary()?;
+    if recorded != own {
+        return Err(format!(
+            "the binary {} (hash {own:016x}) is not the one resources/{BINARY_HASH} was packaged with ({recorded:016x}): binaries/ and resources/ come from different FMUs",
+            path.display()
+        ));
+    }
+    Ok((dir, own))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -8,9 +8,7 @@
 //! for the tank's next step.
 
 use crate::model::{ShipParams, ShipRoll};
-use slosh_fmi2::binary::{
-    guid_of_key, own_binary, recorded_binary_hash, resource_dir, BINARY_HASH,
-};
+use slosh_fmi2::binary::{guid_of_key, packaged_resources};
 use slosh_fmi2::xml::{Causality, ModelDescription, ScalarVariable, Start, VarType, Variability};
 use slosh_fmi2::{
     check_experiment, check_step, error, Fmi2Model, Fmi2Status, FmiResult, Host, Logger, Mode, Op,
@@ -425,17 +423,7 @@ impl Fmi2Model for Instance {
         guid: &str,
         resource_location: Option<&str>,
     ) -> Result<Self, String> {
-        let uri =
-            resource_location.ok_or("fmuResourceLocation is NULL: the FMU needs its resources/")?;
-        let dir = resource_dir(uri)?;
-        let recorded = recorded_binary_hash(&dir)?;
-        let (path, own) = own_binary()?;
-        if recorded != own {
-            return Err(format!(
-                "the binary {} (hash {own:016x}) is not the one resources/{BINARY_HASH} was packaged with ({recorded:016x}): binaries/ and resources/ come from different FMUs",
-                path.display()
-            ));
-        }
+        let (_, own) = packaged_resources(resource_location)?;
         let ours = guid_for(own);
         if guid != ours {
             return Err(format!(

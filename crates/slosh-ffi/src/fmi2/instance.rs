@@ -713,20 +713,9 @@ impl Fmi2Model for Instance {
         guid: &str,
         resource_location: Option<&str>,
     ) -> Result<Self, String> {
-        let uri =
-            resource_location.ok_or("fmuResourceLocation is NULL: the FMU needs its resources/")?;
-        let dir = resources::resource_dir(uri)?;
-        let (text, scene) = resources::packaged_scene(&dir)?;
         // The guid covers the packaged binary: it must be this one.
-        let recorded = resources::recorded_binary_hash(&dir)?;
-        let (path, own) = super::own_binary()?;
-        if recorded != own {
-            return Err(format!(
-                "the binary {} (hash {own:016x}) is not the one resources/{} was packaged with ({recorded:016x}): binaries/ and resources/ come from different FMUs",
-                path.display(),
-                resources::BINARY_HASH
-            ));
-        }
+        let (dir, own) = slosh_fmi2::binary::packaged_resources(resource_location)?;
+        let (text, scene) = resources::packaged_scene(&dir)?;
         let ours = super::guid_for(&text, own);
         if guid != ours {
             return Err(format!(
