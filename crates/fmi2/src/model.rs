@@ -15,6 +15,13 @@ pub fn error<T>(msg: impl Into<String>) -> FmiResult<T> {
     Err((Fmi2Status::Error, msg.into()))
 }
 
+/// The refusal of a typed get/set on a model with no variable of that type.
+fn none_of<T>(ty: &str, vr: u32) -> FmiResult<T> {
+    error(format!(
+        "value reference {vr}: this FMU has no {ty} variables"
+    ))
+}
+
 /// An FMI 2.0 co-simulation model. Methods run under the entry points' panic guard; each
 /// returns the status to report (fmi2OK, or an error with its message).
 pub trait Fmi2Model: Sized {
@@ -57,25 +64,29 @@ pub trait Fmi2Model: Sized {
     fn get_real(&mut self, vr: u32) -> FmiResult<f64>;
     /// fmi2SetReal of one value reference (checks the mode for its causality).
     fn set_real(&mut self, vr: u32, value: f64) -> FmiResult<()>;
-    /// fmi2GetInteger of one value reference.
-    fn get_integer(&mut self, vr: u32) -> FmiResult<i32>;
-    /// fmi2SetInteger of one value reference.
-    fn set_integer(&mut self, vr: u32, value: i32) -> FmiResult<()>;
-    /// fmi2GetString of one value reference.
-    fn get_string(&mut self, vr: u32) -> FmiResult<String>;
-    /// fmi2SetString of one value reference.
-    fn set_string(&mut self, vr: u32, value: &str) -> FmiResult<()>;
+    /// fmi2GetInteger of one value reference (default: there are none).
+    fn get_integer(&mut self, vr: u32) -> FmiResult<i32> {
+        none_of("Integer", vr)
+    }
+    /// fmi2SetInteger of one value reference (default: there are none).
+    fn set_integer(&mut self, vr: u32, _value: i32) -> FmiResult<()> {
+        none_of("Integer", vr)
+    }
+    /// fmi2GetString of one value reference (default: there are none).
+    fn get_string(&mut self, vr: u32) -> FmiResult<String> {
+        none_of("String", vr)
+    }
+    /// fmi2SetString of one value reference (default: there are none).
+    fn set_string(&mut self, vr: u32, _value: &str) -> FmiResult<()> {
+        none_of("String", vr)
+    }
     /// fmi2GetBoolean of one value reference (default: there are none).
     fn get_boolean(&mut self, vr: u32) -> FmiResult<bool> {
-        error(format!(
-            "value reference {vr}: this FMU has no Boolean variables"
-        ))
+        none_of("Boolean", vr)
     }
     /// fmi2SetBoolean of one value reference (default: there are none).
     fn set_boolean(&mut self, vr: u32, _value: bool) -> FmiResult<()> {
-        error(format!(
-            "value reference {vr}: this FMU has no Boolean variables"
-        ))
+        none_of("Boolean", vr)
     }
 
     /// fmi2DoStep from `t` over `h`: fmi2OK, or fmi2Discard when the model stopped (then

@@ -494,7 +494,10 @@ impl Fmi2Model for Instance {
     fn get_real(&mut self, vr: u32) -> FmiResult<f64> {
         let v = self.var(vr, VarType::Real, "fmi2GetReal")?;
         Ok(match v.slot {
-            Slot::Param(k) => *param_mut(&mut self.params.clone(), k),
+            Slot::Param(k) => {
+                let mut p = self.params;
+                *param_mut(&mut p, k)
+            }
             Slot::TankMoment => self.tank_moment,
             Slot::Tank(k) => self.current()?.tank_motion().to_array()[k],
             Slot::Roll => self.current()?.phi(),
@@ -524,19 +527,6 @@ impl Fmi2Model for Instance {
         Ok(())
     }
 
-    fn get_integer(&mut self, vr: u32) -> FmiResult<i32> {
-        self.var(vr, VarType::Integer, "fmi2GetInteger").map(|_| 0)
-    }
-    fn set_integer(&mut self, vr: u32, _value: i32) -> FmiResult<()> {
-        self.var(vr, VarType::Integer, "fmi2SetInteger").map(|_| ())
-    }
-    fn get_string(&mut self, vr: u32) -> FmiResult<String> {
-        self.var(vr, VarType::String, "fmi2GetString")
-            .map(|_| String::new())
-    }
-    fn set_string(&mut self, vr: u32, _value: &str) -> FmiResult<()> {
-        self.var(vr, VarType::String, "fmi2SetString").map(|_| ())
-    }
     fn get_boolean(&mut self, vr: u32) -> FmiResult<bool> {
         let v = self.var(vr, VarType::Boolean, "fmi2GetBoolean")?;
         Ok(match v.slot {

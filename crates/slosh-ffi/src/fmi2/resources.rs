@@ -7,7 +7,7 @@ use std::path::Path;
 
 pub const PACKAGED_SCENE: &str = "scene.toml";
 pub const SCENES_DIR: &str = "scenes";
-pub use slosh_fmi2::binary::{binary_hash_text, recorded_binary_hash, resource_dir, BINARY_HASH};
+pub use slosh_fmi2::binary::{binary_hash_text, BINARY_HASH};
 
 /// The packaged scene's text (for the guid) and the scene.
 pub fn packaged_scene(dir: &Path) -> Result<(String, Scene), String> {
