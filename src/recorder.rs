@@ -62,21 +62,43 @@ pub fn csv_header(sim: &StepView) -> Vec<String> {
     h
 }
 
-/// Writes `probes.csv`: one row per output time, flushed as it goes so that a run that stops
-/// early keeps every row written so far.
-pub struct CsvRecorder {
+/// A CSV file written row by row and flushed after each, so that a run that stops early keeps
+/// every row written so far; one that continues an earlier run's file writes no header.
+struct CsvFile {
     out: BufWriter<File>,
     appending: bool,
 }
 
-impl CsvRecorder {
-    /// Creates (or truncates) the CSV file at `path`.
-    pub fn create(path: &Path) -> Result<CsvRecorder, String> {
+impl CsvFile {
+    fn create(path: &Path) -> Result<CsvFile, String> {
         let f = File::create(path).map_err(|e| format!("cannot create {}: {e}", path.display()))?;
-        Ok(CsvRecorder {
+        Ok(CsvFile {
             out: BufWriter::new(f),
             appending: false,
         })
+    }
+    fn header(&mut self, header: &str) -> RecResult {
+        if self.appending {
+            return Ok(());
+        }
+        writeln!(self.out, "{header}").map_err(|e| e.to_string())
+    }
+    fn row(&mut self, row: &str) -> RecResult {
+        writeln!(self.out, "{row}").map_err(|e| e.to_string())?;
+        self.flush()
+    }
+    fn flush(&mut self) -> RecResult {
+        self.out.flush().map_err(|e| e.to_string())
+    }
+}
+
+/// Writes `probes.csv`: one row per output time, flushed as it goes.
+pub struct CsvRecorder(CsvFile);
+
+impl CsvRecorder {
+    /// Creates (or truncates) the CSV file at `path`.
+    pub fn create(path: &Path) -> Result<CsvRecorder, String> {
+        CsvFile::create(path).map(CsvRecorder)
     }
 }
 
@@ -90,15 +112,15 @@ pub fn resume_csv(
     let t = view.time();
     let probes = check_continuation(&dir.join("probes.csv"), &csv_header(view).join(","), t)?;
     let diagnostics = check_continuation(&dir.join("diagnostics.csv"), Diagnostics::CSV_HEADER, t)?;
+    let append = |c: Continuation| {
+        c.open().map(|out| CsvFile {
+            out,
+            appending: true,
+        })
+    };
     Ok((
-        CsvRecorder {
-            out: probes.open()?,
-            appending: true,
-        },
-        DiagnosticsCsvRecorder {
-            out: diagnostics.open()?,
-            appending: true,
-        },
+        CsvRecorder(append(probes)?),
+        DiagnosticsCsvRecorder(append(diagnostics)?),
     ))
 }
 
@@ -168,8 +190,7 @@ pub fn check_continuation(path: &Path, header: &str, t: f64) -> Result<Continuat
              missing"
         ));
     }
-    if !text.is_char_boundary(kept.min(text.len())) || text.as_bytes().get(kept - 1) != Some(&b'\n')
-    {
+    if text.as_bytes().get(kept - 1) != Some(&b'\n') {
         return Err(format!(
             "{name}: the row at t = {t} s is not a whole line (the file was cut while it was written)"
         ));
@@ -182,10 +203,7 @@ pub fn check_continuation(path: &Path, header: &str, t: f64) -> Result<Continuat
 
 impl Recorder for CsvRecorder {
     fn on_start(&mut self, sim: &StepView) -> RecResult {
-        if self.appending {
-            return Ok(());
-        }
-        writeln!(self.out, "{}", csv_header(sim).join(",")).map_err(|e| e.to_string())
+        self.0.header(&csv_header(sim).join(","))
     }
     fn on_output(&mut self, sim: &StepView) -> RecResult {
         let o = sim.reported_outputs();
@@ -194,11 +212,10 @@ impl Recorder for CsvRecorder {
             row += &format!(",{p:.6}");
         }
         row += &format!(",{:.6},{:.6},{:.6}", o.force[0], o.force[1], o.moment);
-        writeln!(self.out, "{row}").map_err(|e| e.to_string())?;
-        self.out.flush().map_err(|e| e.to_string())
+        self.0.row(&row)
     }
     fn on_finish(&mut self, _view: &StepView) -> RecResult {
-        self.out.flush().map_err(|e| e.to_string())
+        self.0.flush()
     }
 }
 
@@ -254,34 +271,23 @@ impl Recorder for SeriesRecorder {
 }
 
 /// Writes `diagnostics.csv` (src/diagnostics.rs): one row per output time, flushed as it goes.
-pub struct DiagnosticsCsvRecorder {
-    out: BufWriter<File>,
-    appending: bool,
-}
+pub struct DiagnosticsCsvRecorder(CsvFile);
 
 impl DiagnosticsCsvRecorder {
     /// Creates (truncates) the file.
     pub fn create(path: &Path) -> Result<DiagnosticsCsvRecorder, String> {
-        let f = File::create(path).map_err(|e| format!("cannot create {}: {e}", path.display()))?;
-        Ok(DiagnosticsCsvRecorder {
-            out: BufWriter::new(f),
-            appending: false,
-        })
+        CsvFile::create(path).map(DiagnosticsCsvRecorder)
     }
 }
 
 impl Recorder for DiagnosticsCsvRecorder {
     fn on_start(&mut self, _view: &StepView) -> RecResult {
-        if self.appending {
-            return Ok(());
-        }
-        writeln!(self.out, "{}", Diagnostics::CSV_HEADER).map_err(|e| e.to_string())
+        self.0.header(Diagnostics::CSV_HEADER)
     }
     fn on_output(&mut self, view: &StepView) -> RecResult {
-        writeln!(self.out, "{}", view.diagnostics().csv_row()).map_err(|e| e.to_string())?;
-        self.out.flush().map_err(|e| e.to_string())
+        self.0.row(&view.diagnostics().csv_row())
     }
     fn on_finish(&mut self, _view: &StepView) -> RecResult {
-        self.out.flush().map_err(|e| e.to_string())
+        self.0.flush()
     }
 }
