@@ -1,0 +1,174 @@
+"""Roll RAO of the ship with its anti-roll tank: slosh coupled through the FMUs (the Rust host,
+`slosh fmu couple`) against the linear coupled solution of tools/roll_linear.py.
+
+    .venv/bin/python tools/roll_rao.py run --l0 0.006 --out rao6 --jobs 2
+    .venv/bin/python tools/roll_rao.py report rao6 [rao10 ...] --png docs/img/roll_rao.png
+
+`run` sweeps the wave frequency over --ratios of the ship's natural roll frequency w_n (with
+the frozen fluid), one `slosh fmu couple` per frequency (CSV in --out), wave moment --moment
+ramped in over two periods. `report` fits roll = c + a cos wt + b sin wt over the last
+--window seconds of each run (the steady response at the forcing frequency), prints the
+table against the linear solution (inviscid, and with the laminar damping of the tank's first
+mode) and the ship alone, and plots them.
+"""
+import argparse
+import json
+import subprocess
+import sys
+from concurrent.futures import ThreadPoolExecutor
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from roll_linear import Ship, Tank, laminar_damping_ratio, roll_rao  # noqa: E402
+
+# The coupled case of docs/COUPLING.md: the ship FMU's defaults and the tank FMU's packaged
+# scene (0.6 m tank, 0.06 m of water, roll axis at the bottom centre, breadth 1 m).
+SHIP = Ship(inertia=100.0, added_inertia=20.0, damping=10.0, restoring=1850.0)
+TANK = Tank(length=0.6, depth=0.06)
+RATIOS = [0.6, 0.7, 0.8, 0.84, 0.9, 0.95, 1.0, 1.05, 1.1, 1.15, 1.2, 1.3, 1.4]
+
+
+def natural_frequency(ship: Ship, tank: Tank) -> float:
+    """The ship's roll frequency with the tank's fluid frozen [rad/s]."""
+    c = ship.restoring - tank.mass * tank.g * tank.cg_y
+    return float(np.sqrt(c / (ship.inertia + ship.added_inertia + tank.rigid_inertia)))
+
+
+def steady_amplitude(t, x, w, t0):
+    """Amplitude and phase of x at w over t >= t0 (least squares on 1, cos wt, sin wt)."""
+    sel = t >= t0
+    a = np.column_stack([np.ones(sel.sum()), np.cos(w * t[sel]), np.sin(w * t[sel])])
+    coef, *_ = np.linalg.lstsq(a, x[sel], rcond=None)
+    fit = a @ coef
+    resid = float(np.sqrt(np.mean((x[sel] - fit) ** 2)))
+    return float(np.hypot(coef[1], coef[2])), float(np.arctan2(-coef[2], coef[1])), resid
+
+
+def wave_moment_for(w, roll_target, wave_target, xi):
+    """The wave moment whose linear response (tank mode damping ratio xi) rolls the ship by
+    roll_target or raises the tank's surface at the wall by wave_target, whichever is reached
+    first: small amplitude everywhere, the tank's wave included near its resonance."""
+    rao = abs(roll_rao(SHIP, TANK, w, xi))
+    wave_per_rad = abs(np.sum(TANK.mode_amplitudes(w, xi)))
+    return float(min(roll_target / rao, wave_target / (wave_per_rad * rao)))
+
+
+def run(args) -> int:
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    wn = natural_frequency(SHIP, TANK)
+    meta = {"l0": args.l0, "step": args.step, "stop": args.stop, "window": args.window,
+            "wn": wn, "roll_target": args.roll_target, "wave_target": args.wave_target,
+            "plan_damping": args.plan_damping, "runs": []}
+
+    def one(ratio):
+        period = 2 * np.pi / (ratio * wn)
+        moment = args.moment or wave_moment_for(ratio * wn, args.roll_target, args.wave_target,
+                                                args.plan_damping)
+        csv = out / f"r{ratio:.3f}.csv"
+        cmd = [args.slosh, "fmu", "couple", "--stop", str(args.stop), "--step", str(args.step),
+               "--l0", str(args.l0), "--wave-moment", repr(moment),
+               "--wave-period", repr(period), "--csv", str(csv)]
+        if args.tank:
+            cmd += ["--tank", args.tank]
+        done = subprocess.run(cmd, capture_output=True, text=True)
+        status = "ok" if done.returncode == 0 else done.stderr.strip().splitlines()[-1]
+        print(f"ratio {ratio:.3f}, M0 = {moment:.3f} N m: {status}", flush=True)
+        return {"ratio": ratio, "period": period, "moment": moment, "csv": csv.name,
+                "status": status}
+
+    with ThreadPoolExecutor(max_workers=args.jobs) as pool:
+        meta["runs"] = list(pool.map(one, args.ratios))
+    (out / "sweep.json").write_text(json.dumps(meta, indent=1))
+    return 0 if all(r["status"] == "ok" for r in meta["runs"]) else 1
+
+
+def report(args) -> int:
+    xi_lam = laminar_damping_ratio(TANK)
+    wn = natural_frequency(SHIP, TANK)
+    w_dense = np.linspace(0.55 * wn, 1.45 * wn, 1801)
+    curves = {"linear, inviscid": np.abs(roll_rao(SHIP, TANK, w_dense)),
+              f"linear, laminar xi1 = {xi_lam:.4f}": np.abs(roll_rao(SHIP, TANK, w_dense, xi_lam)),
+              "ship alone": np.abs(roll_rao(SHIP, None, w_dense))}
+    for name, r in list(curves.items())[:2]:
+        peaks = [i for i in range(1, len(r) - 1) if r[i - 1] < r[i] > r[i + 1]]
+        print(f"{name}: peaks at w/wn = " + ", ".join(f"{w_dense[i] / wn:.4f}" for i in peaks))
+    sweeps = []
+    for d in args.dirs:
+        meta = json.loads((Path(d) / "sweep.json").read_text())
+        rows = []
+        print(f"\n{d}: l0 = {meta['l0']} m, h = {meta['step']} s, fit over the last "
+              f"{meta['window']} s of {meta['stop']} s; M0 for a roll of {meta['roll_target']} "
+              f"rad or a wall wave of {meta['wave_target']} m (linear, xi1 = "
+              f"{meta['plan_damping']})")
+        print("| w/wn | M0 [N m] | roll [rad] | slosh RAO [rad/(N m)] | linear, laminar "
+              "| slosh/linear | linear, inviscid | ship alone | fit residual / amplitude |")
+        print("|---|---|---|---|---|---|---|---|---|")
+        for r in meta["runs"]:
+            if r["status"] != "ok":
+                print(f"| {r['ratio']:.3f} | {r['status']} |")
+                continue
+            a = np.loadtxt(Path(d) / r["csv"], delimiter=",", skiprows=1)
+            w = r["ratio"] * wn
+            amp, _, resid = steady_amplitude(a[:, 0], a[:, 1], w, meta["stop"] - meta["window"])
+            rao = amp / r["moment"]
+            lin = abs(roll_rao(SHIP, TANK, w, xi_lam))
+            inv = abs(roll_rao(SHIP, TANK, w))
+            alone = abs(roll_rao(SHIP, None, w))
+            rows.append((r["ratio"], rao))
+            print(f"| {r['ratio']:.3f} | {r['moment']:.3g} | {amp:.2e} | {rao:.3e} | {lin:.3e} | {rao / lin:.3f} | {inv:.3e} "
+                  f"| {alone:.3e} | {resid / amp:.3f} |")
+        sweeps.append((d, meta, rows))
+    if args.png:
+        import matplotlib
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+        fig, ax = plt.subplots(figsize=(8, 5))
+        for (name, r), style in zip(curves.items(), ["-", "--", ":"]):
+            ax.semilogy(w_dense / wn, r, style, label=name, color="k" if "ship" not in name
+                        else "grey")
+        for d, meta, rows in sweeps:
+            rows = np.array(rows)
+            ax.semilogy(rows[:, 0], rows[:, 1], "o-", label=f"slosh, l0 = {meta['l0'] * 1e3:g} mm")
+        ax.set_xlabel("wave frequency / ship's natural roll frequency (frozen fluid)")
+        ax.set_ylabel("roll amplitude / wave moment [rad/(N m)]")
+        ax.set_title("Ship with a tuned anti-roll tank: roll RAO")
+        ax.grid(True, which="both", alpha=0.3)
+        ax.legend()
+        fig.tight_layout()
+        fig.savefig(args.png, dpi=110)
+        print(f"\nwrote {args.png}")
+    return 0
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    sub = ap.add_subparsers(dest="cmd", required=True)
+    r = sub.add_parser("run", help="sweep the wave frequency with slosh coupled")
+    r.add_argument("--slosh", default="target/release/slosh")
+    r.add_argument("--tank", help="the tank FMU (default: slosh fmu couple's)")
+    r.add_argument("--l0", type=float, default=0.006)
+    r.add_argument("--step", type=float, default=0.01)
+    r.add_argument("--stop", type=float, default=50.0)
+    r.add_argument("--window", type=float, default=25.0)
+    r.add_argument("--moment", type=float, help="one wave moment amplitude for every "
+                   "frequency [N m] (default: planned from the targets below)")
+    r.add_argument("--roll-target", type=float, default=0.005, help="planned roll [rad]")
+    r.add_argument("--wave-target", type=float, default=0.003,
+                   help="planned surface elevation at the tank wall [m]")
+    r.add_argument("--plan-damping", type=float, default=0.05,
+                   help="damping ratio of the tank's modes used to plan M0")
+    r.add_argument("--ratios", type=float, nargs="+", default=RATIOS)
+    r.add_argument("--jobs", type=int, default=1)
+    r.add_argument("--out", required=True)
+    p = sub.add_parser("report", help="fit the sweeps and compare with the linear solution")
+    p.add_argument("dirs", nargs="+")
+    p.add_argument("--png")
+    args = ap.parse_args(argv)
+    return run(args) if args.cmd == "run" else report(args)
+
+
+if __name__ == "__main__":
+    sys.exit(main())
