@@ -82,13 +82,35 @@ class Result:
     t_last_good: float = 0.0
 
 
+def parse_override(text: str) -> tuple[float, str, float]:
+    """`T:NAME=VALUE` -> (T, NAME, VALUE); NAME one of the connected tank inputs."""
+    try:
+        t, rest = text.split(":", 1)
+        name, value = rest.split("=", 1)
+        t, value, name = float(t), float(value), name.strip()
+    except ValueError:
+        raise ValueError(f"tank override `{text}`: expected T:NAME=VALUE") from None
+    if name not in [f"tank.{m}" for m in TANK_MOTION]:
+        raise ValueError(f"tank override `{text}`: `{name}` is not a connected tank input")
+    if not (t >= 0 and abs(t) != float("inf") and abs(value) != float("inf")):
+        raise ValueError(f"tank override `{text}`: the time must be >= 0, both finite")
+    return t, name, value
+
+
 def run(ship_fmu: Path, tank_fmu: Path | None, stop: float, h: float, ship_params: dict,
-        tank_params: dict, moment_output: str = "moment.z.mean") -> Result:
+        tank_params: dict, moment_output: str = "moment.z.mean",
+        tank_overrides: list[tuple[float, str, float]] = ()) -> Result:
     """Runs the ship (with the tank when `tank_fmu` is given) to `stop` in steps of `h`.
     `moment_output` is the tank output given to the ship (the ship subtracts its frozen
-    fluid along the same motion: its parameter tankMomentIsMean follows it)."""
+    fluid along the same motion: its parameter tankMomentIsMean follows it).
+    `tank_overrides` (t, input, value): from communication point t on the tank's input is
+    held at value instead of the ship's (a scenario override, as OSP's manipulator; a fault
+    injection for testing the loop)."""
     if moment_output not in ("moment.z.mean", "moment.z"):
         raise ValueError(f"moment_output must be moment.z.mean or moment.z, got {moment_output}")
+    for o in tank_overrides:
+        if o[1] not in [f"tank.{m}" for m in TANK_MOTION]:
+            raise ValueError(f"tank override {o}: `{o[1]}` is not a connected tank input")
     steps = stop / h
     if abs(steps - round(steps)) > 1e-9 * max(steps, 1.0):
         raise ValueError(f"stop {stop} is not a whole number of steps h = {h}")
@@ -123,7 +145,11 @@ def run(ship_fmu: Path, tank_fmu: Path | None, stop: float, h: float, ship_param
             if k == n:
                 break
             if tank:
-                tank.set(dict(zip([f"tank.{m}" for m in TANK_MOTION], motion)))
+                inputs = dict(zip([f"tank.{m}" for m in TANK_MOTION], motion))
+                for t_from, name, value in tank_overrides:
+                    if t >= t_from - 1e-9 * h:
+                        inputs[name] = value
+                tank.set(inputs)
                 ship.set({"tank.moment": moment})
             # fmpy raises on a status other than fmi2OK (fmi2Discard when a model stops).
             ship.slave.doStep(currentCommunicationPoint=t, communicationStepSize=h)
@@ -149,13 +175,20 @@ def main(argv=None) -> int:
     ap.add_argument("--wave-period", type=float, default=1.6, help="wave period [s]")
     ap.add_argument("--no-lhs", action="store_true",
                     help="exchange the whole tank moment (rigidFluidOnLhs = false)")
+    ap.add_argument("--tank-override", action="append", default=[], metavar="T:NAME=VALUE",
+                    help="hold a tank input at VALUE from time T on (repeatable)")
     ap.add_argument("--csv", type=Path, help="write t, roll with and without the tank")
     ap.add_argument("--png", type=Path, help="plot roll with and without the tank")
     a = ap.parse_args(argv)
     ship_params = {"wave.moment": a.wave_moment, "wave.period": a.wave_period,
                    "wave.ramp": 2 * a.wave_period, "rigidFluidOnLhs": not a.no_lhs}
     tank_params = {"l0": a.l0}
-    with_tank = run(a.ship, a.tank, a.stop, a.step, ship_params, tank_params)
+    try:
+        overrides = [parse_override(o) for o in a.tank_override]
+    except ValueError as e:
+        ap.error(str(e))
+    with_tank = run(a.ship, a.tank, a.stop, a.step, ship_params, tank_params,
+                    tank_overrides=overrides)
     bare = run(a.ship, None, a.stop, a.step, ship_params, {})
     print(f"with the tank: {with_tank.status}, max |roll| = "
           f"{max(abs(r) for r in with_tank.roll):.5f} rad to t = {with_tank.t_last_good} s")

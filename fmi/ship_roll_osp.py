@@ -19,6 +19,7 @@ from fmpy import extract, read_model_description
 from fmpy.fmi2 import FMU2Slave
 from libcosimpy.CosimExecution import CosimExecution
 from libcosimpy.CosimLogging import CosimLogLevel, log_output_level
+from libcosimpy.CosimManipulator import CosimManipulator
 from libcosimpy.CosimObserver import CosimObserver
 
 HERE = Path(__file__).resolve().parent
@@ -44,10 +45,12 @@ def fluid_of(tank_fmu: Path, l0: float) -> dict:
 
 def run(stop: float, l0: float, structure: Path = HERE / "osp" / "OspSystemStructure.xml",
         tank_fmu: Path = Path("target/fmu/slosh.fmu"), ship_params: dict | None = None,
-        ship_fmu: Path = Path("target/fmu/ship_roll.fmu")):
+        ship_fmu: Path = Path("target/fmu/ship_roll.fmu"), tank_overrides=()):
     """Rows (t, roll, tank moment) at every step of the OSP execution, and the status: "ok",
     or where it stopped (the rows up to the last good time are kept). The structure's FMU
-    sources are replaced by `ship_fmu` and `tank_fmu` (a copy of the file is run)."""
+    sources are replaced by `ship_fmu` and `tank_fmu` (a copy of the file is run).
+    `tank_overrides` (t, input, value): from t on libcosim's override manipulator holds the
+    tank's input at value instead of the connected one (fmi/ship_roll.py's, the same)."""
     log_output_level(CosimLogLevel.WARNING)
     text = structure.read_text()
     text = text.replace('source="../../target/fmu/ship_roll.fmu"', f'source="{Path(ship_fmu).resolve()}"')
@@ -56,10 +59,10 @@ def run(stop: float, l0: float, structure: Path = HERE / "osp" / "OspSystemStruc
         copy = Path(tmp) / "OspSystemStructure.xml"
         copy.write_text(text)
         ex = CosimExecution.from_osp_config_file(str(copy))
-        return _run(ex, stop, l0, tank_fmu, ship_params)
+        return _run(ex, stop, l0, tank_fmu, ship_params, tank_overrides)
 
 
-def _run(ex, stop, l0, tank_fmu, ship_params):
+def _run(ex, stop, l0, tank_fmu, ship_params, tank_overrides):
     infos = {s.name.decode(): s.index for s in ex.slave_infos()}
     ship, tank = infos["ship"], infos["tank"]
     var = {}
@@ -75,6 +78,9 @@ def _run(ex, stop, l0, tank_fmu, ship_params):
             assert ex.real_initial_value(ship, var[ship][name], float(value))
     obs = CosimObserver.create_last_value()
     ex.add_observer(observer=obs)
+    manipulator = CosimManipulator.create_override()
+    ex.add_manipulator(manipulator=manipulator)
+    pending = sorted(tank_overrides)
     h = 0.01
     rows = []
     status = "ok"
@@ -85,6 +91,10 @@ def _run(ex, stop, l0, tank_fmu, ship_params):
         roll = obs.last_real_values(ship, [var[ship]["roll"]])[0]
         moment = obs.last_real_values(tank, [var[tank]["moment.z.mean"]])[0]
         rows.append((round(k * h, 9), roll, moment))
+        # Overrides due at this point, for the step from it (as the other hosts).
+        while pending and k * h >= pending[0][0] - 1e-9 * h:
+            _, name, value = pending.pop(0)
+            assert manipulator.slave_real_values(tank, [var[tank][name]], [float(value)])
     ex.stop()
     return rows, status
 

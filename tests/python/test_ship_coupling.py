@@ -217,3 +217,41 @@ def test_an_initial_heel_places_the_tank_heeled(ship_fmu, fmu_path, slosh_bin, t
                    check=True, capture_output=True)
     rows = np.loadtxt(out, delimiter=",", skiprows=1)
     np.testing.assert_allclose(rows[:, 2], res.moment, rtol=1e-12, atol=1e-12)
+
+
+def test_a_diverging_tank_stops_the_loop_cleanly_in_every_host(ship_fmu, fmu_path, slosh_bin,
+                                                                tmp_path):
+    """The tank itself fails inside the coupled loop: from t = 0.5 s each host holds the
+    tank's roll input at 0.3 rad (a scenario override: OSP's override manipulator, the same
+    in fmpy and Rust), the walls jump through the fluid, the tank's solver stops (31 fluid
+    particles crossed a wall, at most 10 may) and fmi2DoStep returns fmi2Discard. Every host
+    ends the run at the last good time, 0.5 s, says so, and keeps the rows up to it: they
+    equal those of the same run without the override."""
+    override = [(0.5, "tank.theta", 0.3)]
+    clean = ship_roll.run(ship_fmu, fmu_path, 0.5, H, SHIP, {"l0": L0})
+    assert clean.status == "ok", clean.status
+    res = ship_roll.run(ship_fmu, fmu_path, STOP, H, SHIP, {"l0": L0}, tank_overrides=override)
+    assert "discard" in res.status and res.t_last_good == pytest.approx(0.5), res.status
+    np.testing.assert_array_equal(res.roll, clean.roll)
+    np.testing.assert_array_equal(res.moment, clean.moment)
+
+    out = tmp_path / "rust.csv"
+    p = subprocess.run([str(slosh_bin), "fmu", "couple", "--ship", str(ship_fmu), "--tank",
+                        str(fmu_path), "--stop", str(STOP), "--step", str(H), "--l0", str(L0),
+                        "--wave-moment", "20", "--wave-period", "1.6",
+                        "--tank-override", "0.5:tank.theta=0.3", "--csv", str(out)],
+                       capture_output=True, text=True)
+    assert p.returncode != 0
+    assert "returned fmi2Discard; last good time 0.5 s" in p.stderr, p.stderr
+    rows = np.loadtxt(out, delimiter=",", skiprows=1)
+    np.testing.assert_allclose(rows[:, 1], clean.roll, rtol=1e-12, atol=1e-15)
+    bad = subprocess.run([str(slosh_bin), "fmu", "couple", "--stop", "1",
+                          "--tank-override", "0.5:roll=0.3"], capture_output=True, text=True)
+    assert bad.returncode != 0 and "`roll` is not a connected tank input" in bad.stderr
+
+    osp_clean, st = ship_roll_osp.run(0.5, L0, tank_fmu=fmu_path, ship_fmu=ship_fmu)
+    assert st == "ok", st
+    osp, status = ship_roll_osp.run(STOP, L0, tank_fmu=fmu_path, ship_fmu=ship_fmu,
+                                    tank_overrides=override)
+    assert status.startswith("stopped") and "last good time 0.5 s" in status, status
+    assert osp == osp_clean

@@ -363,6 +363,57 @@ pub struct CoupleArgs {
     /// Another ship parameter, NAME=VALUE (repeatable), e.g. `--ship-param inertia=50`.
     #[arg(long, value_name = "NAME=VALUE")]
     pub ship_param: Vec<String>,
+    /// Hold a tank input at a value from a time on, instead of the ship's: T:NAME=VALUE
+    /// (repeatable), e.g. `--tank-override 0.5:tank.theta=0.3` (a scenario override, as OSP's
+    /// override manipulator; a fault injection for testing a host).
+    #[arg(long, value_name = "T:NAME=VALUE")]
+    pub tank_override: Vec<String>,
+}
+
+/// A tank input held at `value` from communication point `from` on.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Override {
+    /// From this time on [s].
+    pub from: f64,
+    /// The tank input.
+    pub name: String,
+    /// The value it is held at.
+    pub value: f64,
+}
+
+/// Parses `T:NAME=VALUE`; NAME must be one of the connected tank inputs.
+pub fn parse_override(text: &str) -> Result<Override, String> {
+    let bad = |why: &str| format!("--tank-override `{text}`: {why} (expected T:NAME=VALUE)");
+    let (t, rest) = text.split_once(':').ok_or_else(|| bad("no `:`"))?;
+    let (name, value) = rest.split_once('=').ok_or_else(|| bad("no `=`"))?;
+    let from: f64 = t
+        .trim()
+        .parse()
+        .map_err(|_| bad("the time is not a number"))?;
+    let value: f64 = value
+        .trim()
+        .parse()
+        .map_err(|_| bad("the value is not a number"))?;
+    if !(from.is_finite() && from >= 0.0) {
+        return Err(bad("the time must be finite and >= 0"));
+    }
+    if !value.is_finite() {
+        return Err(bad("the value must be finite"));
+    }
+    let name = name.trim();
+    if !TANK_MOTION
+        .iter()
+        .any(|m| name.strip_prefix("tank.") == Some(*m))
+    {
+        return Err(bad(&format!(
+            "`{name}` is not a connected tank input (tank.x, tank.theta, tank.alpha, ...)"
+        )));
+    }
+    Ok(Override {
+        from,
+        name: name.to_string(),
+        value,
+    })
 }
 
 /// Runs the coupled case; Err when it could not start or a model stopped (every row
@@ -381,6 +432,11 @@ pub fn couple(a: &CoupleArgs) -> Result<(), String> {
             a.stop, a.step
         ));
     }
+    let overrides = a
+        .tank_override
+        .iter()
+        .map(|o| parse_override(o))
+        .collect::<Result<Vec<_>, _>>()?;
     let ship = LoadedFmu::load(&a.ship, "ship")?;
     let tank = if a.tank.as_os_str() == "none" {
         None
@@ -442,7 +498,13 @@ pub fn couple(a: &CoupleArgs) -> Result<(), String> {
                 return Ok(false);
             }
             if let Some(tank) = &tank {
-                let pairs: Vec<(&str, f64)> = motion_out.iter().copied().zip(motion).collect();
+                let mut pairs: Vec<(&str, f64)> = motion_out.iter().copied().zip(motion).collect();
+                // Overrides from their time on (to the step's rounding: t is k h).
+                for o in overrides.iter().filter(|o| t >= o.from - 1e-9 * a.step) {
+                    if let Some(p) = pairs.iter_mut().find(|p| p.0 == o.name) {
+                        p.1 = o.value;
+                    }
+                }
                 tank.set(&pairs).map_err(plain)?;
                 ship.set(&[("tank.moment", moment)]).map_err(plain)?;
             }
@@ -481,5 +543,35 @@ pub fn couple(a: &CoupleArgs) -> Result<(), String> {
     match stopped {
         Some(why) => Err(format!("the coupled run stopped: {why}")),
         None => Ok(()),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn tank_overrides_parse_and_bad_ones_are_named() {
+        assert_eq!(
+            parse_override("0.5:tank.theta=0.3").unwrap(),
+            Override {
+                from: 0.5,
+                name: "tank.theta".into(),
+                value: 0.3
+            }
+        );
+        for (text, why) in [
+            ("0.5tank.theta=0.3", "no `:`"),
+            ("0.5:tank.theta", "no `=`"),
+            ("x:tank.theta=1", "the time is not a number"),
+            ("-1:tank.theta=1", ">= 0"),
+            ("1:tank.theta=inf", "finite"),
+            ("1:tank.theta=a", "the value is not a number"),
+            ("1:roll=0.1", "`roll` is not a connected tank input"),
+            ("1:tank.moment=0.1", "not a connected tank input"),
+        ] {
+            let e = parse_override(text).unwrap_err();
+            assert!(e.contains(why) && e.contains(text), "{text}: {e}");
+        }
     }
 }
