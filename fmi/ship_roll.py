@@ -15,6 +15,7 @@ every row up to it is kept.
 
 import argparse
 import csv
+import math
 import sys
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -92,7 +93,7 @@ def parse_override(text: str) -> tuple[float, str, float]:
         raise ValueError(f"tank override `{text}`: expected T:NAME=VALUE") from None
     if name not in [f"tank.{m}" for m in TANK_MOTION]:
         raise ValueError(f"tank override `{text}`: `{name}` is not a connected tank input")
-    if not (t >= 0 and abs(t) != float("inf") and abs(value) != float("inf")):
+    if not (math.isfinite(t) and t >= 0 and math.isfinite(value)):
         raise ValueError(f"tank override `{text}`: the time must be >= 0, both finite")
     return t, name, value
 

@@ -3,6 +3,7 @@
 
     .venv/bin/python tools/roll_rao.py run --l0 0.006 --out rao6 --jobs 2
     .venv/bin/python tools/roll_rao.py report rao6 [rao10 ...] --png docs/img/roll_rao.png
+    .venv/bin/python tools/roll_rao.py steps --ratio 0.7 --out steps07
 
 `run` sweeps the wave frequency over --ratios of the ship's natural roll frequency w_n (with
 the frozen fluid), one `slosh fmu couple` per frequency (CSV in --out), wave moment --moment
@@ -15,6 +16,7 @@ import argparse
 import json
 import subprocess
 import sys
+import time
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
@@ -53,6 +55,30 @@ def wave_moment_for(w, roll_target, wave_target, xi):
     rao = abs(roll_rao(SHIP, TANK, w, xi))
     wave_per_rad = abs(np.sum(TANK.mode_amplitudes(w, xi)))
     return float(min(roll_target / rao, wave_target / (wave_per_rad * rao)))
+
+
+def parabolic_peaks(ratios, rao):
+    """Local maxima of a sampled RAO, each refined by the parabola through log RAO at the
+    maximum and its two neighbours: [(ratio, rao)]."""
+    x, y = np.asarray(ratios), np.log(np.asarray(rao))
+    peaks = []
+    for i in range(1, len(x) - 1):
+        if y[i - 1] < y[i] > y[i + 1]:
+            c = np.polyfit(x[i - 1:i + 2], y[i - 1:i + 2], 2)
+            xp = -c[1] / (2 * c[0])
+            peaks.append((float(xp), float(np.exp(np.polyval(c, xp)))))
+    return peaks
+
+
+def fitted_damping(ratios, rao, wn):
+    """The tank's first-mode damping ratio xi_1 for which the linear RAO fits the measured
+    one best (least squares in log RAO, every mode damped alike), and the rms log misfit."""
+    w = np.asarray(ratios) * wn
+    grid = np.geomspace(1e-3, 1.0, 601)
+    misfit = [np.sqrt(np.mean((np.log(np.abs(roll_rao(SHIP, TANK, w, xi))) - np.log(rao)) ** 2))
+              for xi in grid]
+    i = int(np.argmin(misfit))
+    return float(grid[i]), float(misfit[i])
 
 
 def run(args) -> int:
@@ -120,6 +146,16 @@ def report(args) -> int:
             rows.append((r["ratio"], rao))
             print(f"| {r['ratio']:.3f} | {r['moment']:.3g} | {amp:.2e} | {rao:.3e} | {lin:.3e} | {rao / lin:.3f} | {inv:.3e} "
                   f"| {alone:.3e} | {resid / amp:.3f} |")
+        ratios, raos = np.array(rows).T
+        peaks = parabolic_peaks(ratios, raos)
+        xi_fit, misfit = fitted_damping(ratios, raos, wn)
+        fit_curve = np.abs(roll_rao(SHIP, TANK, w_dense, xi_fit))
+        fit_peaks = [w_dense[i] / wn for i in range(1, len(w_dense) - 1)
+                     if fit_curve[i - 1] < fit_curve[i] > fit_curve[i + 1]]
+        print("peaks of the sweep (parabola in log RAO through the 3 highest points): "
+              + ", ".join(f"w/wn = {p:.4f} (RAO {r:.3e})" for p, r in peaks))
+        print(f"the linear solution fitted to the sweep: xi_1 = {xi_fit:.4f} (rms log misfit "
+              f"{misfit:.3f}), its peaks at w/wn = " + ", ".join(f"{p:.4f}" for p in fit_peaks))
         sweeps.append((d, meta, rows))
     if args.png:
         import matplotlib
@@ -143,6 +179,40 @@ def report(args) -> int:
     return 0
 
 
+def steps(args) -> int:
+    """The same case at several communication steps: the steady roll amplitude at the wave
+    frequency (fit over the last --window s) against the smallest step's."""
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    wn = natural_frequency(SHIP, TANK)
+    period = args.period or 2 * np.pi / (args.ratio * wn)
+    w = 2 * np.pi / period
+    moment = args.moment or wave_moment_for(w, args.roll_target, args.wave_target,
+                                            args.plan_damping)
+    print(f"wave period {period:.4f} s (w/wn = {w / wn:.3f}), M0 = {moment:.4g} N m, "
+          f"l0 = {args.l0} m, fit over {args.stop - args.window}-{args.stop} s")
+    print("| h [ms] | roll amplitude [rad] | vs the smallest h | fit residual / amplitude | wall [s] |")
+    print("|---|---|---|---|---|")
+    base = None
+    for h in sorted(args.steps):
+        csv = out / f"h{h * 1e3:g}ms.csv"
+        cmd = [args.slosh, "fmu", "couple", "--stop", str(args.stop), "--step", str(h),
+               "--l0", str(args.l0), "--wave-moment", repr(moment), "--wave-period",
+               repr(period), "--csv", str(csv)]
+        t0 = time.perf_counter()
+        done = subprocess.run(cmd, capture_output=True, text=True)
+        wall = time.perf_counter() - t0
+        if done.returncode != 0:
+            print(f"| {h * 1e3:g} | {done.stderr.strip().splitlines()[-1]} |")
+            continue
+        a = np.loadtxt(csv, delimiter=",", skiprows=1)
+        amp, _, resid = steady_amplitude(a[:, 0], a[:, 1], w, args.stop - args.window)
+        base = base or amp
+        print(f"| {h * 1e3:g} | {amp:.5e} | {100 * (amp / base - 1):+.2f} % | {resid / amp:.3f} "
+              f"| {wall:.0f} |", flush=True)
+    return 0
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     sub = ap.add_subparsers(dest="cmd", required=True)
@@ -163,11 +233,24 @@ def main(argv=None) -> int:
     r.add_argument("--ratios", type=float, nargs="+", default=RATIOS)
     r.add_argument("--jobs", type=int, default=1)
     r.add_argument("--out", required=True)
+    c = sub.add_parser("steps", help="one case at several communication steps")
+    c.add_argument("--slosh", default="target/release/slosh")
+    c.add_argument("--l0", type=float, default=0.01)
+    c.add_argument("--ratio", type=float, default=0.7, help="wave frequency / w_n")
+    c.add_argument("--period", type=float, help="wave period [s] (instead of --ratio)")
+    c.add_argument("--moment", type=float, help="wave moment [N m] (default: planned)")
+    c.add_argument("--roll-target", type=float, default=0.005)
+    c.add_argument("--wave-target", type=float, default=0.003)
+    c.add_argument("--plan-damping", type=float, default=0.05)
+    c.add_argument("--steps", type=float, nargs="+", default=[0.001, 0.005, 0.01, 0.02])
+    c.add_argument("--stop", type=float, default=100.0)
+    c.add_argument("--window", type=float, default=50.0)
+    c.add_argument("--out", required=True)
     p = sub.add_parser("report", help="fit the sweeps and compare with the linear solution")
     p.add_argument("dirs", nargs="+")
     p.add_argument("--png")
     args = ap.parse_args(argv)
-    return run(args) if args.cmd == "run" else report(args)
+    return {"run": run, "steps": steps, "report": report}[args.cmd](args)
 
 
 if __name__ == "__main__":

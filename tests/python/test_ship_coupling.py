@@ -255,3 +255,11 @@ def test_a_diverging_tank_stops_the_loop_cleanly_in_every_host(ship_fmu, fmu_pat
                                     tank_overrides=override)
     assert status.startswith("stopped") and "last good time 0.5 s" in status, status
     assert osp == osp_clean
+
+
+def test_tank_overrides_parse_and_bad_ones_are_named():
+    assert ship_roll.parse_override("0.5:tank.theta=0.3") == (0.5, "tank.theta", 0.3)
+    for text, why in [("x", "expected T:NAME=VALUE"), ("1:roll=2", "`roll` is not a connected"),
+                      ("0.5:tank.theta=nan", "finite"), ("-1:tank.x=0", ">= 0")]:
+        with pytest.raises(ValueError, match=why):
+            ship_roll.parse_override(text)
