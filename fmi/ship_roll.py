@@ -176,13 +176,17 @@ def main(argv=None) -> int:
     ap.add_argument("--wave-period", type=float, default=1.6, help="wave period [s]")
     ap.add_argument("--no-lhs", action="store_true",
                     help="exchange the whole tank moment (rigidFluidOnLhs = false)")
+    ap.add_argument("--hold-tank-moment", action="store_true",
+                    help="hold the received tank moment over each step instead of "
+                         "extrapolating it (extrapolateTankMoment = false)")
     ap.add_argument("--tank-override", action="append", default=[], metavar="T:NAME=VALUE",
                     help="hold a tank input at VALUE from time T on (repeatable)")
     ap.add_argument("--csv", type=Path, help="write t, roll with and without the tank")
     ap.add_argument("--png", type=Path, help="plot roll with and without the tank")
     a = ap.parse_args(argv)
     ship_params = {"wave.moment": a.wave_moment, "wave.period": a.wave_period,
-                   "wave.ramp": 2 * a.wave_period, "rigidFluidOnLhs": not a.no_lhs}
+                   "wave.ramp": 2 * a.wave_period, "rigidFluidOnLhs": not a.no_lhs,
+                   "extrapolateTankMoment": not a.hold_tank_moment}
     tank_params = {"l0": a.l0}
     try:
         overrides = [parse_override(o) for o in a.tank_override]

@@ -175,3 +175,59 @@ def laminar_damping_ratio(tank: Tank, nu: float = 1e-6) -> float:
     sigma = 0.5 * np.sqrt(nu * s1 / 2) * (L / 2 + np.sinh(2 * k * h) / (2 * k) - h) * 4 * k / (
         L * np.sinh(2 * k * h))
     return float(sigma / s1)
+
+
+class ModalTank:
+    """The linear tank in the time domain, stepped like the tank FMU: each communication step
+    it follows theta(s) = theta + omega s + alpha s^2 / 2 (the ship's motion at the step's
+    start) and returns the mean moment over the step (the FMU's moment.z.mean). A
+    deterministic stand-in for the particle tank, to measure the exchange's own step error."""
+
+    def __init__(self, tank: Tank, damping_ratio: float, modes: int = 5):
+        self.tank = tank
+        n = modes
+        k = tank.wavenumbers()[:n]
+        self.s = tank.natural_frequencies()[:n]
+        x_n, om_n = tank.surface_projections()
+        self.x_n, self.om_n = x_n[:n], om_n[:n]
+        self.cpl = 2 * k * np.tanh(k * tank.depth) / tank.length
+        self.xi = damping_ratio
+        self.i_om = tank.stokes_joukowski_inertia()
+        self.rb = tank.rho * tank.breadth
+        self.beta = np.zeros(n)
+        self.beta_dot = np.zeros(n)
+        self.moment_mean = self.moment(0.0, 0.0, self.beta, self.beta_dot)
+
+    def _accel(self, th, thdd, b, bd):
+        return (-2 * self.xi * self.s * bd - self.s**2 * b
+                - self.cpl * (thdd * self.om_n + self.tank.g * th * self.x_n))
+
+    def moment(self, th, thdd, b, bd):
+        t = self.tank
+        bdd = self._accel(th, thdd, b, bd)
+        return (-self.i_om * thdd - self.rb * np.sum(self.om_n * bdd)
+                - self.rb * t.g * np.sum(self.x_n * b) + t.mass * t.g * t.cg_y * th)
+
+    def step(self, theta, omega, alpha, h, max_substep=1e-3):
+        """Advances over h along the quadratic motion; returns the step's mean moment."""
+        m = max(1, int(np.ceil(h / max_substep)))
+        dt = h / m
+        b, bd = self.beta, self.beta_dot
+        total = 0.0
+
+        def f(s, b, bd):
+            th = theta + omega * s + alpha * s * s / 2
+            return bd, self._accel(th, alpha, b, bd), self.moment(th, alpha, b, bd)
+
+        for j in range(m):
+            s0 = j * dt
+            k1 = f(s0, b, bd)
+            k2 = f(s0 + dt / 2, b + dt / 2 * k1[0], bd + dt / 2 * k1[1])
+            k3 = f(s0 + dt / 2, b + dt / 2 * k2[0], bd + dt / 2 * k2[1])
+            k4 = f(s0 + dt, b + dt * k3[0], bd + dt * k3[1])
+            b = b + dt / 6 * (k1[0] + 2 * k2[0] + 2 * k3[0] + k4[0])
+            bd = bd + dt / 6 * (k1[1] + 2 * k2[1] + 2 * k3[1] + k4[1])
+            total += dt / 6 * (k1[2] + 2 * k2[2] + 2 * k3[2] + k4[2])
+        self.beta, self.beta_dot = b, bd
+        self.moment_mean = total / h
+        return self.moment_mean

@@ -23,7 +23,7 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from roll_linear import Ship, Tank, laminar_damping_ratio, roll_rao  # noqa: E402
+from roll_linear import ModalTank, Ship, Tank, laminar_damping_ratio, roll_rao  # noqa: E402
 
 # The coupled case of docs/COUPLING.md: the ship FMU's defaults and the tank FMU's packaged
 # scene (0.6 m tank, 0.06 m of water, roll axis at the bottom centre, breadth 1 m).
@@ -46,6 +46,17 @@ def steady_amplitude(t, x, w, t0):
     fit = a @ coef
     resid = float(np.sqrt(np.mean((x[sel] - fit) ** 2)))
     return float(np.hypot(coef[1], coef[2])), float(np.arctan2(-coef[2], coef[1])), resid
+
+
+def amplitude_scatter(t, x, w, t0, segments=5):
+    """Standard error of the steady amplitude from `segments` equal parts of t >= t0 (each
+    fitted alone): how much the particle noise and the leftover transient move the figure."""
+    edges = np.linspace(t0, t[-1], segments + 1)
+    amps = []
+    for a, b in zip(edges[:-1], edges[1:]):
+        sel = (t >= a) & (t <= b)
+        amps.append(steady_amplitude(t[sel], x[sel], w, a)[0])
+    return float(np.std(amps, ddof=1) / np.sqrt(segments))
 
 
 def wave_moment_for(w, roll_target, wave_target, xi):
@@ -86,6 +97,7 @@ def run(args) -> int:
     out.mkdir(parents=True, exist_ok=True)
     wn = natural_frequency(SHIP, TANK)
     meta = {"l0": args.l0, "step": args.step, "stop": args.stop, "window": args.window,
+            "hold": args.hold,
             "wn": wn, "roll_target": args.roll_target, "wave_target": args.wave_target,
             "plan_damping": args.plan_damping, "runs": []}
 
@@ -99,6 +111,8 @@ def run(args) -> int:
                "--wave-period", repr(period), "--csv", str(csv)]
         if args.tank:
             cmd += ["--tank", args.tank]
+        if args.hold:
+            cmd += ["--hold-tank-moment"]
         done = subprocess.run(cmd, capture_output=True, text=True)
         status = "ok" if done.returncode == 0 else done.stderr.strip().splitlines()[-1]
         print(f"ratio {ratio:.3f}, M0 = {moment:.3f} N m: {status}", flush=True)
@@ -125,7 +139,9 @@ def report(args) -> int:
     for d in args.dirs:
         meta = json.loads((Path(d) / "sweep.json").read_text())
         rows = []
-        print(f"\n{d}: l0 = {meta['l0']} m, h = {meta['step']} s, fit over the last "
+        exchange = "held" if meta.get("hold") else "extrapolated"
+        print(f"\n{d}: l0 = {meta['l0']} m, h = {meta['step']} s, tank moment {exchange}, "
+              f"fit over the last "
               f"{meta['window']} s of {meta['stop']} s; M0 for a roll of {meta['roll_target']} "
               f"rad or a wall wave of {meta['wave_target']} m (linear, xi1 = "
               f"{meta['plan_damping']})")
@@ -190,15 +206,17 @@ def steps(args) -> int:
     moment = args.moment or wave_moment_for(w, args.roll_target, args.wave_target,
                                             args.plan_damping)
     print(f"wave period {period:.4f} s (w/wn = {w / wn:.3f}), M0 = {moment:.4g} N m, "
-          f"l0 = {args.l0} m, fit over {args.stop - args.window}-{args.stop} s")
-    print("| h [ms] | roll amplitude [rad] | vs the smallest h | fit residual / amplitude | wall [s] |")
-    print("|---|---|---|---|---|")
+          f"l0 = {args.l0} m, tank moment {'held' if args.hold else 'extrapolated'}, fit over "
+          f"{args.stop - args.window}-{args.stop} s")
+    print("| h [ms] | roll amplitude [rad] | vs the smallest h | standard error (5 parts) "
+          "| fit residual / amplitude | wall [s] |")
+    print("|---|---|---|---|---|---|")
     base = None
     for h in sorted(args.steps):
         csv = out / f"h{h * 1e3:g}ms.csv"
         cmd = [args.slosh, "fmu", "couple", "--stop", str(args.stop), "--step", str(h),
                "--l0", str(args.l0), "--wave-moment", repr(moment), "--wave-period",
-               repr(period), "--csv", str(csv)]
+               repr(period), "--csv", str(csv)] + (["--hold-tank-moment"] if args.hold else [])
         t0 = time.perf_counter()
         done = subprocess.run(cmd, capture_output=True, text=True)
         wall = time.perf_counter() - t0
@@ -207,9 +225,65 @@ def steps(args) -> int:
             continue
         a = np.loadtxt(csv, delimiter=",", skiprows=1)
         amp, _, resid = steady_amplitude(a[:, 0], a[:, 1], w, args.stop - args.window)
+        err = amplitude_scatter(a[:, 0], a[:, 1], w, args.stop - args.window)
         base = base or amp
-        print(f"| {h * 1e3:g} | {amp:.5e} | {100 * (amp / base - 1):+.2f} % | {resid / amp:.3f} "
-              f"| {wall:.0f} |", flush=True)
+        print(f"| {h * 1e3:g} | {amp:.5e} | {100 * (amp / base - 1):+.2f} % | "
+              f"{100 * err / amp:.2f} % | {resid / amp:.3f} | {wall:.0f} |", flush=True)
+    return 0
+
+
+def modal_loop(ship_fmu, h, stop, period, moment, damping_ratio, modes=5, extrapolate=True):
+    """The ship FMU coupled (fmpy, the Jacobi exchange of fmi/ship_roll.py) to the linear
+    tank in the time domain (roll_linear.ModalTank): (t, roll) arrays."""
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "fmi"))
+    from ship_roll import Fmu
+    tank = Tank(TANK.length, TANK.depth, modes=modes)
+    modal = ModalTank(tank, damping_ratio, modes)
+    ship = Fmu(Path(ship_fmu), "ship")
+    ship.set({"fluid.mass": tank.mass, "fluid.cgX": 0.0, "fluid.cgY": tank.cg_y,
+              "fluid.inertia": tank.rigid_inertia, "wave.moment": moment,
+              "wave.period": period, "wave.ramp": 2 * period, "rigidFluidOnLhs": True,
+              "tankMomentIsMean": True, "extrapolateTankMoment": extrapolate})
+    ship.init(stop)
+    n = int(round(stop / h))
+    t_out, roll = np.empty(n + 1), np.empty(n + 1)
+    try:
+        for k in range(n + 1):
+            theta, omega, alpha, phi = ship.get(["tank.theta", "tank.omega", "tank.alpha", "roll"])
+            t_out[k], roll[k] = k * h, phi
+            if k == n:
+                break
+            ship.set({"tank.moment": modal.moment_mean})
+            ship.slave.doStep(currentCommunicationPoint=k * h, communicationStepSize=h)
+            modal.step(theta, omega, alpha, h)
+    finally:
+        ship.close()
+    return t_out, roll
+
+
+def exchange(args) -> int:
+    """The exchange's own step error: the ship FMU with the linear tank in the time domain
+    (deterministic), at several communication steps, against the exact frequency response
+    with the same modes and damping."""
+    wn = natural_frequency(SHIP, TANK)
+    tank = Tank(TANK.length, TANK.depth, modes=args.modes)
+    print(f"linear tank ({args.modes} modes, xi = {args.damping}) with the ship FMU, fmpy, "
+          f"fit over the last {args.window} s of {args.stop} s")
+    print("| w/wn | tank moment | h [ms] | roll amplitude [rad] | vs exact | vs the smallest h |")
+    print("|---|---|---|---|---|---|")
+    for ratio in args.ratios:
+        w = ratio * wn
+        exact = abs(roll_rao(SHIP, tank, w, args.damping)) * args.moment
+        for extrapolate in (False, True):
+            base = None
+            for h in sorted(args.steps):
+                t, roll = modal_loop(args.ship, h, args.stop, 2 * np.pi / w, args.moment,
+                                     args.damping, args.modes, extrapolate)
+                amp, _, _ = steady_amplitude(t, roll, w, args.stop - args.window)
+                base = base or amp
+                print(f"| {ratio:.2f} | {'extrapolated' if extrapolate else 'held'} "
+                      f"| {h * 1e3:g} | {amp:.6e} | {100 * (amp / exact - 1):+.3f} % "
+                      f"| {100 * (amp / base - 1):+.3f} % |", flush=True)
     return 0
 
 
@@ -232,6 +306,8 @@ def main(argv=None) -> int:
                    help="damping ratio of the tank's modes used to plan M0")
     r.add_argument("--ratios", type=float, nargs="+", default=RATIOS)
     r.add_argument("--jobs", type=int, default=1)
+    r.add_argument("--hold", action="store_true", help="hold the tank moment over each step "
+                   "(slosh fmu couple --hold-tank-moment) instead of extrapolating it")
     r.add_argument("--out", required=True)
     c = sub.add_parser("steps", help="one case at several communication steps")
     c.add_argument("--slosh", default="target/release/slosh")
@@ -243,14 +319,24 @@ def main(argv=None) -> int:
     c.add_argument("--wave-target", type=float, default=0.003)
     c.add_argument("--plan-damping", type=float, default=0.05)
     c.add_argument("--steps", type=float, nargs="+", default=[0.001, 0.005, 0.01, 0.02])
+    c.add_argument("--hold", action="store_true", help="hold the tank moment over each step")
     c.add_argument("--stop", type=float, default=100.0)
     c.add_argument("--window", type=float, default=50.0)
     c.add_argument("--out", required=True)
+    x = sub.add_parser("exchange", help="the exchange's step error with the linear tank")
+    x.add_argument("--ship", default="target/fmu/ship_roll.fmu")
+    x.add_argument("--ratios", type=float, nargs="+", default=[0.7, 0.84, 1.0, 1.15])
+    x.add_argument("--steps", type=float, nargs="+", default=[0.001, 0.005, 0.01, 0.02])
+    x.add_argument("--moment", type=float, default=1.0)
+    x.add_argument("--damping", type=float, default=0.05)
+    x.add_argument("--modes", type=int, default=5)
+    x.add_argument("--stop", type=float, default=120.0)
+    x.add_argument("--window", type=float, default=40.0)
     p = sub.add_parser("report", help="fit the sweeps and compare with the linear solution")
     p.add_argument("dirs", nargs="+")
     p.add_argument("--png")
     args = ap.parse_args(argv)
-    return {"run": run, "steps": steps, "report": report}[args.cmd](args)
+    return {"run": run, "steps": steps, "exchange": exchange, "report": report}[args.cmd](args)
 
 
 if __name__ == "__main__":

@@ -149,18 +149,22 @@ def test_ship_fmu_validates_refuses_bad_values_and_restores_its_state(ship_fmu):
 
 LIGHT = {"wave.moment": 5.0, "wave.period": 1.6, "wave.ramp": 3.2, "inertia": 0.5,
          "addedInertia": 0.0}
+# The whole tank moment exchanged and held (the lagged inertia alone, as docs/COUPLING.md's
+# stability table; extrapolating a lagged inertia diverges sooner still, at 0.24 s).
+BARE = dict(LIGHT, rigidFluidOnLhs=False, extrapolateTankMoment=False)
 
 
 def test_a_light_ship_needs_the_frozen_fluid_on_its_left_hand_side(ship_fmu, fmu_path):
     """I_f = 1.12 kg m² against I44 + A44 = 0.5: the whole tank moment, one step late,
     makes the loop diverge (measured: the roll rate passes the tank's 100 rad/s input limit
     at 3.61 s and the tank refuses it); with the frozen fluid on the ship's side the same run
-    stays below 0.01 rad (measured 0.0043)."""
-    bare = ship_roll.run(ship_fmu, fmu_path, 4.0, H, dict(LIGHT, rigidFluidOnLhs=False), {"l0": L0})
+    stays below 0.01 rad (measured 0.0054 with the sloshing part extrapolated, the default;
+    0.0043 held)."""
+    bare = ship_roll.run(ship_fmu, fmu_path, 4.0, H, BARE, {"l0": L0})
     assert bare.status != "ok" and bare.t_last_good < 4.0, bare.status
     # The rows kept up to the stop are the run's own: a run stopped at 1 s by its stop time
     # wrote the same first second.
-    short = ship_roll.run(ship_fmu, fmu_path, 1.0, H, dict(LIGHT, rigidFluidOnLhs=False), {"l0": L0})
+    short = ship_roll.run(ship_fmu, fmu_path, 1.0, H, BARE, {"l0": L0})
     assert short.status == "ok"
     np.testing.assert_array_equal(np.array(bare.roll[: len(short.roll)]), np.array(short.roll))
     fixed = ship_roll.run(ship_fmu, fmu_path, 4.0, H, dict(LIGHT, rigidFluidOnLhs=True), {"l0": L0})
@@ -174,11 +178,11 @@ def test_a_diverging_loop_stops_cleanly_in_every_host(ship_fmu, fmu_path, slosh_
     Rust host stops where fmpy does, to the step (the same calls in the same order); OSP's
     nanosecond time points start the divergence from other round-off, which it amplifies
     (measured: OSP stopped at 3.29 s, fmpy at 3.61 s), so OSP is only held to stopping."""
-    ref = ship_roll.run(ship_fmu, fmu_path, 4.0, H, dict(LIGHT, rigidFluidOnLhs=False), {"l0": L0})
+    ref = ship_roll.run(ship_fmu, fmu_path, 4.0, H, BARE, {"l0": L0})
     out = tmp_path / "rust.csv"
     args = [str(slosh_bin), "fmu", "couple", "--ship", str(ship_fmu), "--tank", str(fmu_path),
             "--stop", "4", "--step", str(H), "--l0", str(L0), "--wave-moment", "5",
-            "--wave-period", "1.6", "--no-lhs", "--ship-param", "inertia=0.5",
+            "--wave-period", "1.6", "--no-lhs", "--hold-tank-moment", "--ship-param", "inertia=0.5",
             "--ship-param", "addedInertia=0", "--csv", str(out)]
     p = subprocess.run(args, capture_output=True, text=True)
     assert p.returncode != 0
@@ -187,14 +191,14 @@ def test_a_diverging_loop_stops_cleanly_in_every_host(ship_fmu, fmu_path, slosh_
     assert rows[-1, 0] == pytest.approx(ref.t_last_good)
     np.testing.assert_allclose(rows[:, 1], ref.roll, rtol=1e-12, atol=1e-15)
     osp, status = ship_roll_osp.run(4.0, L0, tank_fmu=fmu_path, ship_fmu=ship_fmu,
-                                    ship_params=dict(LIGHT, rigidFluidOnLhs=False))
+                                    ship_params=BARE)
     assert status.startswith("stopped") and "last good time" in status, status
     assert osp[-1][0] < 4.0
     # Its rows up to the stop are the run's own: an OSP run stopped at 1 s by its stop time
     # wrote the same first second. (Not fmpy's: in this unstable loop the nanosecond
     # round-off grows to 0.06 rad within the first second.)
     short, short_status = ship_roll_osp.run(1.0, L0, tank_fmu=fmu_path, ship_fmu=ship_fmu,
-                                            ship_params=dict(LIGHT, rigidFluidOnLhs=False))
+                                            ship_params=BARE)
     assert short_status == "ok", short_status
     np.testing.assert_array_equal(np.array(osp[: len(short)]), np.array(short))
 

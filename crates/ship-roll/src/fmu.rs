@@ -18,7 +18,7 @@ use slosh_fmi2::{
 pub const MODEL_IDENTIFIER: &str = "ship_roll";
 
 /// Bumped whenever the variable table or the state layout changes meaning.
-pub const INTERFACE_VERSION: u32 = 2;
+pub const INTERFACE_VERSION: u32 = 3;
 
 /// Log categories (name, description).
 pub const LOG_CATEGORIES: &[(&str, &str)] = &[
@@ -60,6 +60,8 @@ pub enum Slot {
     RigidFluidOnLhs,
     /// The Boolean parameter `tankMomentIsMean`.
     TankMomentIsMean,
+    /// The Boolean parameter `extrapolateTankMoment`.
+    ExtrapolateTankMoment,
     /// The input `tank.moment`.
     TankMoment,
     /// Output k of the tank motion (x, y, theta, vx, vy, omega, ax, ay, alpha).
@@ -274,8 +276,21 @@ pub fn variables() -> Vec<Var> {
         "tank.moment is the tank's mean over its last step (moment.z.mean, the default); false: its end-of-step value (moment.z). The frozen fluid's part is subtracted along the same motion, so it must match what is connected".into(),
         Slot::TankMomentIsMean,
     );
+    push(
+        "extrapolateTankMoment".into(),
+        VarType::Boolean,
+        Parameter,
+        Fixed,
+        Some(Start::Boolean(EXTRAPOLATE_BY_DEFAULT)),
+        None,
+        "Extrapolate the exchanged tank moment linearly from the last two communication points to the middle of the step it is held over (the held value is otherwise one step late, which shifts the damping of the coupled modes; docs/COUPLING.md)".into(),
+        Slot::ExtrapolateTankMoment,
+    );
     v
 }
+
+/// The start value of `extrapolateTankMoment`.
+pub const EXTRAPOLATE_BY_DEFAULT: bool = true;
 
 /// The guid of a ship FMU whose packaged binary hashes to `binary`.
 pub fn guid_for(binary: u64) -> String {
@@ -349,6 +364,7 @@ fn start_params() -> ShipParams {
         omega0: p(13),
         rigid_fluid_on_lhs: true,
         moment_is_step_mean: true,
+        extrapolate_tank_moment: EXTRAPOLATE_BY_DEFAULT,
     }
 }
 
@@ -502,7 +518,7 @@ impl Fmi2Model for Instance {
             Slot::Tank(k) => self.current()?.tank_motion().to_array()[k],
             Slot::Roll => self.current()?.phi(),
             Slot::RollRate => self.current()?.phi_dot(),
-            Slot::RigidFluidOnLhs | Slot::TankMomentIsMean => {
+            Slot::RigidFluidOnLhs | Slot::TankMomentIsMean | Slot::ExtrapolateTankMoment => {
                 return error(format!("`{}` is a Boolean", v.desc.name))
             }
         })
@@ -531,6 +547,7 @@ impl Fmi2Model for Instance {
         let v = self.var(vr, VarType::Boolean, "fmi2GetBoolean")?;
         Ok(match v.slot {
             Slot::TankMomentIsMean => self.params.moment_is_step_mean,
+            Slot::ExtrapolateTankMoment => self.params.extrapolate_tank_moment,
             _ => self.params.rigid_fluid_on_lhs,
         })
     }
@@ -539,6 +556,7 @@ impl Fmi2Model for Instance {
         self.set_parameter(&v.desc.name)?;
         match v.slot {
             Slot::TankMomentIsMean => self.params.moment_is_step_mean = value,
+            Slot::ExtrapolateTankMoment => self.params.extrapolate_tank_moment = value,
             _ => self.params.rigid_fluid_on_lhs = value,
         }
         Ok(())

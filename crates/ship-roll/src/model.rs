@@ -21,7 +21,10 @@
 //! output. The constant −m_f g x_G cancels between the two lines, so the excitation held
 //! over a step is M_tank + I_f φ''_p + C_f θ_p: for a frozen fluid exactly −m_f g x_G. With
 //! `rigid_fluid_on_lhs = false` the equation is the plain
-//! (I44 + A44) φ'' + B44 φ' + C44 φ = M_wave(t) + M_tank. See docs/COUPLING.md.
+//! (I44 + A44) φ'' + B44 φ' + C44 φ = M_wave(t) + M_tank. With `extrapolate_tank_moment`
+//! the exchanged part (M_slosh, or M_tank without the remedy) is not held as received but
+//! extrapolated linearly from the last two communication points to the middle of the step
+//! it is held over, which makes the exchange's lag second order in h. See docs/COUPLING.md.
 //!
 //! Integration: classical RK4 over sub-steps of at most h/10, T/200 (T the shorter of the
 //! natural period integrated and that with the frozen fluid), Tw/200 when there is a wave,
@@ -64,8 +67,15 @@ pub struct ShipParams {
     /// Which of the tank's moment outputs the host connects to the ship's moment input, so
     /// that the remedy subtracts the frozen fluid's moment the same way the tank reports it:
     /// true for `moment.z.mean` (the mean over the tank's last step), false for `moment.z`
-    /// (the value at the end of that step). Used only with `rigid_fluid_on_lhs`.
+    /// (the value at the end of that step). Used by the remedy's subtraction, and by the
+    /// extrapolation to place the received value in time (the middle or the end of the tank's
+    /// last step).
     pub moment_is_step_mean: bool,
+    /// Extrapolates the exchanged moment (M_slosh with the remedy, M_tank without) linearly
+    /// from the last two communication points to the middle of the step it is held over. The
+    /// held value is otherwise a step late (its phase lags the sloshing by ω h, which changes
+    /// the coupled modes' damping: docs/COUPLING.md); extrapolated, the lag is second order.
+    pub extrapolate_tank_moment: bool,
     /// Initial roll angle [rad].
     pub phi0: f64,
     /// Initial roll rate [rad/s].
@@ -272,15 +282,20 @@ pub struct ShipRoll {
     /// The motion output at the previous communication point and the step after it (the
     /// initial motion and 0 before the first step): enters the next subtraction.
     prev: Previous,
+    /// The exchanged moment received at the previous communication point and the time it
+    /// stands for (the middle or the end of the tank's step that produced it): the
+    /// extrapolation's second point. None before the first step.
+    last_held: Option<(f64, f64)>,
 }
 
 /// Leading bytes of a saved state.
 const MAGIC: &[u8; 8] = b"SHIPROLL";
 /// Layout version of a saved state.
-const VERSION: u32 = 2;
-/// Saved state length: magic, version, 14 f64 parameters, the two switch bytes, t, φ, φ',
-/// φ'', then the previous point's φ, φ', φ'' and step length.
-const SAVED_LEN: usize = 8 + 4 + 14 * 8 + 2 + 8 * 8;
+const VERSION: u32 = 3;
+/// Saved state length: magic, version, 14 f64 parameters, the three switch bytes, t, φ, φ',
+/// φ'', the previous point's φ, φ', φ'' and step length, then a presence byte and the last
+/// exchanged moment with its time.
+const SAVED_LEN: usize = 8 + 4 + 14 * 8 + 3 + 8 * 8 + 1 + 2 * 8;
 /// More sub-steps than this in one communication step is refused (h far too long).
 const MAX_SUBSTEPS: f64 = 1e6;
 
@@ -313,6 +328,7 @@ impl ShipRoll {
                 alpha,
                 h: 0.0,
             },
+            last_held: None,
         })
     }
 
@@ -394,6 +410,24 @@ impl ShipRoll {
                 "tank_moment {tank_moment:e} N m less the frozen fluid's moment is not finite"
             ));
         }
+        // The time the received value stands for: the middle of the tank's last step for a
+        // step mean, its end otherwise (the initial output, h_p = 0, is at t either way).
+        let stands_for = if p.moment_is_step_mean {
+            self.t - self.prev.h / 2.0
+        } else {
+            self.t
+        };
+        let applied = match self.last_held {
+            Some((before, at)) if p.extrapolate_tank_moment && stands_for > at => {
+                held + (held - before) * (self.t + h / 2.0 - stands_for) / (stands_for - at)
+            }
+            _ => held,
+        };
+        if !applied.is_finite() {
+            return Err(format!(
+                "the extrapolated tank moment is not finite (received {held:e} N m)"
+            ));
+        }
         let n = (h / p.max_substep(h)).ceil().max(1.0);
         if n.is_nan() || n > MAX_SUBSTEPS {
             return Err(format!(
@@ -402,8 +436,9 @@ impl ShipRoll {
         }
         let n = n as u64;
         let dt = h / n as f64;
-        let accel =
-            |t: f64, phi: f64, om: f64| (held + p.wave(t) - p.damping * om - c_lhs * phi) / i_lhs;
+        let accel = |t: f64, phi: f64, om: f64| {
+            (applied + p.wave(t) - p.damping * om - c_lhs * phi) / i_lhs
+        };
         let (mut phi, mut om) = (self.phi, self.omega);
         for k in 0..n {
             let t = self.t + k as f64 * dt;
@@ -432,15 +467,18 @@ impl ShipRoll {
             alpha: self.alpha,
             h,
         };
+        self.last_held = Some((held, stands_for));
         (self.t, self.phi, self.omega, self.alpha) = (t_end, phi, om, alpha);
         Ok(())
     }
 
     /// The whole model (parameters and state) as bytes: [`ShipRoll::restore`] brings it back
-    /// bit for bit. Layout v2, 190 bytes: b"SHIPROLL", u32 version 2, the 14 f64 parameters
-    /// in declaration order, the switches `rigid_fluid_on_lhs` and `moment_is_step_mean` as
-    /// one byte each (0 or 1), then t, φ, φ', φ'', then the motion output at the previous
-    /// communication point φ, φ', φ'' and the length of the step after it; little-endian.
+    /// bit for bit. Layout v3, 208 bytes: b"SHIPROLL", u32 version 3, the 14 f64 parameters
+    /// in declaration order, the switches `rigid_fluid_on_lhs`, `moment_is_step_mean` and
+    /// `extrapolate_tank_moment` as one byte each (0 or 1), then t, φ, φ', φ'', then the
+    /// motion output at the previous communication point φ, φ', φ'' and the length of the
+    /// step after it, then a byte (1: present) and the last exchanged moment and the time
+    /// it stands for (0, 0 when absent); little-endian.
     pub fn save(&self) -> Vec<u8> {
         let p = &self.params;
         let mut out = Vec::with_capacity(SAVED_LEN);
@@ -466,12 +504,17 @@ impl ShipRoll {
         }
         out.push(u8::from(p.rigid_fluid_on_lhs));
         out.push(u8::from(p.moment_is_step_mean));
+        out.push(u8::from(p.extrapolate_tank_moment));
         let q = &self.prev;
         for v in [
             self.t, self.phi, self.omega, self.alpha, q.phi, q.omega, q.alpha, q.h,
         ] {
             out.extend_from_slice(&v.to_le_bytes());
         }
+        out.push(u8::from(self.last_held.is_some()));
+        let (m, at) = self.last_held.unwrap_or((0.0, 0.0));
+        out.extend_from_slice(&m.to_le_bytes());
+        out.extend_from_slice(&at.to_le_bytes());
         out
     }
 
@@ -498,6 +541,13 @@ impl ShipRoll {
                  restore it"
             ));
         }
+        if version == 2 {
+            return Err(format!(
+                "saved ship state has layout version 2, from a build without the tank-moment \
+                 extrapolation and its memory of the last exchanged moment; this build reads \
+                 only version {VERSION} and cannot restore it"
+            ));
+        }
         if version != VERSION {
             return Err(format!(
                 "saved ship state has layout version {version}, this build reads {VERSION}"
@@ -522,6 +572,7 @@ impl ShipRoll {
         };
         let on_lhs = switch(12 + 14 * 8, "rigid_fluid_on_lhs")?;
         let step_mean = switch(12 + 14 * 8 + 1, "moment_is_step_mean")?;
+        let extrapolate = switch(12 + 14 * 8 + 2, "extrapolate_tank_moment")?;
         let params = ShipParams {
             inertia: f(0),
             added_inertia: f(1),
@@ -539,12 +590,13 @@ impl ShipRoll {
             omega0: f(13),
             rigid_fluid_on_lhs: on_lhs,
             moment_is_step_mean: step_mean,
+            extrapolate_tank_moment: extrapolate,
         };
         params
             .validate()
             .map_err(|e| format!("saved ship state: {e}"))?;
         let s = |k: usize| {
-            let at = 12 + 14 * 8 + 2 + 8 * k;
+            let at = 12 + 14 * 8 + 3 + 8 * k;
             f64::from_le_bytes(bytes[at..at + 8].try_into().expect("8 bytes"))
         };
         let (t, phi, omega, alpha) = (s(0), s(1), s(2), s(3));
@@ -578,6 +630,24 @@ impl ShipRoll {
                 prev.h
             ));
         }
+        let held_at = 12 + 14 * 8 + 3 + 8 * 8;
+        let last_held = match switch(held_at, "last exchanged moment present")? {
+            false => None,
+            true => {
+                let v = |k: usize| {
+                    let at = held_at + 1 + 8 * k;
+                    f64::from_le_bytes(bytes[at..at + 8].try_into().expect("8 bytes"))
+                };
+                let (m, at) = (v(0), v(1));
+                if !(m.is_finite() && at.is_finite() && at <= t) {
+                    return Err(format!(
+                        "saved ship state: the last exchanged moment {m} N m and its time {at} s \
+                         must be finite, the time at most t = {t} s"
+                    ));
+                }
+                Some((m, at))
+            }
+        };
         *self = ShipRoll {
             params,
             t,
@@ -585,6 +655,7 @@ impl ShipRoll {
             omega,
             alpha,
             prev,
+            last_held,
         };
         Ok(())
     }

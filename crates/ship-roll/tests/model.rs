@@ -24,6 +24,7 @@ fn ship() -> ShipParams {
         g: 9.81,
         rigid_fluid_on_lhs: true,
         moment_is_step_mean: true,
+        extrapolate_tank_moment: false,
         phi0: 0.1,
         omega0: 0.0,
     }
@@ -444,9 +445,13 @@ fn jacobi_remedy_is_exact_for_a_frozen_fluid() {
     // along the very path it followed, M_slosh = 0 up to rounding, and only RK4 (sub-steps
     // of h/10, ω dt ≤ 2.6e-4) and rounding remain.
     let mut worst: f64 = 0.0;
-    for mu in [2.0, 10.0] {
+    for (mu, extrapolate) in [(2.0, false), (10.0, false), (2.0, true), (10.0, true)] {
         for (out, mean) in [(Output::Mean, true), (Output::End, false)] {
-            let p = loop_ship(mu, true, mean);
+            // The frozen fluid leaves a constant held moment, which the extrapolation keeps.
+            let p = ShipParams {
+                extrapolate_tank_moment: extrapolate,
+                ..loop_ship(mu, true, mean)
+            };
             let e10 = loop_error(p, out, uniform(0.01, 60.0));
             let e5 = loop_error(p, out, uniform(0.005, 60.0));
             // Steps of varying length: 4, 13, 7, 10 ms in turn (the tank's step length is
@@ -454,8 +459,9 @@ fn jacobi_remedy_is_exact_for_a_frozen_fluid() {
             let varied = [0.004, 0.013, 0.007, 0.01].into_iter().cycle().take(6400);
             let ev = loop_error(p, out, varied);
             println!(
-                "Jacobi, remedy, μ = {mu}, output {out:?}, matching switch: relative error \
-                 h = 10 ms {e10:.2e}, 5 ms {e5:.2e}, varied steps {ev:.2e}"
+                "Jacobi, remedy, μ = {mu}, output {out:?}, matching switch, extrapolation \
+                 {extrapolate}: relative error h = 10 ms {e10:.2e}, 5 ms {e5:.2e}, varied \
+                 steps {ev:.2e}"
             );
             worst = worst.max(e10).max(e5).max(ev);
         }
@@ -1020,7 +1026,10 @@ fn bad_step_inputs_are_refused_and_leave_the_state() {
 
 #[test]
 fn save_restore_round_trips_bit_for_bit() {
-    let p = loop_ship(2.0, true, true);
+    let p = ShipParams {
+        extrapolate_tank_moment: true,
+        ..loop_ship(2.0, true, true)
+    };
     let run = |s: &mut ShipRoll, tank: &mut FrozenTank, n: usize| -> Vec<[u64; 4]> {
         (0..n)
             .map(|_| {
@@ -1030,13 +1039,13 @@ fn save_restore_round_trips_bit_for_bit() {
             })
             .collect()
     };
-    // Layout v2: 8 + 4 + 14·8 + 2 + 8·8 bytes; the state from byte 126 on.
-    const STATE: usize = 12 + 14 * 8 + 2;
+    // Layout v3: 8 + 4 + 14·8 + 3 + 8·8 + 1 + 2·8 bytes; the state from byte 127 on.
+    const STATE: usize = 12 + 14 * 8 + 3;
     let mut a = ShipRoll::new(p).unwrap();
     let mut tank_a = FrozenTank::new(p, &a);
     // Before the first step too (the remembered motion is the initial one, length 0).
     let at_start = a.save();
-    assert_eq!(at_start.len(), 190);
+    assert_eq!(at_start.len(), 208);
     let mut z = ShipRoll::new(ship()).unwrap();
     z.restore(&at_start).unwrap();
     assert_eq!(z, a);
@@ -1071,6 +1080,16 @@ fn save_restore_round_trips_bit_for_bit() {
         run(&mut c, &mut tank_at_save.clone(), 1),
         first[..1].to_vec()
     );
+    // So is the last exchanged moment the extrapolation starts from.
+    let mut v = bytes.clone();
+    let held = f64::from_le_bytes(v[STATE + 65..STATE + 73].try_into().unwrap());
+    v[STATE + 65..STATE + 73].copy_from_slice(&(held + 1e3).to_le_bytes());
+    let mut c = ShipRoll::new(p).unwrap();
+    c.restore(&v).unwrap();
+    assert_ne!(
+        run(&mut c, &mut tank_at_save.clone(), 1),
+        first[..1].to_vec()
+    );
 
     // Truncated, extended, foreign and corrupted bytes are refused, the state kept.
     let keep = a.save();
@@ -1090,9 +1109,13 @@ fn save_restore_round_trips_bit_for_bit() {
     bad.push(("layout version 1,", v.clone()));
     v.resize(190, 0);
     bad.push(("layout version 1,", v));
+    // A version-2 state (190 bytes: two switch bytes, no remembered exchanged moment).
+    let mut v = bytes[..190].to_vec();
+    v[8..12].copy_from_slice(&2u32.to_le_bytes());
+    bad.push(("layout version 2,", v));
     let mut v = bytes.clone();
-    v[8] = 3;
-    bad.push(("layout version 3,", v));
+    v[8] = 4;
+    bad.push(("layout version 4,", v));
     let mut v = bytes.clone();
     v[12..20].copy_from_slice(&(-1.0f64).to_le_bytes()); // inertia
     bad.push(("inertia", v));
@@ -1102,6 +1125,18 @@ fn save_restore_round_trips_bit_for_bit() {
     let mut v = bytes.clone();
     v[12 + 14 * 8 + 1] = 2;
     bad.push(("switch byte moment_is_step_mean", v));
+    let mut v = bytes.clone();
+    v[12 + 14 * 8 + 2] = 9;
+    bad.push(("switch byte extrapolate_tank_moment", v));
+    let mut v = bytes.clone();
+    v[STATE + 64] = 2;
+    bad.push(("last exchanged moment present", v));
+    let mut v = bytes.clone();
+    v[STATE + 65..STATE + 73].copy_from_slice(&f64::NAN.to_le_bytes());
+    bad.push(("the last exchanged moment", v));
+    let mut v = bytes.clone();
+    v[STATE + 73..STATE + 81].copy_from_slice(&2.0f64.to_le_bytes()); // after t = 1.37 s
+    bad.push(("the time at most t", v));
     let mut v = bytes.clone();
     v[STATE + 24..STATE + 32].copy_from_slice(&f64::NAN.to_le_bytes()); // φ''
     bad.push(("phi_ddot must be finite", v));
@@ -1114,7 +1149,7 @@ fn save_restore_round_trips_bit_for_bit() {
     for h_prev in [-0.01, 1.38] {
         // t = 1.37 s at the save.
         let mut v = bytes.clone();
-        v[STATE + 56..].copy_from_slice(&f64::to_le_bytes(h_prev));
+        v[STATE + 56..STATE + 64].copy_from_slice(&f64::to_le_bytes(h_prev));
         bad.push(("previous step length must be in [0, t", v));
     }
     for (what, v) in bad {
@@ -1185,6 +1220,7 @@ fn no_input_panics() {
         }
         p.rigid_fluid_on_lhs = k % 2 == 0;
         p.moment_is_step_mean = k % 3 == 0;
+        p.extrapolate_tank_moment = k % 5 < 2;
         let _ = p.natural_period();
         if let Ok(mut s) = ShipRoll::new(p) {
             accepted += 1;
@@ -1200,4 +1236,172 @@ fn no_input_panics() {
     }
     println!("no_input_panics: {accepted} of 20000 draws accepted");
     assert!(accepted > 1000);
+}
+
+/// A one-mode linear tank in the time domain (the first mode of tools/roll_linear.py for the
+/// coupling tank: 0.6 m, 0.06 m of water, axis at the bottom centre), stepped as the tank
+/// FMU is: along θ + ω s + α s²/2 over each step, reporting the step's mean moment
+/// M = −I_f θ'' + m g y_G θ − a β'' − b β with β'' + 2ξσβ' + σ²β = −(q θ'' + r θ).
+struct SloshingTank {
+    beta: f64,
+    beta_dot: f64,
+    mean: f64,
+}
+
+const SLOSH: (f64, f64, f64, f64, f64, f64) = (
+    0.035648,  // a = ρ b Ω_1 [kg m]
+    -715.64,   // b = ρ g b X_1 [N]
+    1.8929e-4, // q = (2 k t / L) Ω_1
+    -3.8000,   // r = (2 k t / L) g X_1 [1/s² per rad]
+    3.95298,   // σ_1 [rad/s]
+    0.05,      // ξ_1
+);
+
+impl SloshingTank {
+    fn moment(p: &ShipParams, th: f64, thdd: f64, b: f64, bd: f64) -> f64 {
+        let (a, bb, q, r, sigma, xi) = SLOSH;
+        let bdd = -2.0 * xi * sigma * bd - sigma * sigma * b - (q * thdd + r * th);
+        -p.fluid_inertia * thdd + p.fluid_mass * p.g * p.fluid_cg_y * th - a * bdd - bb * b
+    }
+
+    fn step(&mut self, p: &ShipParams, m: TankMotion, h: f64) {
+        let (_, _, q, r, sigma, xi) = SLOSH;
+        let n = (h / 1e-3).ceil().max(1.0) as usize;
+        let dt = h / n as f64;
+        let f = |s: f64, b: f64, bd: f64| {
+            let th = m.theta + m.omega * s + m.alpha * s * s / 2.0;
+            let bdd = -2.0 * xi * sigma * bd - sigma * sigma * b - (q * m.alpha + r * th);
+            (bd, bdd, Self::moment(p, th, m.alpha, b, bd))
+        };
+        let (mut b, mut bd, mut total) = (self.beta, self.beta_dot, 0.0);
+        for j in 0..n {
+            let s0 = j as f64 * dt;
+            let k1 = f(s0, b, bd);
+            let k2 = f(s0 + dt / 2.0, b + dt / 2.0 * k1.0, bd + dt / 2.0 * k1.1);
+            let k3 = f(s0 + dt / 2.0, b + dt / 2.0 * k2.0, bd + dt / 2.0 * k2.1);
+            let k4 = f(s0 + dt, b + dt * k3.0, bd + dt * k3.1);
+            b += dt / 6.0 * (k1.0 + 2.0 * k2.0 + 2.0 * k3.0 + k4.0);
+            bd += dt / 6.0 * (k1.1 + 2.0 * k2.1 + 2.0 * k3.1 + k4.1);
+            total += dt / 6.0 * (k1.2 + 2.0 * k2.2 + 2.0 * k3.2 + k4.2);
+        }
+        (self.beta, self.beta_dot, self.mean) = (b, bd, total / h);
+    }
+}
+
+/// The coupling case of docs/COUPLING.md with the one-mode tank: the exact steady roll
+/// amplitude per unit wave moment at ν, 1/|C − ν² I + i ν B − K(ν)|.
+fn sloshing_exact(p: &ShipParams, nu: f64) -> f64 {
+    let (a, bb, q, r, sigma, xi) = SLOSH;
+    // K = I_f ν² + m g y_G − (a ν² − b)(r − q ν²)/D, D = σ² − ν² + 2 i ξ σ ν (complex).
+    let (dr, di) = (sigma * sigma - nu * nu, 2.0 * xi * sigma * nu);
+    let num = (a * nu * nu - bb) * (r - q * nu * nu);
+    let dd = dr * dr + di * di;
+    let (kr, ki) = (
+        p.fluid_inertia * nu * nu + p.fluid_mass * p.g * p.fluid_cg_y - num * dr / dd,
+        num * di / dd,
+    );
+    let i = p.inertia + p.added_inertia;
+    let (re, im) = (p.restoring - nu * nu * i - kr, nu * p.damping - ki);
+    1.0 / (re * re + im * im).sqrt()
+}
+
+/// Steady roll amplitude of the Jacobi loop with the one-mode tank at ν over 80–120 s
+/// (least squares on 1, cos ν t, sin ν t).
+fn sloshing_loop_amplitude(p: ShipParams, nu: f64, h: f64) -> f64 {
+    let mut ship = ShipRoll::new(p).unwrap();
+    let mut tank = SloshingTank {
+        beta: 0.0,
+        beta_dot: 0.0,
+        mean: SloshingTank::moment(&p, p.phi0, ship.tank_motion().alpha, 0.0, 0.0),
+    };
+    let n = (120.0 / h).round() as usize;
+    let (mut ata, mut atb) = ([[0.0f64; 3]; 3], [0.0f64; 3]);
+    for _ in 0..n {
+        let sent = ship.tank_motion();
+        ship.step(h, tank.mean).unwrap();
+        tank.step(&p, sent, h);
+        let t = ship.time();
+        if t >= 80.0 {
+            let row = [1.0, (nu * t).cos(), (nu * t).sin()];
+            for i in 0..3 {
+                for j in 0..3 {
+                    ata[i][j] += row[i] * row[j];
+                }
+                atb[i] += row[i] * ship.phi();
+            }
+        }
+    }
+    // 3×3 normal equations by Cramer's rule.
+    let det = |m: [[f64; 3]; 3]| {
+        m[0][0] * (m[1][1] * m[2][2] - m[1][2] * m[2][1])
+            - m[0][1] * (m[1][0] * m[2][2] - m[1][2] * m[2][0])
+            + m[0][2] * (m[1][0] * m[2][1] - m[1][1] * m[2][0])
+    };
+    let d = det(ata);
+    let coef = |k: usize| {
+        let mut m = ata;
+        for i in 0..3 {
+            m[i][k] = atb[i];
+        }
+        det(m) / d
+    };
+    coef(1).hypot(coef(2))
+}
+
+/// The held moment is a step late: with a sloshing tank this lag is a phase error ν h in
+/// the exchanged sloshing moment, which near a coupled peak shifts the damping and so the
+/// amplitude, to first order in h. Extrapolated to the middle of the step it is held over,
+/// the error is second order. Measured at the lower coupled peak of the tuned case
+/// (ν = 0.84 ω_n; steady amplitude over 80–120 s against the exact frequency response).
+#[test]
+fn extrapolating_the_exchanged_moment_makes_the_lag_second_order() {
+    let base = ShipParams {
+        inertia: 100.0,
+        added_inertia: 20.0,
+        damping: 10.0,
+        restoring: 1850.0,
+        wave_moment: 1.0,
+        fluid_mass: 36.0,
+        fluid_cg_x: 0.0,
+        fluid_cg_y: 0.03,
+        fluid_inertia: 1.1232,
+        phi0: 0.0,
+        ..ship()
+    };
+    let omega_n = ((base.restoring - base.fluid_mass * base.g * base.fluid_cg_y)
+        / (base.inertia + base.added_inertia + base.fluid_inertia))
+        .sqrt();
+    let nu = 0.84 * omega_n;
+    let p = ShipParams {
+        wave_period: 2.0 * PI / nu,
+        ..base
+    };
+    let exact = sloshing_exact(&p, nu);
+    let mut errors = Vec::new();
+    for extrapolate in [false, true] {
+        let q = ShipParams {
+            extrapolate_tank_moment: extrapolate,
+            ..p
+        };
+        let e: Vec<f64> = [0.02, 0.01, 0.005]
+            .iter()
+            .map(|&h| (sloshing_loop_amplitude(q, nu, h) / exact - 1.0).abs())
+            .collect();
+        let orders = [(e[0] / e[1]).log2(), (e[1] / e[2]).log2()];
+        println!(
+            "one-mode tank at 0.84 ω_n, extrapolation {extrapolate}: amplitude error at \
+             20 / 10 / 5 ms {:.3e} / {:.3e} / {:.3e}, observed orders {:.3} / {:.3}",
+            e[0], e[1], e[2], orders[0], orders[1]
+        );
+        errors.push((e, orders));
+    }
+    let (hold, hold_orders) = &errors[0];
+    let (extr, extr_orders) = &errors[1];
+    assert!(hold[1] > 0.01, "hold at 10 ms {:e}", hold[1]);
+    assert!(
+        hold_orders.iter().all(|o| (o - 1.0).abs() < 0.25),
+        "{hold_orders:?}"
+    );
+    assert!(extr_orders[1] > 1.7, "{extr_orders:?}");
+    assert!(extr[1] < 0.1 * hold[1], "{extr:?} vs {hold:?}");
 }

@@ -357,6 +357,10 @@ pub struct CoupleArgs {
     /// Exchange the whole tank moment (rigidFluidOnLhs = false).
     #[arg(long)]
     pub no_lhs: bool,
+    /// Hold the received tank moment over the step instead of extrapolating it
+    /// (extrapolateTankMoment = false; the exchange's lag is then first order in the step).
+    #[arg(long)]
+    pub hold_tank_moment: bool,
     /// Write t, roll and the tank moment per communication point.
     #[arg(long)]
     pub csv: Option<PathBuf>,
@@ -459,6 +463,7 @@ pub fn couple(a: &CoupleArgs) -> Result<(), String> {
         ("wave.ramp", 2.0 * a.wave_period),
     ])?;
     ship.set_bool("rigidFluidOnLhs", !a.no_lhs)?;
+    ship.set_bool("extrapolateTankMoment", !a.hold_tank_moment)?;
     for kv in &a.ship_param {
         let (k, v) = kv
             .split_once('=')
