@@ -172,7 +172,7 @@ def report(args) -> int:
               + ", ".join(f"w/wn = {p:.4f} (RAO {r:.3e})" for p, r in peaks))
         print(f"the linear solution fitted to the sweep: xi_1 = {xi_fit:.4f} (rms log misfit "
               f"{misfit:.3f}), its peaks at w/wn = " + ", ".join(f"{p:.4f}" for p in fit_peaks))
-        sweeps.append((d, meta, rows))
+        sweeps.append((d, meta, rows, fit_curve, xi_fit))
     if args.png:
         import matplotlib
         matplotlib.use("Agg")
@@ -181,9 +181,12 @@ def report(args) -> int:
         for (name, r), style in zip(curves.items(), ["-", "--", ":"]):
             ax.semilogy(w_dense / wn, r, style, label=name, color="k" if "ship" not in name
                         else "grey")
-        for d, meta, rows in sweeps:
+        for d, meta, rows, fit_curve, xi_fit in sweeps:
             rows = np.array(rows)
-            ax.semilogy(rows[:, 0], rows[:, 1], "o-", label=f"slosh, l0 = {meta['l0'] * 1e3:g} mm")
+            line, = ax.semilogy(rows[:, 0], rows[:, 1], "o-",
+                                label=f"slosh, l0 = {meta['l0'] * 1e3:g} mm")
+            ax.semilogy(w_dense / wn, fit_curve, "-", lw=0.8, color=line.get_color(),
+                        label=f"linear with xi1 = {xi_fit:.3f} fitted to it")
         ax.set_xlabel("wave frequency / ship's natural roll frequency (frozen fluid)")
         ax.set_ylabel("roll amplitude / wave moment [rad/(N m)]")
         ax.set_title("Ship with a tuned anti-roll tank: roll RAO")
