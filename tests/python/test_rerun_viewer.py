@@ -63,7 +63,13 @@ def free_port() -> int:
         return s.getsockname()[1]
 
 
-def wait_for_port(port: int, proc: subprocess.Popen, log: Path, timeout: float = 20.0) -> None:
+# How long a starting viewer may take to listen: 2-8 s on a quiet 2-core machine, but a
+# clean-clone CI run on a loaded one (session 9) saw more than 20 s for both viewers.
+VIEWER_START_TIMEOUT = 60.0
+
+
+def wait_for_port(port: int, proc: subprocess.Popen, log: Path,
+                  timeout: float = VIEWER_START_TIMEOUT) -> None:
     end = time.monotonic() + timeout
     while time.monotonic() < end:
         if proc.poll() is not None:
