@@ -31,6 +31,24 @@ fn refused(dir: &Path, args: &[&str]) -> String {
     err
 }
 
+/// The bundled default scene to `until` into `out`, one thread, quiet.
+fn run_default(dir: &Path, until: &str, out: &str) {
+    ok(
+        dir,
+        &[
+            "run",
+            "default",
+            "--until",
+            until,
+            "--out",
+            out,
+            "--threads",
+            "1",
+            "-q",
+        ],
+    );
+}
+
 fn scratch(name: &str) -> PathBuf {
     let d = std::env::temp_dir().join(format!("slosh-resume-{name}-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&d);
@@ -53,23 +71,8 @@ fn same_file(a: &Path, b: &Path) {
 #[test]
 fn a_resumed_run_writes_what_an_uninterrupted_one_does() {
     let d = scratch("split");
-    let common = ["--threads", "1", "-q"];
-    ok(
-        &d,
-        &[
-            &["run", "default", "--until", "0.6", "--out", "full"][..],
-            &common,
-        ]
-        .concat(),
-    );
-    ok(
-        &d,
-        &[
-            &["run", "default", "--until", "0.3", "--out", "part"][..],
-            &common,
-        ]
-        .concat(),
-    );
+    run_default(&d, "0.6", "full");
+    run_default(&d, "0.3", "part");
     // Without the scene: the checkpoint's own scene, and past the first run's end.
     ok(&d, &["run", "--resume", "part", "--until", "0.6", "-q"]);
     same_file(&d.join("full/probes.csv"), &d.join("part/probes.csv"));
@@ -220,23 +223,8 @@ fn bad_resumptions_are_refused_by_name() {
 #[test]
 fn rows_past_the_checkpoint_are_cut_back_and_written_again() {
     let d = scratch("cut");
-    let common = ["--threads", "1", "-q"];
-    ok(
-        &d,
-        &[
-            &["run", "default", "--until", "0.5", "--out", "full"][..],
-            &common,
-        ]
-        .concat(),
-    );
-    ok(
-        &d,
-        &[
-            &["run", "default", "--until", "0.2", "--out", "part"][..],
-            &common,
-        ]
-        .concat(),
-    );
+    run_default(&d, "0.5", "full");
+    run_default(&d, "0.2", "part");
     let ck = d.join("part/checkpoint.slosh");
     let early = std::fs::read(&ck).unwrap();
     ok(&d, &["run", "--resume", "part", "--until", "0.4", "-q"]);
