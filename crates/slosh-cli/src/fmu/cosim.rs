@@ -385,26 +385,31 @@ pub struct Override {
     pub value: f64,
 }
 
+/// `NAME=VALUE` with a number for VALUE, both trimmed; Err says what is wrong.
+fn name_value(text: &str) -> Result<(&str, f64), String> {
+    let (name, value) = text.split_once('=').ok_or("no `=`")?;
+    let value = value
+        .trim()
+        .parse()
+        .map_err(|_| format!("the value is not a number (`{}`)", value.trim()))?;
+    Ok((name.trim(), value))
+}
+
 /// Parses `T:NAME=VALUE`; NAME must be one of the connected tank inputs.
 pub fn parse_override(text: &str) -> Result<Override, String> {
     let bad = |why: &str| format!("--tank-override `{text}`: {why} (expected T:NAME=VALUE)");
     let (t, rest) = text.split_once(':').ok_or_else(|| bad("no `:`"))?;
-    let (name, value) = rest.split_once('=').ok_or_else(|| bad("no `=`"))?;
+    let (name, value) = name_value(rest).map_err(|why| bad(&why))?;
     let from: f64 = t
         .trim()
         .parse()
         .map_err(|_| bad("the time is not a number"))?;
-    let value: f64 = value
-        .trim()
-        .parse()
-        .map_err(|_| bad("the value is not a number"))?;
     if !(from.is_finite() && from >= 0.0) {
         return Err(bad("the time must be finite and >= 0"));
     }
     if !value.is_finite() {
         return Err(bad("the value must be finite"));
     }
-    let name = name.trim();
     if !TANK_MOTION
         .iter()
         .any(|m| name.strip_prefix("tank.") == Some(*m))
@@ -465,14 +470,9 @@ pub fn couple(a: &CoupleArgs) -> Result<(), String> {
     ship.set_bool("rigidFluidOnLhs", !a.no_lhs)?;
     ship.set_bool("extrapolateTankMoment", !a.hold_tank_moment)?;
     for kv in &a.ship_param {
-        let (k, v) = kv
-            .split_once('=')
-            .ok_or_else(|| format!("--ship-param `{kv}`: expected NAME=VALUE"))?;
-        let v: f64 = v
-            .trim()
-            .parse()
-            .map_err(|_| format!("--ship-param `{kv}`: `{v}` is not a number"))?;
-        ship.set(&[(k.trim(), v)])?;
+        let (k, v) = name_value(kv)
+            .map_err(|why| format!("--ship-param `{kv}`: {why} (expected NAME=VALUE)"))?;
+        ship.set(&[(k, v)])?;
     }
     ship.enter_initialization(a.stop)?;
     let motion_out: Vec<String> = TANK_MOTION.iter().map(|m| format!("tank.{m}")).collect();
