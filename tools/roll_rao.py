@@ -29,6 +29,10 @@ from roll_linear import ModalTank, Ship, Tank, laminar_damping_ratio, roll_rao  
 # scene (0.6 m tank, 0.06 m of water, roll axis at the bottom centre, breadth 1 m).
 SHIP = Ship(inertia=100.0, added_inertia=20.0, damping=10.0, restoring=1850.0)
 TANK = Tank(length=0.6, depth=0.06)
+# The ship's parameters by their FMU names: every run sets them, so that what runs is the
+# SHIP the linear solution is computed for, whatever the FMU's start values.
+SHIP_FMU_PARAMS = {"inertia": SHIP.inertia, "addedInertia": SHIP.added_inertia,
+                   "damping": SHIP.damping, "restoring": SHIP.restoring}
 RATIOS = [0.6, 0.7, 0.8, 0.84, 0.9, 0.95, 1.0, 1.05, 1.1, 1.15, 1.2, 1.3, 1.4]
 
 
@@ -92,6 +96,20 @@ def fitted_damping(ratios, rao, wn):
     return float(grid[i]), float(misfit[i])
 
 
+def couple(slosh, stop, h, l0, moment, period, csv, hold=False, tank=None):
+    """One `slosh fmu couple` run of SHIP with the tank, wave moment M0 at `period`, the
+    roll history to `csv`; the finished process."""
+    cmd = [slosh, "fmu", "couple", "--stop", str(stop), "--step", str(h), "--l0", str(l0),
+           "--wave-moment", repr(moment), "--wave-period", repr(period), "--csv", str(csv)]
+    for name, value in SHIP_FMU_PARAMS.items():
+        cmd += ["--ship-param", f"{name}={value!r}"]
+    if tank:
+        cmd += ["--tank", tank]
+    if hold:
+        cmd += ["--hold-tank-moment"]
+    return subprocess.run(cmd, capture_output=True, text=True)
+
+
 def run(args) -> int:
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
@@ -106,14 +124,8 @@ def run(args) -> int:
         moment = args.moment or wave_moment_for(ratio * wn, args.roll_target, args.wave_target,
                                                 args.plan_damping)
         csv = out / f"r{ratio:.3f}.csv"
-        cmd = [args.slosh, "fmu", "couple", "--stop", str(args.stop), "--step", str(args.step),
-               "--l0", str(args.l0), "--wave-moment", repr(moment),
-               "--wave-period", repr(period), "--csv", str(csv)]
-        if args.tank:
-            cmd += ["--tank", args.tank]
-        if args.hold:
-            cmd += ["--hold-tank-moment"]
-        done = subprocess.run(cmd, capture_output=True, text=True)
+        done = couple(args.slosh, args.stop, args.step, args.l0, moment, period, csv,
+                      args.hold, args.tank)
         status = "ok" if done.returncode == 0 else done.stderr.strip().splitlines()[-1]
         print(f"ratio {ratio:.3f}, M0 = {moment:.3f} N m: {status}", flush=True)
         return {"ratio": ratio, "period": period, "moment": moment, "csv": csv.name,
@@ -217,11 +229,8 @@ def steps(args) -> int:
     base = None
     for h in sorted(args.steps):
         csv = out / f"h{h * 1e3:g}ms.csv"
-        cmd = [args.slosh, "fmu", "couple", "--stop", str(args.stop), "--step", str(h),
-               "--l0", str(args.l0), "--wave-moment", repr(moment), "--wave-period",
-               repr(period), "--csv", str(csv)] + (["--hold-tank-moment"] if args.hold else [])
         t0 = time.perf_counter()
-        done = subprocess.run(cmd, capture_output=True, text=True)
+        done = couple(args.slosh, args.stop, h, args.l0, moment, period, csv, args.hold)
         wall = time.perf_counter() - t0
         if done.returncode != 0:
             print(f"| {h * 1e3:g} | {done.stderr.strip().splitlines()[-1]} |")
@@ -243,6 +252,7 @@ def modal_loop(ship_fmu, h, stop, period, moment, damping_ratio, modes=5, extrap
     tank = Tank(TANK.length, TANK.depth, modes=modes)
     modal = ModalTank(tank, damping_ratio, modes)
     ship = Fmu(Path(ship_fmu), "ship")
+    ship.set(SHIP_FMU_PARAMS)
     ship.set({"fluid.mass": tank.mass, "fluid.cgX": 0.0, "fluid.cgY": tank.cg_y,
               "fluid.inertia": tank.rigid_inertia, "wave.moment": moment,
               "wave.period": period, "wave.ramp": 2 * period, "rigidFluidOnLhs": True,
