@@ -68,6 +68,13 @@ fn same_file(a: &Path, b: &Path) {
     );
 }
 
+/// Two run folders hold the same probes.csv and diagnostics.csv, byte for byte.
+fn same_csvs(a: &Path, b: &Path) {
+    for name in ["probes.csv", "diagnostics.csv"] {
+        same_file(&a.join(name), &b.join(name));
+    }
+}
+
 #[test]
 fn a_resumed_run_writes_what_an_uninterrupted_one_does() {
     let d = scratch("split");
@@ -75,11 +82,7 @@ fn a_resumed_run_writes_what_an_uninterrupted_one_does() {
     run_default(&d, "0.3", "part");
     // Without the scene: the checkpoint's own scene, and past the first run's end.
     ok(&d, &["run", "--resume", "part", "--until", "0.6", "-q"]);
-    same_file(&d.join("full/probes.csv"), &d.join("part/probes.csv"));
-    same_file(
-        &d.join("full/diagnostics.csv"),
-        &d.join("part/diagnostics.csv"),
-    );
+    same_csvs(&d.join("full"), &d.join("part"));
     let summary = std::fs::read_to_string(d.join("part/summary.json")).unwrap();
     assert!(summary.contains("\"resumed_from\": 0.3"), "{summary}");
     let _ = std::fs::remove_dir_all(&d);
@@ -126,31 +129,14 @@ fn a_run_killed_between_checkpoints_resumes_to_the_same_bytes() {
         "the run finished before it could be killed: lengthen it"
     );
     ok(&d, &["run", "--resume", "killed", "-q"]);
-    same_file(&d.join("full/probes.csv"), &d.join("killed/probes.csv"));
-    same_file(
-        &d.join("full/diagnostics.csv"),
-        &d.join("killed/diagnostics.csv"),
-    );
+    same_csvs(&d.join("full"), &d.join("killed"));
     let _ = std::fs::remove_dir_all(&d);
 }
 
 #[test]
 fn bad_resumptions_are_refused_by_name() {
     let d = scratch("bad");
-    ok(
-        &d,
-        &[
-            "run",
-            "default",
-            "--until",
-            "0.1",
-            "--threads",
-            "1",
-            "-q",
-            "--out",
-            "a",
-        ],
-    );
+    run_default(&d, "0.1", "a");
     let err = refused(&d, &["run", "--resume", "nowhere"]);
     assert!(err.contains("checkpoint.slosh"), "{err}");
     let err = refused(&d, &["run", "--resume", "a", "--l0", "0.01"]);
@@ -232,11 +218,7 @@ fn rows_past_the_checkpoint_are_cut_back_and_written_again() {
     assert!(rows("part/probes.csv") > rows("full/probes.csv") * 3 / 5);
     std::fs::write(&ck, early).unwrap();
     ok(&d, &["run", "--resume", "part", "--until", "0.5", "-q"]);
-    same_file(&d.join("full/probes.csv"), &d.join("part/probes.csv"));
-    same_file(
-        &d.join("full/diagnostics.csv"),
-        &d.join("part/diagnostics.csv"),
-    );
+    same_csvs(&d.join("full"), &d.join("part"));
     let _ = std::fs::remove_dir_all(&d);
 }
 
@@ -245,20 +227,7 @@ fn rows_past_the_checkpoint_are_cut_back_and_written_again() {
 #[test]
 fn a_run_ended_off_the_grid_continues_on_it() {
     let d = scratch("offgrid");
-    ok(
-        &d,
-        &[
-            "run",
-            "default",
-            "--until",
-            "0.1025",
-            "--threads",
-            "1",
-            "-q",
-            "--out",
-            "a",
-        ],
-    );
+    run_default(&d, "0.1025", "a");
     ok(&d, &["run", "--resume", "a", "--until", "0.2", "-q"]);
     let text = std::fs::read_to_string(d.join("a/probes.csv")).unwrap();
     let times: Vec<f64> = text
