@@ -10,6 +10,7 @@
 
 #![warn(missing_docs)]
 
+mod amg;
 pub mod checkpoint;
 pub mod diagnostics;
 pub mod error;

@@ -1,6 +1,7 @@
 //! The pressure Poisson equation as a sparse SPD system A p = b (A = −L with the Dirichlet
 //! rows of free-surface particles eliminated), and the solvers behind [`PressureSolver`].
 
+use crate::amg::{Amg, AmgWork};
 use crate::scene::{PpeMethod, Preconditioner, SolverSpec};
 use faer::linalg::solvers::SolveCore;
 use faer::sparse::linalg::solvers::{Llt, SymbolicLlt};
@@ -240,8 +241,10 @@ pub fn make_solver(spec: &SolverSpec) -> Box<dyn PressureSolver> {
             ic0_blocks: spec.ic0_blocks,
             ran: match spec.preconditioner {
                 Preconditioner::Ic0 => "cg-ic0",
+                Preconditioner::Amg => "cg-amg",
                 Preconditioner::Jacobi => "cg-jacobi",
             },
+            amg_work: Default::default(),
             work: Default::default(),
         }),
         PpeMethod::Cholesky => Box::new(CholeskySolver::default()),
@@ -278,6 +281,8 @@ pub struct CgSolver {
     ran: &'static str,
     /// Work vectors r, z, p, q of the last solve (kept: no allocation per step).
     work: [Vec<f64>; 4],
+    /// The multigrid cycle's vectors.
+    amg_work: AmgWork,
 }
 
 /// Rows per chunk of the fused vector loops. Each chunk's partial sum is formed in order and
@@ -467,13 +472,31 @@ impl PressureSolver for CgSolver {
             ));
         }
         let (tol, max) = (self.tolerance, self.max_iterations);
+        if self.preconditioner == Preconditioner::Amg {
+            if let Some(amg) = Amg::new(a) {
+                self.ran = "cg-amg";
+                let work = std::cell::RefCell::new(std::mem::take(&mut self.amg_work));
+                let result = run_cg(
+                    |z| amg.apply(z, &mut work.borrow_mut()),
+                    a,
+                    b,
+                    x,
+                    tol,
+                    max,
+                    &mut self.work,
+                );
+                self.amg_work = work.into_inner();
+                return result;
+            }
+        }
         if self.preconditioner == Preconditioner::Ic0 {
             if let Some(ic) = IncompleteCholesky::new(a, self.ic0_blocks) {
                 self.ran = "cg-ic0";
                 return run_cg(|z| ic.solve_in_place(z), a, b, x, tol, max, &mut self.work);
             }
         }
-        // Jacobi was asked for, or IC(0) broke down (a pivot that is not positive).
+        // Jacobi was asked for, or IC(0) or the multigrid setup broke down (a pivot that is
+        // not positive).
         self.ran = "cg-jacobi";
         let inv_diag: Vec<f64> = diag.iter().map(|d| 1.0 / d).collect();
         let jacobi = |z: &mut [f64]| {
@@ -576,6 +599,7 @@ mod tests {
         for mut solver in [
             make_solver(&spec(PpeMethod::Cg, Preconditioner::Jacobi)),
             make_solver(&spec(PpeMethod::Cg, Preconditioner::Ic0)),
+            make_solver(&spec(PpeMethod::Cg, Preconditioner::Amg)),
             make_solver(&spec(PpeMethod::Cholesky, Preconditioner::Ic0)),
         ] {
             let mut x = vec![0.0; 200];
@@ -652,6 +676,63 @@ mod tests {
                 None => reference = Some(bits),
                 Some(r) => assert!(r == &bits, "{threads} threads changed the solution"),
             }
+        }
+    }
+
+    fn solve_2d(n: usize, preconditioner: Preconditioner, par: Par) -> (SolveInfo, Vec<f64>) {
+        let mut a = crate::amg::tests::laplace_2d(n);
+        a.par = par;
+        let want: Vec<f64> = (0..a.n)
+            .map(|k| ((k / n) as f64 * 0.07).sin() * ((k % n) as f64 * 0.05).cos())
+            .collect();
+        let mut b = vec![0.0; a.n];
+        a.mul(&want, &mut b);
+        let mut solver = make_solver(&SolverSpec {
+            preconditioner,
+            tolerance: 1e-8,
+            ..SolverSpec::default()
+        });
+        let mut x = vec![0.0; a.n];
+        let info = solver.solve(&a, &b, &mut x).unwrap();
+        let err = x
+            .iter()
+            .zip(&want)
+            .map(|(p, q)| (p - q).abs())
+            .fold(0.0, f64::max);
+        assert!(err < 1e-5, "{preconditioner:?} n = {n}: max error {err}");
+        (info, x)
+    }
+
+    /// Multigrid's point: on the 2D Laplacian, 16× the unknowns leave its CG iteration count
+    /// nearly where it was, while IC(0)'s grows like √N (×4 here). Measured: IC(0) 31 → 117,
+    /// AMG 8 → 9 (32² → 128² unknowns, tolerance 1e-8).
+    #[test]
+    fn amg_iterations_stay_flat_where_ic0s_grow() {
+        let it = |n, p| solve_2d(n, p, Par::Seq).0.iterations;
+        let (ic_small, ic_large) = (it(32, Preconditioner::Ic0), it(128, Preconditioner::Ic0));
+        let (mg_small, mg_large) = (it(32, Preconditioner::Amg), it(128, Preconditioner::Amg));
+        assert!(
+            ic_large * 10 >= ic_small * 30,
+            "IC(0) {ic_small} → {ic_large}"
+        );
+        assert!(mg_large <= mg_small + 3, "AMG {mg_small} → {mg_large}");
+        assert!(
+            mg_large * 4 < ic_large,
+            "AMG {mg_large} against IC(0) {ic_large}"
+        );
+    }
+
+    #[test]
+    fn amg_gives_the_same_bits_on_any_thread_count() {
+        let (_, one) = solve_2d(70, Preconditioner::Amg, Par::Seq);
+        for threads in [2, 3] {
+            let pool = rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .unwrap();
+            let (_, x) = pool.install(|| solve_2d(70, Preconditioner::Amg, Par::rayon(threads)));
+            let same = x.iter().zip(&one).all(|(a, b)| a.to_bits() == b.to_bits());
+            assert!(same, "{threads} threads changed the solution");
         }
     }
 

@@ -559,6 +559,9 @@ pub enum Preconditioner {
     /// Incomplete Cholesky with the matrix's own pattern.
     #[default]
     Ic0,
+    /// Smoothed-aggregation algebraic multigrid, one V-cycle (src/amg.rs): iterations nearly
+    /// independent of the particle count, for large runs.
+    Amg,
 }
 
 /// `[solver]`: PPE solver settings; every key has a default.
@@ -567,7 +570,7 @@ pub enum Preconditioner {
 pub struct SolverSpec {
     /// PPE solver: `cg` or `cholesky` (default `cg`).
     pub method: PpeMethod,
-    /// CG preconditioner: `ic0` or `jacobi` (default `ic0`).
+    /// CG preconditioner: `ic0`, `amg` or `jacobi` (default `ic0`).
     pub preconditioner: Preconditioner,
     /// Relative residual tolerance of CG.
     pub tolerance: f64,

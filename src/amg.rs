@@ -1,0 +1,542 @@
+//! Smoothed-aggregation algebraic multigrid (Vaněk, Mandel & Brezina 1996) as a CG
+//! preconditioner for the PPE: one symmetric V-cycle per application. IC(0)'s iteration
+//! count grows like √N on the PPE (docs/BENCH.md, "Scaling"); a multigrid cycle removes the
+//! smooth error on coarser grids, so its count stays nearly flat as the particles get finer.
+//!
+//! Built from the matrix alone (no particle geometry): strong couplings |a_ij| ≥ θ √(a_ii a_jj)
+//! are grouped into aggregates, the piecewise-constant prolongator of the aggregates is
+//! smoothed by one damped-Jacobi step, and the coarse matrix is the Galerkin product PᵀAP;
+//! down to a few hundred unknowns, which a dense Cholesky solves. Every operation is a row
+//! loop with a fixed summation order, so the result is the same on any number of threads.
+
+use crate::ppe::PpeMatrix;
+use faer::Par;
+use rayon::prelude::*;
+
+/// Strength threshold θ of a coupling (0.08 is the usual choice for 2D Poisson problems).
+const STRENGTH: f64 = 0.08;
+/// Grids at or below this size are solved directly.
+const COARSEST: usize = 64;
+/// Hierarchy depth limit (a grid that stops shrinking ends it too).
+const MAX_LEVELS: usize = 25;
+/// Damped-Jacobi sweeps before and after each coarse correction.
+const SWEEPS: usize = 2;
+/// Rows per parallel chunk of the level loops.
+const CHUNK: usize = 2048;
+
+/// Compressed sparse rows with u32 columns.
+#[derive(Debug, Clone, Default)]
+struct Csr {
+    rows: usize,
+    cols: usize,
+    row_ptr: Vec<usize>,
+    col: Vec<u32>,
+    val: Vec<f64>,
+}
+
+impl Csr {
+    fn from_ppe(a: &PpeMatrix) -> Csr {
+        Csr {
+            rows: a.n,
+            cols: a.n,
+            row_ptr: a.row_ptr.clone(),
+            col: a.col.iter().map(|&c| c as u32).collect(),
+            val: a.val.clone(),
+        }
+    }
+
+    #[inline]
+    fn row(&self, i: usize) -> (&[u32], &[f64]) {
+        let r = self.row_ptr[i]..self.row_ptr[i + 1];
+        (&self.col[r.clone()], &self.val[r])
+    }
+
+    #[inline]
+    fn row_dot(&self, i: usize, x: &[f64]) -> f64 {
+        let (c, v) = self.row(i);
+        c.iter().zip(v).map(|(&j, &a)| a * x[j as usize]).sum()
+    }
+
+    fn diagonal(&self) -> Vec<f64> {
+        (0..self.rows)
+            .map(|i| {
+                let (c, v) = self.row(i);
+                c.iter()
+                    .zip(v)
+                    .find(|(j, _)| **j as usize == i)
+                    .map_or(0.0, |(_, a)| *a)
+            })
+            .collect()
+    }
+
+    /// Aᵀ (a counting sort by column).
+    fn transpose(&self) -> Csr {
+        let mut count = vec![0usize; self.cols + 1];
+        for &j in &self.col {
+            count[j as usize + 1] += 1;
+        }
+        for k in 0..self.cols {
+            count[k + 1] += count[k];
+        }
+        let row_ptr = count.clone();
+        let mut next = count;
+        let mut col = vec![0u32; self.col.len()];
+        let mut val = vec![0.0; self.val.len()];
+        for i in 0..self.rows {
+            let (c, v) = self.row(i);
+            for (&j, &a) in c.iter().zip(v) {
+                let p = next[j as usize];
+                col[p] = i as u32;
+                val[p] = a;
+                next[j as usize] += 1;
+            }
+        }
+        Csr {
+            rows: self.cols,
+            cols: self.rows,
+            row_ptr,
+            col,
+            val,
+        }
+    }
+
+    /// A B (Gustavson's row-by-row product with a dense accumulator; columns unsorted).
+    fn times(&self, b: &Csr) -> Csr {
+        let mut row_ptr = Vec::with_capacity(self.rows + 1);
+        row_ptr.push(0);
+        let (mut col, mut val) = (Vec::new(), Vec::new());
+        let mut acc = vec![0.0; b.cols];
+        let mut seen = vec![false; b.cols];
+        let mut touched: Vec<u32> = Vec::new();
+        for i in 0..self.rows {
+            let (ca, va) = self.row(i);
+            for (&k, &a) in ca.iter().zip(va) {
+                let (cb, vb) = b.row(k as usize);
+                for (&j, &bv) in cb.iter().zip(vb) {
+                    let j = j as usize;
+                    if !seen[j] {
+                        seen[j] = true;
+                        touched.push(j as u32);
+                    }
+                    acc[j] += a * bv;
+                }
+            }
+            // Columns in first-touched order: nothing downstream needs them sorted.
+            for &j in &touched {
+                let j = j as usize;
+                col.push(j as u32);
+                val.push(acc[j]);
+                acc[j] = 0.0;
+                seen[j] = false;
+            }
+            touched.clear();
+            row_ptr.push(col.len());
+        }
+        Csr {
+            rows: self.rows,
+            cols: b.cols,
+            row_ptr,
+            col,
+            val,
+        }
+    }
+}
+
+/// y = f(i) for every row i, in parallel chunks when `par` is.
+fn for_rows(par: Par, y: &mut [f64], f: impl Fn(usize) -> f64 + Sync) {
+    if matches!(par, Par::Rayon(_)) && y.len() > CHUNK {
+        y.par_chunks_mut(CHUNK).enumerate().for_each(|(c, ys)| {
+            for (k, yk) in ys.iter_mut().enumerate() {
+                *yk = f(c * CHUNK + k);
+            }
+        });
+    } else {
+        for (i, yi) in y.iter_mut().enumerate() {
+            *yi = f(i);
+        }
+    }
+}
+
+/// Aggregates of the strong-coupling graph (the three passes of Vaněk et al.): a node whose
+/// strong neighbours are all free starts an aggregate with them; a node left over joins the
+/// aggregate it is most strongly coupled to; what is still left groups with its free strong
+/// neighbours. Returns the aggregate of every node and the aggregate count.
+fn aggregate(a: &Csr, diag: &[f64]) -> (Vec<u32>, usize) {
+    const FREE: u32 = u32::MAX;
+    let n = a.rows;
+    let strong = |i: usize, j: usize, v: f64| {
+        j != i && v != 0.0 && v * v >= STRENGTH * STRENGTH * diag[i] * diag[j]
+    };
+    let mut agg = vec![FREE; n];
+    let mut count = 0u32;
+    for i in 0..n {
+        if agg[i] != FREE {
+            continue;
+        }
+        let (c, v) = a.row(i);
+        let free = c
+            .iter()
+            .zip(v)
+            .all(|(&j, &x)| !strong(i, j as usize, x) || agg[j as usize] == FREE);
+        if free {
+            agg[i] = count;
+            for (&j, &x) in c.iter().zip(v) {
+                if strong(i, j as usize, x) {
+                    agg[j as usize] = count;
+                }
+            }
+            count += 1;
+        }
+    }
+    let first = agg.clone();
+    for i in 0..n {
+        if first[i] != FREE {
+            continue;
+        }
+        let (c, v) = a.row(i);
+        let mut best = (0.0, FREE);
+        for (&j, &x) in c.iter().zip(v) {
+            let j = j as usize;
+            if strong(i, j, x) && first[j] != FREE && x.abs() > best.0 {
+                best = (x.abs(), first[j]);
+            }
+        }
+        agg[i] = best.1;
+    }
+    for i in 0..n {
+        if agg[i] != FREE {
+            continue;
+        }
+        agg[i] = count;
+        let (c, v) = a.row(i);
+        for (&j, &x) in c.iter().zip(v) {
+            if strong(i, j as usize, x) && agg[j as usize] == FREE {
+                agg[j as usize] = count;
+            }
+        }
+        count += 1;
+    }
+    (agg, count as usize)
+}
+
+/// Largest eigenvalue of D⁻¹A by power iteration (a few steps from a fixed start: only the
+/// damping factors use it, and they need it within tens of per cent).
+fn spectral_radius(a: &Csr, inv_diag: &[f64]) -> f64 {
+    let n = a.rows;
+    let mut x: Vec<f64> = (0..n)
+        .map(|i| 1.0 + ((i * 7919) % 13) as f64 / 13.0)
+        .collect();
+    let mut y = vec![0.0; n];
+    let mut lambda = 1.0;
+    for _ in 0..12 {
+        for i in 0..n {
+            y[i] = inv_diag[i] * a.row_dot(i, &x);
+        }
+        let norm = y.iter().map(|v| v * v).sum::<f64>().sqrt();
+        let xnorm = x.iter().map(|v| v * v).sum::<f64>().sqrt();
+        if !(norm > 0.0) || !(xnorm > 0.0) {
+            break;
+        }
+        lambda = norm / xnorm;
+        for (xi, yi) in x.iter_mut().zip(&y) {
+            *xi = yi / norm;
+        }
+    }
+    lambda
+}
+
+/// One grid of the hierarchy: its matrix, Jacobi data, and the transfers to the next.
+#[derive(Debug, Clone)]
+struct Level {
+    a: Csr,
+    inv_diag: Vec<f64>,
+    /// Damping ω of the Jacobi smoother: 4 / (3 λ_max(D⁻¹A)).
+    omega: f64,
+    /// Prolongator (this grid × the next) and its transpose, the restriction.
+    p: Csr,
+    r: Csr,
+}
+
+/// The hierarchy and a dense Cholesky factor of the coarsest grid.
+#[derive(Debug, Clone)]
+pub struct Amg {
+    levels: Vec<Level>,
+    coarse_n: usize,
+    /// Lower Cholesky factor of the coarsest matrix, row-major.
+    coarse_l: Vec<f64>,
+    par: Par,
+}
+
+/// Work vectors of one V-cycle, per level: x, b, residual.
+#[derive(Debug, Clone, Default)]
+pub struct AmgWork {
+    x: Vec<Vec<f64>>,
+    b: Vec<Vec<f64>>,
+    t: Vec<Vec<f64>>,
+}
+
+impl Amg {
+    /// Builds the hierarchy of `a`; None when a diagonal is not positive or the coarsest
+    /// matrix is not positive definite (the caller keeps another preconditioner).
+    pub fn new(a: &PpeMatrix) -> Option<Amg> {
+        let par = a.par;
+        let mut levels = Vec::new();
+        let mut current = Csr::from_ppe(a);
+        while current.rows > COARSEST && levels.len() < MAX_LEVELS {
+            let diag = current.diagonal();
+            if diag.iter().any(|d| !(*d > 0.0)) {
+                return None;
+            }
+            let inv_diag: Vec<f64> = diag.iter().map(|d| 1.0 / d).collect();
+            let (agg, nc) = aggregate(&current, &diag);
+            if nc == 0 || nc * 10 > current.rows * 9 {
+                break; // the grid no longer coarsens
+            }
+            let omega = 4.0 / (3.0 * spectral_radius(&current, &inv_diag).max(1e-300));
+            // P = (I − ω D⁻¹ A) P₀, P₀ the aggregates' indicator columns.
+            let n = current.rows;
+            let p0 = Csr {
+                rows: n,
+                cols: nc,
+                row_ptr: (0..=n).collect(),
+                col: agg.clone(),
+                val: vec![1.0; n],
+            };
+            let ap0 = current.times(&p0);
+            let mut p = ap0;
+            for i in 0..n {
+                let s = -omega * inv_diag[i];
+                let r = p.row_ptr[i]..p.row_ptr[i + 1];
+                for k in r {
+                    p.val[k] *= s;
+                    if p.col[k] == agg[i] {
+                        p.val[k] += 1.0;
+                    }
+                }
+            }
+            let r = p.transpose();
+            let coarse = r.times(&current.times(&p));
+            levels.push(Level {
+                a: current,
+                inv_diag,
+                omega,
+                p,
+                r,
+            });
+            current = coarse;
+        }
+        // Dense Cholesky of the coarsest grid.
+        let m = current.rows;
+        let mut l = vec![0.0; m * m];
+        for i in 0..m {
+            let (c, v) = current.row(i);
+            for (&j, &x) in c.iter().zip(v) {
+                l[i * m + j as usize] = x;
+            }
+        }
+        for j in 0..m {
+            let d = l[j * m + j] - (0..j).map(|k| l[j * m + k].powi(2)).sum::<f64>();
+            if !(d > 0.0) {
+                return None;
+            }
+            let d = d.sqrt();
+            l[j * m + j] = d;
+            for i in j + 1..m {
+                let s = l[i * m + j] - (0..j).map(|k| l[i * m + k] * l[j * m + k]).sum::<f64>();
+                l[i * m + j] = s / d;
+            }
+            for i in 0..j {
+                l[i * m + j] = 0.0;
+            }
+        }
+        Some(Amg {
+            levels,
+            coarse_n: m,
+            coarse_l: l,
+            par,
+        })
+    }
+
+    /// Unknowns of each grid, finest first.
+    pub fn sizes(&self) -> Vec<usize> {
+        let mut s: Vec<usize> = self.levels.iter().map(|l| l.a.rows).collect();
+        s.push(self.coarse_n);
+        s
+    }
+
+    /// z ← M⁻¹ z: one V-cycle on A x = z from x = 0.
+    pub fn apply(&self, z: &mut [f64], work: &mut AmgWork) {
+        let sizes = self.sizes();
+        if work.x.iter().map(|v| v.len()).ne(sizes.iter().copied()) {
+            work.x = sizes.iter().map(|&n| vec![0.0; n]).collect();
+            work.b = sizes.iter().map(|&n| vec![0.0; n]).collect();
+            work.t = sizes.iter().map(|&n| vec![0.0; n]).collect();
+        }
+        work.b[0].copy_from_slice(z);
+        self.cycle(0, work);
+        z.copy_from_slice(&work.x[0]);
+    }
+
+    fn cycle(&self, k: usize, work: &mut AmgWork) {
+        if k == self.levels.len() {
+            let (b, x) = (&work.b[k], &mut work.x[k]);
+            self.coarse_solve(b, x);
+            return;
+        }
+        let lv = &self.levels[k];
+        let par = self.par;
+        // Pre-smoothing from x = 0: the first sweep is x = ω D⁻¹ b.
+        {
+            let (b, x) = (&work.b[k], &mut work.x[k]);
+            for_rows(par, x, |i| lv.omega * lv.inv_diag[i] * b[i]);
+        }
+        for _ in 1..SWEEPS {
+            self.jacobi_sweep(k, work);
+        }
+        // Residual, restricted to the next grid.
+        {
+            let (b, x, t) = (&work.b[k], &work.x[k], &mut work.t[k]);
+            for_rows(par, t, |i| b[i] - lv.a.row_dot(i, x));
+        }
+        {
+            let (lo, hi) = work.b.split_at_mut(k + 1);
+            let (t, bc) = (&work.t[k], &mut hi[0]);
+            let _ = lo;
+            for_rows(par, bc, |i| lv.r.row_dot(i, t));
+        }
+        self.cycle(k + 1, work);
+        // Coarse correction, then post-smoothing (the same sweeps: a symmetric cycle).
+        {
+            let (lo, hi) = work.x.split_at_mut(k + 1);
+            let (x, xc, t) = (&mut lo[k], &hi[0], &mut work.t[k]);
+            for_rows(par, t, |i| x[i] + lv.p.row_dot(i, xc));
+            x.copy_from_slice(t);
+        }
+        for _ in 0..SWEEPS {
+            self.jacobi_sweep(k, work);
+        }
+    }
+
+    /// x ← x + ω D⁻¹ (b − A x) on grid k.
+    fn jacobi_sweep(&self, k: usize, work: &mut AmgWork) {
+        let lv = &self.levels[k];
+        let (b, x, t) = (&work.b[k], &mut work.x[k], &mut work.t[k]);
+        {
+            let x = &*x;
+            for_rows(self.par, t, |i| {
+                x[i] + lv.omega * lv.inv_diag[i] * (b[i] - lv.a.row_dot(i, x))
+            });
+        }
+        x.copy_from_slice(t);
+    }
+
+    fn coarse_solve(&self, b: &[f64], x: &mut [f64]) {
+        let m = self.coarse_n;
+        let l = &self.coarse_l;
+        for i in 0..m {
+            let s: f64 = (0..i).map(|k| l[i * m + k] * x[k]).sum();
+            x[i] = (b[i] - s) / l[i * m + i];
+        }
+        for i in (0..m).rev() {
+            let s: f64 = (i + 1..m).map(|k| l[k * m + i] * x[k]).sum();
+            x[i] = (x[i] - s) / l[i * m + i];
+        }
+    }
+}
+
+#[cfg(test)]
+pub(crate) mod tests {
+    use super::*;
+
+    /// The 5-point Laplacian on an n × n grid with Dirichlet sides, SPD.
+    pub(crate) fn laplace_2d(n: usize) -> PpeMatrix {
+        let idx = |i: usize, j: usize| i * n + j;
+        let (mut row_ptr, mut col, mut val) = (vec![0], Vec::new(), Vec::new());
+        for i in 0..n {
+            for j in 0..n {
+                let mut e: Vec<(usize, f64)> = vec![(idx(i, j), 4.0)];
+                if i > 0 {
+                    e.push((idx(i - 1, j), -1.0));
+                }
+                if i + 1 < n {
+                    e.push((idx(i + 1, j), -1.0));
+                }
+                if j > 0 {
+                    e.push((idx(i, j - 1), -1.0));
+                }
+                if j + 1 < n {
+                    e.push((idx(i, j + 1), -1.0));
+                }
+                e.sort_by_key(|x| x.0);
+                for (c, v) in e {
+                    col.push(c);
+                    val.push(v);
+                }
+                row_ptr.push(col.len());
+            }
+        }
+        PpeMatrix {
+            n: n * n,
+            row_ptr,
+            col,
+            val,
+            par: Par::Seq,
+        }
+    }
+
+    #[test]
+    fn the_galerkin_product_is_the_dense_one() {
+        let a = Csr::from_ppe(&laplace_2d(5));
+        let diag = a.diagonal();
+        let (agg, nc) = aggregate(&a, &diag);
+        assert!(nc > 1 && nc < 25, "{nc}");
+        let p = Csr {
+            rows: 25,
+            cols: nc,
+            row_ptr: (0..=25).collect(),
+            col: agg,
+            val: vec![1.0; 25],
+        };
+        let c = p.transpose().times(&a.times(&p));
+        let dense = |m: &Csr| {
+            let mut d = vec![vec![0.0; m.cols]; m.rows];
+            for i in 0..m.rows {
+                let (cc, vv) = m.row(i);
+                for (&j, &v) in cc.iter().zip(vv) {
+                    d[i][j as usize] += v;
+                }
+            }
+            d
+        };
+        let (da, dp) = (dense(&a), dense(&p));
+        for r in 0..nc {
+            for s in 0..nc {
+                let mut want = 0.0;
+                for i in 0..25 {
+                    for j in 0..25 {
+                        want += dp[i][r] * da[i][j] * dp[j][s];
+                    }
+                }
+                assert!((dense(&c)[r][s] - want).abs() < 1e-12);
+            }
+        }
+    }
+
+    /// The V-cycle is symmetric (⟨M⁻¹u, v⟩ = ⟨u, M⁻¹v⟩) and positive, as CG needs.
+    #[test]
+    fn the_cycle_is_a_symmetric_positive_preconditioner() {
+        let a = laplace_2d(40);
+        let amg = Amg::new(&a).unwrap();
+        assert!(amg.sizes().len() >= 3, "{:?}", amg.sizes());
+        let mut work = AmgWork::default();
+        let u: Vec<f64> = (0..a.n).map(|i| ((i * 37) % 11) as f64 - 5.0).collect();
+        let v: Vec<f64> = (0..a.n).map(|i| ((i * 17) % 7) as f64 - 3.0).collect();
+        let (mut mu, mut mv) = (u.clone(), v.clone());
+        amg.apply(&mut mu, &mut work);
+        amg.apply(&mut mv, &mut work);
+        let dot = |x: &[f64], y: &[f64]| x.iter().zip(y).map(|(a, b)| a * b).sum::<f64>();
+        let (uv, vu) = (dot(&mu, &v), dot(&u, &mv));
+        assert!((uv - vu).abs() < 1e-10 * uv.abs().max(1.0), "{uv} vs {vu}");
+        assert!(dot(&mu, &u) > 0.0 && dot(&mv, &v) > 0.0);
+    }
+}
