@@ -10,11 +10,16 @@ use indicatif::{ProgressBar, ProgressStyle};
 use slosh::checkpoint::{self, Checkpoint, CheckpointPolicy};
 use slosh::recorder::{resume_csv, CsvRecorder, DiagnosticsCsvRecorder, Recorder, Recorders};
 use slosh::runner::{run_with, RunOptions, Summary};
-use slosh::scene::{Overrides, PpeMethod, Scene, Variant, BUNDLED};
+use slosh::scene::{Overrides, PpeMethod, Preconditioner, Scene, Variant, BUNDLED};
 use slosh::Simulation;
-use slosh_lab::bench::{self, BenchCase};
+use slosh_lab::bench::{self, BenchCase, ScalingOptions as BenchScaling};
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
+
+/// Counts heap bytes so `slosh bench --scaling` can report memory per particle (a relaxed
+/// atomic add per allocation; the step allocates little).
+#[global_allocator]
+static ALLOC: slosh_lab::alloc::CountingAlloc = slosh_lab::alloc::CountingAlloc;
 
 #[derive(Parser)]
 #[command(
@@ -39,9 +44,29 @@ enum Command {
         /// Also time the sparse-Cholesky PPE solver.
         #[arg(long)]
         cholesky: bool,
-        /// Resolutions to run [m].
-        #[arg(long, value_delimiter = ',', default_values_t = vec![0.01, 0.005])]
-        l0: Vec<f64>,
+        /// Resolutions to run [m] (default 0.01,0.005; with --scaling 0.01 down to 0.00035).
+        #[arg(long, value_delimiter = ',')]
+        l0: Option<Vec<f64>>,
+        /// Scaling: each resolution for a fixed number of steps; prints µs per particle-step,
+        /// PPE iterations and heap bytes per particle against N, writes scaling.csv and
+        /// scaling.png to --out.
+        #[arg(long)]
+        scaling: bool,
+        /// Timed steps per case (--scaling).
+        #[arg(long, default_value_t = 10)]
+        steps: u64,
+        /// Untimed steps before them (--scaling).
+        #[arg(long, default_value_t = 2)]
+        warmup: u64,
+        /// Thread counts (--scaling).
+        #[arg(long, value_delimiter = ',', default_values_t = vec![1, 2])]
+        threads: Vec<usize>,
+        /// Output folder of --scaling.
+        #[arg(long, default_value = "slosh-out/bench")]
+        out: PathBuf,
+        /// CG preconditioners to run each case with: ic0, amg, jacobi (e.g. ic0,amg).
+        #[arg(long, value_delimiter = ',', default_values_t = vec![String::from("ic0")])]
+        preconditioner: Vec<String>,
     },
     /// List the bundled scenes.
     Scenes,
@@ -337,25 +362,49 @@ fn resume_point(
     Ok((sim, ck.meta))
 }
 
-fn bench(until: Option<f64>, cholesky: bool, l0s: Vec<f64>) -> Result<(), String> {
+/// `--preconditioner` names, in the order given.
+fn parse_preconditioners(names: &[String]) -> Result<Vec<Preconditioner>, String> {
+    names
+        .iter()
+        .map(|n| match n.trim() {
+            "ic0" => Ok(Preconditioner::Ic0),
+            "amg" => Ok(Preconditioner::Amg),
+            "jacobi" => Ok(Preconditioner::Jacobi),
+            other => Err(format!(
+                "--preconditioner `{other}`: expected ic0, amg or jacobi"
+            )),
+        })
+        .collect()
+}
+
+fn bench(
+    until: Option<f64>,
+    cholesky: bool,
+    l0s: Vec<f64>,
+    preconditioners: &[Preconditioner],
+) -> Result<(), String> {
     let base = Scene::bundled("dambreak_2d").map_err(|e| e.to_string())?;
     println!(
         "dam break (cases/dambreak_2d.toml) to t = {} s",
         until.unwrap_or(base.time.end)
     );
     bench::print_header();
-    let mut methods = vec![PpeMethod::Cg];
+    let mut methods: Vec<(PpeMethod, Preconditioner)> = preconditioners
+        .iter()
+        .map(|&p| (PpeMethod::Cg, p))
+        .collect();
     if cholesky {
-        methods.push(PpeMethod::Cholesky);
+        methods.push((PpeMethod::Cholesky, Preconditioner::default()));
     }
     for &l0 in &l0s {
-        for &method in &methods {
+        for &(method, preconditioner) in &methods {
             for threads in [1, 2] {
                 let case = BenchCase {
                     l0,
                     threads,
                     variant: Variant::HlHv,
                     method,
+                    preconditioner,
                 };
                 let s = bench::run_case(&base, &case, until)?;
                 bench::print_row(&case, &s);
@@ -363,6 +412,69 @@ fn bench(until: Option<f64>, cholesky: bool, l0s: Vec<f64>) -> Result<(), String
         }
     }
     Ok(())
+}
+
+fn bench_scaling(opts: BenchScaling, out: &Path) -> Result<(), String> {
+    if opts.steps == 0 {
+        return Err("--steps must be at least 1".into());
+    }
+    if let Some(bad) = opts.l0s.iter().find(|l| !(l.is_finite() && **l > 0.0)) {
+        return Err(format!(
+            "--l0 {bad}: a spacing must be a positive number of metres"
+        ));
+    }
+    if opts.threads.is_empty() || opts.threads.contains(&0) {
+        return Err("--threads: give thread counts of at least 1, e.g. 1,2".into());
+    }
+    std::fs::create_dir_all(out).map_err(|e| format!("{}: {e}", out.display()))?;
+    let base = Scene::bundled("dambreak_2d").map_err(|e| e.to_string())?;
+    let (load1, _, _) = load_average();
+    println!(
+        "dam break scaling: {} untimed + {} timed steps per case, load average {load1:.2} at the start",
+        opts.warmup_steps, opts.steps
+    );
+    bench::print_scaling_header();
+    let mut rows = Vec::new();
+    for &l0 in &opts.l0s {
+        for (&pre, &threads) in opts
+            .preconditioners
+            .iter()
+            .flat_map(|p| opts.threads.iter().map(move |t| (p, t)))
+        {
+            let row = bench::scaling_case(&base, l0, threads, pre, opts.warmup_steps, opts.steps)?;
+            bench::print_scaling_row(&row);
+            rows.push(row);
+            // Written after every case: a long ladder stopped early keeps what it measured.
+            let csv = out.join("scaling.csv");
+            std::fs::write(&csv, bench::scaling_csv(&rows))
+                .map_err(|e| format!("{}: {e}", csv.display()))?;
+        }
+    }
+    for (solver, threads, cost, iters, n) in bench::scaling_exponents(&rows, 10_000) {
+        println!(
+            "N >= 1e4, {solver}, {threads} thread(s), {n} cases: cost per particle-step ~ N^{cost:.3}, PPE iterations ~ N^{iters:.3}"
+        );
+    }
+    let png = out.join("scaling.png");
+    bench::plot_scaling(&rows, &png)?;
+    let (load1, _, _) = load_average();
+    println!(
+        "wrote {} and {}; load average {load1:.2} at the end",
+        out.join("scaling.csv").display(),
+        png.display()
+    );
+    Ok(())
+}
+
+/// The 1, 5 and 15 minute load averages (zeros where /proc/loadavg cannot be read).
+fn load_average() -> (f64, f64, f64) {
+    let text = std::fs::read_to_string("/proc/loadavg").unwrap_or_default();
+    let mut v = text.split_whitespace().map(|w| w.parse().unwrap_or(0.0));
+    (
+        v.next().unwrap_or(0.0),
+        v.next().unwrap_or(0.0),
+        v.next().unwrap_or(0.0),
+    )
 }
 
 /// The exit status of a run: ok, finished over unhealthy output, or stopped.
@@ -400,7 +512,45 @@ fn main() -> ExitCode {
             until,
             cholesky,
             l0,
-        }) => bench(until, cholesky, l0),
+            scaling: false,
+            preconditioner,
+            ..
+        }) => parse_preconditioners(&preconditioner).and_then(|pre| {
+            bench(
+                until,
+                cholesky,
+                l0.unwrap_or_else(|| vec![0.01, 0.005]),
+                &pre,
+            )
+        }),
+        Some(Command::Bench {
+            until,
+            cholesky,
+            l0,
+            scaling: true,
+            steps,
+            warmup,
+            threads,
+            out,
+            preconditioner,
+        }) => {
+            if until.is_some() || cholesky {
+                Err("--scaling runs a fixed number of steps with CG: give --steps, not --until or --cholesky".into())
+            } else {
+                parse_preconditioners(&preconditioner).and_then(|preconditioners| {
+                    bench_scaling(
+                        BenchScaling {
+                            l0s: l0.unwrap_or_else(|| bench::SCALING_L0S.to_vec()),
+                            threads,
+                            preconditioners,
+                            warmup_steps: warmup,
+                            steps,
+                        },
+                        &out,
+                    )
+                })
+            }
+        }
         Some(Command::Fmu(cmd)) => fmu::run_cli(cmd),
         Some(Command::Replay { file }) => rerun_args::replay(&file),
         Some(Command::Stress(a)) => slosh_lab::stress::run_cli(a.into()),

@@ -2,6 +2,7 @@
 //! (`slosh study`), the stress runs (`slosh stress`), the dam-break benchmark (`slosh bench`),
 //! signal measures (periods, smoothing), plots and a plain-thread run scheduler.
 
+pub mod alloc;
 pub mod bench;
 pub mod signal;
 pub mod stress;

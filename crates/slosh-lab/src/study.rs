@@ -974,7 +974,7 @@ pub fn pareto_front(points: &[(f64, f64)]) -> Vec<usize> {
 
 static FONT: &[u8] = include_bytes!("../tools/fonts/DejaVuSans.ttf");
 
-fn ensure_font() {
+pub(crate) fn ensure_font() {
     static ONCE: std::sync::Once = std::sync::Once::new();
     ONCE.call_once(|| {
         let _ =
@@ -990,10 +990,10 @@ fn variant_color(v: Variant) -> plotters::style::RGBColor {
 }
 
 /// Log-axis bounds on whole decades, so that every plot has labelled ticks.
-fn decade_below(v: f64) -> f64 {
+pub(crate) fn decade_below(v: f64) -> f64 {
     10f64.powf((v * 0.999).log10().floor())
 }
-fn decade_above(v: f64) -> f64 {
+pub(crate) fn decade_above(v: f64) -> f64 {
     10f64.powf((v * 1.001).log10().ceil())
 }
 
