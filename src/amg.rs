@@ -100,37 +100,65 @@ impl Csr {
         }
     }
 
-    /// A B (Gustavson's row-by-row product with a dense accumulator; columns unsorted).
-    fn times(&self, b: &Csr) -> Csr {
+    /// A B (Gustavson's row-by-row product with a dense accumulator; columns in first-touched
+    /// order, which nothing downstream needs sorted). Rows in parallel chunks when `par` is;
+    /// each row is formed alone, so the result has the same bits either way.
+    fn times(&self, b: &Csr, par: Par) -> Csr {
+        let chunk_rows = |lo: usize, hi: usize, acc: &mut Vec<f64>, seen: &mut Vec<bool>| {
+            let (mut lens, mut col, mut val) =
+                (Vec::with_capacity(hi - lo), Vec::new(), Vec::new());
+            let mut touched: Vec<u32> = Vec::new();
+            for i in lo..hi {
+                let (ca, va) = self.row(i);
+                for (&k, &a) in ca.iter().zip(va) {
+                    let (cb, vb) = b.row(k as usize);
+                    for (&j, &bv) in cb.iter().zip(vb) {
+                        let j = j as usize;
+                        if !seen[j] {
+                            seen[j] = true;
+                            touched.push(j as u32);
+                        }
+                        acc[j] += a * bv;
+                    }
+                }
+                for &j in &touched {
+                    let j = j as usize;
+                    col.push(j as u32);
+                    val.push(acc[j]);
+                    acc[j] = 0.0;
+                    seen[j] = false;
+                }
+                lens.push(touched.len());
+                touched.clear();
+            }
+            (lens, col, val)
+        };
+        let chunks = self.rows.div_ceil(CHUNK);
+        let parts: Vec<(Vec<usize>, Vec<u32>, Vec<f64>)> =
+            if matches!(par, Par::Rayon(_)) && chunks > 1 {
+                (0..chunks)
+                    .into_par_iter()
+                    .map_init(
+                        || (vec![0.0; b.cols], vec![false; b.cols]),
+                        |(acc, seen), c| {
+                            chunk_rows(c * CHUNK, ((c + 1) * CHUNK).min(self.rows), acc, seen)
+                        },
+                    )
+                    .collect()
+            } else {
+                let (mut acc, mut seen) = (vec![0.0; b.cols], vec![false; b.cols]);
+                vec![chunk_rows(0, self.rows, &mut acc, &mut seen)]
+            };
+        let total: usize = parts.iter().map(|p| p.1.len()).sum();
         let mut row_ptr = Vec::with_capacity(self.rows + 1);
         row_ptr.push(0);
-        let (mut col, mut val) = (Vec::new(), Vec::new());
-        let mut acc = vec![0.0; b.cols];
-        let mut seen = vec![false; b.cols];
-        let mut touched: Vec<u32> = Vec::new();
-        for i in 0..self.rows {
-            let (ca, va) = self.row(i);
-            for (&k, &a) in ca.iter().zip(va) {
-                let (cb, vb) = b.row(k as usize);
-                for (&j, &bv) in cb.iter().zip(vb) {
-                    let j = j as usize;
-                    if !seen[j] {
-                        seen[j] = true;
-                        touched.push(j as u32);
-                    }
-                    acc[j] += a * bv;
-                }
+        let (mut col, mut val) = (Vec::with_capacity(total), Vec::with_capacity(total));
+        for (lens, c, v) in parts {
+            for l in lens {
+                row_ptr.push(row_ptr[row_ptr.len() - 1] + l);
             }
-            // Columns in first-touched order: nothing downstream needs them sorted.
-            for &j in &touched {
-                let j = j as usize;
-                col.push(j as u32);
-                val.push(acc[j]);
-                acc[j] = 0.0;
-                seen[j] = false;
-            }
-            touched.clear();
-            row_ptr.push(col.len());
+            col.extend(c);
+            val.extend(v);
         }
         Csr {
             rows: self.rows,
@@ -221,7 +249,7 @@ fn aggregate(a: &Csr, diag: &[f64]) -> (Vec<u32>, usize) {
 
 /// Largest eigenvalue of D⁻¹A by power iteration (a few steps from a fixed start: only the
 /// damping factors use it, and they need it within tens of per cent).
-fn spectral_radius(a: &Csr, inv_diag: &[f64]) -> f64 {
+fn spectral_radius(a: &Csr, inv_diag: &[f64], par: Par) -> f64 {
     let n = a.rows;
     let mut x: Vec<f64> = (0..n)
         .map(|i| 1.0 + ((i * 7919) % 13) as f64 / 13.0)
@@ -229,9 +257,7 @@ fn spectral_radius(a: &Csr, inv_diag: &[f64]) -> f64 {
     let mut y = vec![0.0; n];
     let mut lambda = 1.0;
     for _ in 0..12 {
-        for i in 0..n {
-            y[i] = inv_diag[i] * a.row_dot(i, &x);
-        }
+        for_rows(par, &mut y, |i| inv_diag[i] * a.row_dot(i, &x));
         let norm = y.iter().map(|v| v * v).sum::<f64>().sqrt();
         let xnorm = x.iter().map(|v| v * v).sum::<f64>().sqrt();
         if !(norm > 0.0) || !(xnorm > 0.0) {
@@ -292,7 +318,7 @@ impl Amg {
             if nc == 0 || nc * 10 > current.rows * 9 {
                 break; // the grid no longer coarsens
             }
-            let omega = 4.0 / (3.0 * spectral_radius(&current, &inv_diag).max(1e-300));
+            let omega = 4.0 / (3.0 * spectral_radius(&current, &inv_diag, par).max(1e-300));
             // P = (I − ω D⁻¹ A) P₀, P₀ the aggregates' indicator columns.
             let n = current.rows;
             let p0 = Csr {
@@ -302,7 +328,7 @@ impl Amg {
                 col: agg.clone(),
                 val: vec![1.0; n],
             };
-            let ap0 = current.times(&p0);
+            let ap0 = current.times(&p0, par);
             let mut p = ap0;
             for i in 0..n {
                 let s = -omega * inv_diag[i];
@@ -315,7 +341,7 @@ impl Amg {
                 }
             }
             let r = p.transpose();
-            let coarse = r.times(&current.times(&p));
+            let coarse = r.times(&current.times(&p, par), par);
             levels.push(Level {
                 a: current,
                 inv_diag,
@@ -497,7 +523,7 @@ pub(crate) mod tests {
             col: agg,
             val: vec![1.0; 25],
         };
-        let c = p.transpose().times(&a.times(&p));
+        let c = p.transpose().times(&a.times(&p, Par::Seq), Par::Seq);
         let dense = |m: &Csr| {
             let mut d = vec![vec![0.0; m.cols]; m.rows];
             for i in 0..m.rows {

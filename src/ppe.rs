@@ -489,14 +489,14 @@ impl PressureSolver for CgSolver {
                 return result;
             }
         }
-        if self.preconditioner == Preconditioner::Ic0 {
+        // IC(0) when asked for, or when the multigrid setup broke down.
+        if self.preconditioner != Preconditioner::Jacobi {
             if let Some(ic) = IncompleteCholesky::new(a, self.ic0_blocks) {
                 self.ran = "cg-ic0";
                 return run_cg(|z| ic.solve_in_place(z), a, b, x, tol, max, &mut self.work);
             }
         }
-        // Jacobi was asked for, or IC(0) or the multigrid setup broke down (a pivot that is
-        // not positive).
+        // Jacobi was asked for, or IC(0) broke down too (a pivot that is not positive).
         self.ran = "cg-jacobi";
         let inv_diag: Vec<f64> = diag.iter().map(|d| 1.0 / d).collect();
         let jacobi = |z: &mut [f64]| {
@@ -644,6 +644,7 @@ mod tests {
 
     fn make_cg(blocks: usize) -> Box<dyn PressureSolver> {
         make_solver(&SolverSpec {
+            preconditioner: Preconditioner::Ic0,
             tolerance: 1e-12,
             max_iterations: 10_000,
             ic0_blocks: blocks,

@@ -556,11 +556,14 @@ pub enum PpeMethod {
 pub enum Preconditioner {
     /// Diagonal (Jacobi) scaling.
     Jacobi,
-    /// Incomplete Cholesky with the matrix's own pattern.
-    #[default]
+    /// Incomplete Cholesky with the matrix's own pattern (the default before the
+    /// performance issue).
     Ic0,
-    /// Smoothed-aggregation algebraic multigrid, one V-cycle (src/amg.rs): iterations nearly
-    /// independent of the particle count, for large runs.
+    /// Smoothed-aggregation algebraic multigrid, one V-cycle (src/amg.rs), the default: CG
+    /// iterations nearly independent of the particle count (7–8 on the dam break from 6 000
+    /// to 330 000 particles where IC(0) took 60–432, docs/BENCH.md), the same bits on any
+    /// thread count.
+    #[default]
     Amg,
 }
 
@@ -570,7 +573,7 @@ pub enum Preconditioner {
 pub struct SolverSpec {
     /// PPE solver: `cg` or `cholesky` (default `cg`).
     pub method: PpeMethod,
-    /// CG preconditioner: `ic0`, `amg` or `jacobi` (default `ic0`).
+    /// CG preconditioner: `amg`, `ic0` or `jacobi` (default `amg`).
     pub preconditioner: Preconditioner,
     /// Relative residual tolerance of CG.
     pub tolerance: f64,
@@ -596,7 +599,7 @@ impl Default for SolverSpec {
     fn default() -> Self {
         SolverSpec {
             method: PpeMethod::Cg,
-            preconditioner: Preconditioner::Ic0,
+            preconditioner: Preconditioner::Amg,
             tolerance: 1.0e-8,
             max_iterations: 5000,
             threads: 1,

@@ -241,8 +241,11 @@ fn a_stopped_run_names_its_cause_and_keeps_the_last_good_state() {
                 | StepFailure::Escaped { .. }
                 // Which check trips first depends on round-off: with the fused CG of the
                 // performance issue an unknown lost the weight of every neighbour first
-                // ("PPE row … has a non-positive diagonal").
+                // ("PPE row … has a non-positive diagonal"); with the multigrid
+                // preconditioner the particles flew out of any tank first (the neighbour
+                // search refused their positions after the corrector, t = 1.615 s).
                 | StepFailure::PressureSolve { .. }
+                | StepFailure::NeighbourSearch { .. }
         ),
         "{d:?}"
     );
