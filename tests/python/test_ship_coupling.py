@@ -4,6 +4,7 @@ libloading) and OSP libcosim (fmi/ship_roll_osp.py with fmi/osp/OspSystemStructu
 Short and coarse (l0 = 0.02 m, 2 s) to keep the suite fast."""
 
 import csv
+import math
 import subprocess
 import sys
 from pathlib import Path
@@ -157,14 +158,17 @@ BARE = dict(LIGHT, rigidFluidOnLhs=False, extrapolateTankMoment=False)
 def test_a_light_ship_needs_the_frozen_fluid_on_its_left_hand_side(ship_fmu, fmu_path):
     """I_f = 1.12 kg m² against I44 + A44 = 0.5: the whole tank moment, one step late,
     makes the loop diverge (measured: the roll rate passes the tank's 100 rad/s input limit
-    at 3.61 s and the tank refuses it); with the frozen fluid on the ship's side the same run
-    stays below 0.01 rad (measured 0.0054 with the sloshing part extrapolated, the default;
-    0.0043 held)."""
+    at 1.12 s with the AMG preconditioner, 3.61 s with IC(0): round-off starts the growth,
+    so the time is not the point), and the tank refuses it; with the frozen fluid on the
+    ship's side the same run stays below 0.01 rad (measured 0.0075 with AMG, 0.0054 with
+    IC(0), the sloshing part extrapolated; 0.0043 held, IC(0))."""
     bare = ship_roll.run(ship_fmu, fmu_path, 4.0, H, BARE, {"l0": L0})
     assert bare.status != "ok" and bare.t_last_good < 4.0, bare.status
-    # The rows kept up to the stop are the run's own: a run stopped at 1 s by its stop time
-    # wrote the same first second.
-    short = ship_roll.run(ship_fmu, fmu_path, 1.0, H, BARE, {"l0": L0})
+    # The rows kept up to the stop are the run's own: a run stopped by its stop time at half
+    # the time the loop diverged wrote the same rows.
+    half = math.floor(bare.t_last_good / 2 / H) * H
+    assert half >= 10 * H, bare.t_last_good
+    short = ship_roll.run(ship_fmu, fmu_path, half, H, BARE, {"l0": L0})
     assert short.status == "ok"
     np.testing.assert_array_equal(np.array(bare.roll[: len(short.roll)]), np.array(short.roll))
     fixed = ship_roll.run(ship_fmu, fmu_path, 4.0, H, dict(LIGHT, rigidFluidOnLhs=True), {"l0": L0})
@@ -177,7 +181,8 @@ def test_a_diverging_loop_stops_cleanly_in_every_host(ship_fmu, fmu_path, slosh_
     stopped status (OSP) that names the last good time, with the rows up to it kept. The
     Rust host stops where fmpy does, to the step (the same calls in the same order); OSP's
     nanosecond time points start the divergence from other round-off, which it amplifies
-    (measured: OSP stopped at 3.29 s, fmpy at 3.61 s), so OSP is only held to stopping."""
+    (measured with AMG: OSP stopped at 0.79 s, fmpy at 1.12 s; with IC(0) 3.29 and 3.61 s),
+    so OSP is only held to stopping."""
     ref = ship_roll.run(ship_fmu, fmu_path, 4.0, H, BARE, {"l0": L0})
     out = tmp_path / "rust.csv"
     args = [str(slosh_bin), "fmu", "couple", "--ship", str(ship_fmu), "--tank", str(fmu_path),
@@ -194,10 +199,12 @@ def test_a_diverging_loop_stops_cleanly_in_every_host(ship_fmu, fmu_path, slosh_
                                     ship_params=BARE)
     assert status.startswith("stopped") and "last good time" in status, status
     assert osp[-1][0] < 4.0
-    # Its rows up to the stop are the run's own: an OSP run stopped at 1 s by its stop time
-    # wrote the same first second. (Not fmpy's: in this unstable loop the nanosecond
-    # round-off grows to 0.06 rad within the first second.)
-    short, short_status = ship_roll_osp.run(1.0, L0, tank_fmu=fmu_path, ship_fmu=ship_fmu,
+    # Its rows up to the stop are the run's own: an OSP run stopped by its stop time at half
+    # the time it diverged wrote the same rows. (Not fmpy's: in this unstable loop the
+    # nanosecond round-off grows to 0.06 rad within the first second.)
+    half = math.floor(osp[-1][0] / 2 / H) * H
+    assert half >= 10 * H, osp[-1][0]
+    short, short_status = ship_roll_osp.run(half, L0, tank_fmu=fmu_path, ship_fmu=ship_fmu,
                                             ship_params=BARE)
     assert short_status == "ok", short_status
     np.testing.assert_array_equal(np.array(osp[: len(short)]), np.array(short))
