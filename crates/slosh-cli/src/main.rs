@@ -44,7 +44,7 @@ enum Command {
         /// Also time the sparse-Cholesky PPE solver.
         #[arg(long)]
         cholesky: bool,
-        /// Resolutions to run [m] (default 0.01,0.005; with --scaling 0.01 down to 0.00035).
+        /// Resolutions to run [m] (default 0.01,0.005; with --scaling 0.01 halved down to 0.0003125).
         #[arg(long, value_delimiter = ',')]
         l0: Option<Vec<f64>>,
         /// Scaling: each resolution for a fixed number of steps; prints µs per particle-step,
@@ -428,6 +428,7 @@ fn bench_scaling(opts: BenchScaling, out: &Path) -> Result<(), String> {
     }
     std::fs::create_dir_all(out).map_err(|e| format!("{}: {e}", out.display()))?;
     let base = Scene::bundled("dambreak_2d").map_err(|e| e.to_string())?;
+    bench::check_scaling(&base, &opts)?;
     let (load1, _, _) = load_average();
     println!(
         "dam break scaling: {} untimed + {} timed steps per case, load average {load1:.2} at the start",

@@ -84,8 +84,34 @@ pub struct ScalingOptions {
     pub steps: u64,
 }
 
-/// The default ladder: l0 = 10 mm (≈ 2 000 particles) down to 0.35 mm (≈ 1 000 000).
-pub const SCALING_L0S: [f64; 6] = [0.01, 0.005, 0.0025, 0.00125, 0.000625, 0.00035];
+/// The default ladder: l0 = 10 mm (≈ 2 000 particles) halved down to 0.3125 mm (≈ 1 300 000;
+/// every spacing divides the tank and the column).
+pub const SCALING_L0S: [f64; 6] = [0.01, 0.005, 0.0025, 0.00125, 0.000625, 0.0003125];
+
+/// The dam break at spacing `l0` and `threads`, validated (a spacing the tank refuses is an
+/// error that names it).
+fn scaling_scene(base: &Scene, l0: f64, threads: usize) -> Result<Scene, String> {
+    let mut scene = base.clone();
+    Overrides {
+        l0: Some(l0),
+        threads: Some(threads),
+        ..Overrides::default()
+    }
+    .apply(&mut scene)
+    .map_err(|e| format!("--l0 {l0}: {e}"))?;
+    Ok(scene)
+}
+
+/// Checks every case of a ladder before the first runs, so a long ladder does not stop
+/// half-way on a spacing the tank refuses.
+pub fn check_scaling(base: &Scene, opts: &ScalingOptions) -> Result<(), String> {
+    for &l0 in &opts.l0s {
+        for &t in &opts.threads {
+            scaling_scene(base, l0, t)?;
+        }
+    }
+    Ok(())
+}
 
 /// One resolution on one thread count.
 #[derive(Debug, Clone, PartialEq)]
@@ -127,14 +153,7 @@ pub fn scaling_case(
 ) -> Result<ScalingRow, String> {
     use crate::alloc;
     use std::time::Instant;
-    let mut scene = base.clone();
-    Overrides {
-        l0: Some(l0),
-        threads: Some(threads),
-        ..Overrides::default()
-    }
-    .apply(&mut scene)
-    .map_err(|e| e.to_string())?;
+    let mut scene = scaling_scene(base, l0, threads)?;
     scene.solver.preconditioner = preconditioner;
     let live_before = alloc::live_bytes();
     alloc::reset_peak();
@@ -469,5 +488,24 @@ mod tests {
         assert!(ex[0].2.is_finite() && ex[0].3.is_finite());
         assert!(scaling_exponents(&rows, rows[1].total + 1).is_empty());
         assert_eq!(scaling_csv(&rows).lines().count(), 3);
+    }
+
+    #[test]
+    fn the_default_ladder_is_accepted_and_a_refused_spacing_is_named_first() {
+        let base = Scene::bundled("dambreak_2d").unwrap();
+        let mut opts = ScalingOptions {
+            l0s: SCALING_L0S.to_vec(),
+            threads: vec![1, 2],
+            preconditioners: vec![Preconditioner::Amg],
+            warmup_steps: 1,
+            steps: 1,
+        };
+        check_scaling(&base, &opts).unwrap();
+        opts.l0s.push(0.00035);
+        let e = check_scaling(&base, &opts).unwrap_err();
+        assert!(
+            e.contains("--l0 0.00035") && e.contains("tank.length"),
+            "{e}"
+        );
     }
 }
