@@ -19,6 +19,9 @@ const STRENGTH: f64 = 0.08;
 const COARSEST: usize = 64;
 /// Hierarchy depth limit (a grid that stops shrinking ends it too).
 const MAX_LEVELS: usize = 25;
+/// Largest coarsest grid factorised densely (n² memory, n³/3 work): a hierarchy whose
+/// coarsening stalls above it (a matrix without strong couplings) is refused.
+const DENSE_LIMIT: usize = 1500;
 /// Damped-Jacobi sweeps before and after each coarse correction.
 const SWEEPS: usize = 2;
 /// Rows per parallel chunk of the level loops.
@@ -302,8 +305,9 @@ pub struct AmgWork {
 }
 
 impl Amg {
-    /// Builds the hierarchy of `a`; None when a diagonal is not positive or the coarsest
-    /// matrix is not positive definite (the caller keeps another preconditioner).
+    /// Builds the hierarchy of `a`; None when a diagonal is not positive, the coarsening
+    /// stalls above [`DENSE_LIMIT`] unknowns, or the coarsest matrix is not positive definite
+    /// (the caller keeps another preconditioner).
     pub fn new(a: &PpeMatrix) -> Option<Amg> {
         let par = a.par;
         let mut levels = Vec::new();
@@ -353,6 +357,9 @@ impl Amg {
         }
         // Dense Cholesky of the coarsest grid.
         let m = current.rows;
+        if m > DENSE_LIMIT {
+            return None;
+        }
         let mut l = vec![0.0; m * m];
         for i in 0..m {
             let (c, v) = current.row(i);

@@ -737,6 +737,27 @@ mod tests {
         }
     }
 
+    /// A matrix without strong couplings does not coarsen: the multigrid setup refuses it
+    /// (a dense coarsest grid of 5 000 would take 200 MB) and CG runs on IC(0), named so.
+    #[test]
+    fn amg_falls_back_to_ic0_where_the_grid_does_not_coarsen() {
+        let n = 5000;
+        let a = PpeMatrix {
+            n,
+            row_ptr: (0..=n).collect(),
+            col: (0..n).collect(),
+            val: (0..n).map(|i| 1.0 + (i % 7) as f64).collect(),
+            par: Par::Seq,
+        };
+        assert!(Amg::new(&a).is_none());
+        let mut cg = make_solver(&SolverSpec::default());
+        let b = vec![1.0; n];
+        let mut x = vec![0.0; n];
+        cg.solve(&a, &b, &mut x).unwrap();
+        assert_eq!(cg.name(), "cg-ic0");
+        assert!((x[3] - 0.25).abs() < 1e-12, "{}", x[3]);
+    }
+
     #[test]
     fn the_name_says_which_preconditioner_ran() {
         // An indefinite matrix: IC(0) breaks down (negative pivot) and Jacobi runs instead;
