@@ -64,9 +64,13 @@ enum Command {
         /// Output folder of --scaling.
         #[arg(long, default_value = "slosh-out/bench")]
         out: PathBuf,
-        /// CG preconditioners to run each case with: ic0, amg, jacobi (e.g. ic0,amg).
-        #[arg(long, value_delimiter = ',', default_values_t = vec![String::from("ic0")])]
+        /// CG preconditioners to run each case with: amg, ic0, jacobi (e.g. ic0,amg).
+        #[arg(long, value_delimiter = ',', default_values_t = vec![String::from("amg")])]
         preconditioner: Vec<String>,
+        /// With --scaling: fit and plot the rows of this scaling.csv (to --out) instead of
+        /// running; the other run options are not used.
+        #[arg(long)]
+        from_csv: Option<PathBuf>,
     },
     /// List the bundled scenes.
     Scenes,
@@ -451,19 +455,25 @@ fn bench_scaling(opts: BenchScaling, out: &Path) -> Result<(), String> {
                 .map_err(|e| format!("{}: {e}", csv.display()))?;
         }
     }
-    for (solver, threads, cost, iters, n) in bench::scaling_exponents(&rows, 10_000) {
+    let (load1, _, _) = load_average();
+    println!(
+        "wrote {}; load average {load1:.2} at the end",
+        out.join("scaling.csv").display()
+    );
+    report_scaling(&rows, out)
+}
+
+/// The fitted exponents and the PNG of a ladder's rows.
+fn report_scaling(rows: &[bench::ScalingRow], out: &Path) -> Result<(), String> {
+    for (solver, threads, cost, iters, n) in bench::scaling_exponents(rows, 10_000) {
         println!(
             "N >= 1e4, {solver}, {threads} thread(s), {n} cases: cost per particle-step ~ N^{cost:.3}, PPE iterations ~ N^{iters:.3}"
         );
     }
+    std::fs::create_dir_all(out).map_err(|e| format!("{}: {e}", out.display()))?;
     let png = out.join("scaling.png");
-    bench::plot_scaling(&rows, &png)?;
-    let (load1, _, _) = load_average();
-    println!(
-        "wrote {} and {}; load average {load1:.2} at the end",
-        out.join("scaling.csv").display(),
-        png.display()
-    );
+    bench::plot_scaling(rows, &png)?;
+    println!("wrote {}", png.display());
     Ok(())
 }
 
@@ -515,6 +525,7 @@ fn main() -> ExitCode {
             l0,
             scaling: false,
             preconditioner,
+            from_csv: None,
             ..
         }) => parse_preconditioners(&preconditioner).and_then(|pre| {
             bench(
@@ -525,6 +536,11 @@ fn main() -> ExitCode {
             )
         }),
         Some(Command::Bench {
+            scaling: false,
+            from_csv: Some(_),
+            ..
+        }) => Err("--from-csv reads a scaling ladder: give --scaling with it".into()),
+        Some(Command::Bench {
             until,
             cholesky,
             l0,
@@ -534,6 +550,25 @@ fn main() -> ExitCode {
             threads,
             out,
             preconditioner,
+            from_csv: Some(csv),
+        }) => {
+            let _ = (until, cholesky, l0, steps, warmup, threads, preconditioner);
+            std::fs::read_to_string(&csv)
+                .map_err(|e| format!("--from-csv {}: {e}", csv.display()))
+                .and_then(|text| bench::parse_scaling_csv(&text))
+                .and_then(|rows| report_scaling(&rows, &out))
+        }
+        Some(Command::Bench {
+            until,
+            cholesky,
+            l0,
+            scaling: true,
+            steps,
+            warmup,
+            threads,
+            out,
+            preconditioner,
+            from_csv: None,
         }) => {
             if until.is_some() || cholesky {
                 Err("--scaling runs a fixed number of steps with CG: give --steps, not --until or --cholesky".into())

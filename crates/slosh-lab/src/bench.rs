@@ -287,6 +287,52 @@ pub fn scaling_csv(rows: &[ScalingRow]) -> String {
     s
 }
 
+/// Rows read back from a `scaling.csv` written by [`scaling_csv`] (to plot a finished ladder
+/// again without running it).
+pub fn parse_scaling_csv(text: &str) -> Result<Vec<ScalingRow>, String> {
+    let mut lines = text.lines();
+    let header = lines.next().ok_or("an empty scaling.csv")?;
+    if !header.starts_with("l0,solver,threads,") {
+        return Err(format!("not a scaling.csv header: `{header}`"));
+    }
+    lines
+        .enumerate()
+        .filter(|(_, l)| !l.trim().is_empty())
+        .map(|(k, line)| {
+            let bad = |what: &str| format!("scaling.csv line {}: {what}: `{line}`", k + 2);
+            let (fields, status) = line
+                .split_once(",\"")
+                .ok_or_else(|| bad("no quoted status at the end"))?;
+            let f: Vec<&str> = fields.split(',').collect();
+            if f.len() != 15 {
+                return Err(bad("expected 16 fields"));
+            }
+            let num = |i: usize| {
+                f[i].parse::<f64>()
+                    .map_err(|_| bad("a field is not a number"))
+            };
+            Ok(ScalingRow {
+                l0: num(0)?,
+                solver: f[1].to_string(),
+                threads: num(2)? as usize,
+                fluid: num(3)? as usize,
+                total: num(4)? as usize,
+                setup_s: num(5)?,
+                steps: num(6)? as u64,
+                wall_s: num(7)?,
+                us_per_particle_step: num(8)?,
+                ppe_iterations_mean: num(9)?,
+                solve_share: num(10)?,
+                assembly_share: num(11)?,
+                neighbours_share: num(12)?,
+                peak_bytes: num(13)? as usize,
+                bytes_per_particle: num(14)?,
+                status: status.trim_end_matches('"').to_string(),
+            })
+        })
+        .collect()
+}
+
 /// Least-squares slope of log y against log x (the exponent a of y ∝ x^a); `None` with fewer
 /// than two usable points (x, y > 0) or no spread in x.
 pub fn loglog_slope(points: &[(f64, f64)]) -> Option<f64> {
@@ -383,6 +429,7 @@ pub fn plot_scaling(rows: &[ScalingRow], path: &std::path::Path) -> Result<(), S
         RGBColor(31, 119, 180),
         RGBColor(214, 39, 40),
         RGBColor(44, 160, 44),
+        RGBColor(148, 103, 189),
     ];
     let lines = series(&ok);
     for (panel, (name, metric)) in panels.iter().zip(metrics) {
@@ -407,7 +454,7 @@ pub fn plot_scaling(rows: &[ScalingRow], path: &std::path::Path) -> Result<(), S
             .configure_mesh()
             .x_desc("particles N")
             .x_label_formatter(&|v| format!("{v:.0e}"))
-            .y_label_formatter(&|v| format!("{v:.3}"))
+            .y_label_formatter(&|v| format!("{v}"))
             .label_style(("sans-serif", 14))
             .draw()
             .map_err(e)?;
@@ -488,6 +535,14 @@ mod tests {
         assert!(ex[0].2.is_finite() && ex[0].3.is_finite());
         assert!(scaling_exponents(&rows, rows[1].total + 1).is_empty());
         assert_eq!(scaling_csv(&rows).lines().count(), 3);
+        let back = parse_scaling_csv(&scaling_csv(&rows)).unwrap();
+        assert_eq!(back.len(), 2);
+        assert_eq!(
+            (back[1].fluid, back[1].steps, back[1].solver.as_str()),
+            (rows[1].fluid, 3, "cg-ic0")
+        );
+        assert!((back[1].us_per_particle_step - rows[1].us_per_particle_step).abs() < 1e-5);
+        assert!(parse_scaling_csv("t,x\n").is_err());
     }
 
     #[test]
