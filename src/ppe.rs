@@ -705,8 +705,8 @@ mod tests {
     }
 
     /// Multigrid's point: on the 2D Laplacian, 16× the unknowns leave its CG iteration count
-    /// nearly where it was, while IC(0)'s grows like √N (×4 here). Measured: IC(0) 31 → 117,
-    /// AMG 8 → 9 (32² → 128² unknowns, tolerance 1e-8).
+    /// nearly where it was, while IC(0)'s grows like √N (×4 here). Measured: IC(0) 33 → 121,
+    /// AMG 8 → 10 (32² → 128² unknowns, tolerance 1e-8).
     #[test]
     fn amg_iterations_stay_flat_where_ic0s_grow() {
         let it = |n, p| solve_2d(n, p, Par::Seq).0.iterations;
