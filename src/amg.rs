@@ -390,6 +390,67 @@ impl Amg {
         })
     }
 
+    /// Carries this hierarchy, built on an earlier matrix whose rows were the particles
+    /// `old_ids`, over to `a` (rows `a.row_ids`): the finest grid takes `a` itself (the
+    /// smoother sees the current matrix), each row keeps the prolongator row of the same
+    /// particle (none for a particle that was not an unknown then), and the coarse grids stay
+    /// as they were. Setting up costs one pass over `a` instead of the Galerkin products. The
+    /// cycle stays symmetric, and positive as long as the smoother contracts (ω λ_max < 2,
+    /// kept by the Gershgorin bound of D⁻¹A), so it is still a valid CG preconditioner; how
+    /// well it works as the particles move is for the caller to watch (the iteration count).
+    /// False, leaving the hierarchy unusable, when `a` has a non-positive diagonal or no row
+    /// identities.
+    pub fn carry_over(&mut self, old_ids: &[u32], a: &PpeMatrix) -> bool {
+        if self.levels.is_empty() || a.row_ids.len() != a.n || old_ids.is_empty() {
+            return false;
+        }
+        let fine = Csr::from_ppe(a);
+        let diag = fine.diagonal();
+        if diag.iter().any(|d| !(*d > 0.0)) {
+            return false;
+        }
+        let inv_diag: Vec<f64> = diag.iter().map(|d| 1.0 / d).collect();
+        // Gershgorin: λ_max(D⁻¹A) ≤ max_i Σ_j |a_ij| / a_ii.
+        let bound = (0..fine.rows)
+            .map(|i| fine.row(i).1.iter().map(|v| v.abs()).sum::<f64>() * inv_diag[i])
+            .fold(0.0, f64::max);
+        let level = &mut self.levels[0];
+        let omega = level.omega.min(1.9 / bound.max(1e-300));
+        let span = old_ids
+            .iter()
+            .chain(&a.row_ids)
+            .map(|&i| i as usize + 1)
+            .max();
+        let mut old_row = vec![u32::MAX; span.unwrap_or(0)];
+        for (r, &id) in old_ids.iter().enumerate() {
+            old_row[id as usize] = r as u32;
+        }
+        let old_p = &level.p;
+        let mut p = Csr {
+            rows: a.n,
+            cols: old_p.cols,
+            row_ptr: Vec::with_capacity(a.n + 1),
+            col: Vec::with_capacity(old_p.col.len()),
+            val: Vec::with_capacity(old_p.val.len()),
+        };
+        p.row_ptr.push(0);
+        for &id in &a.row_ids {
+            let r = old_row[id as usize];
+            if r != u32::MAX {
+                let (c, v) = old_p.row(r as usize);
+                p.col.extend_from_slice(c);
+                p.val.extend_from_slice(v);
+            }
+            p.row_ptr.push(p.col.len());
+        }
+        level.r = p.transpose();
+        level.p = p;
+        level.a = fine;
+        level.inv_diag = inv_diag;
+        level.omega = omega;
+        true
+    }
+
     /// Unknowns of each grid, finest first.
     pub fn sizes(&self) -> Vec<usize> {
         let mut s: Vec<usize> = self.levels.iter().map(|l| l.a.rows).collect();
@@ -514,6 +575,7 @@ pub(crate) mod tests {
             col,
             val,
             par: Par::Seq,
+            row_ids: (0..(n * n) as u32).collect(),
         }
     }
 

@@ -58,6 +58,10 @@ pub struct PpeMatrix {
     /// Parallelism of the matrix-vector product (each row is one dot product, so the result
     /// is the same for any thread count).
     pub par: Par,
+    /// What each row stands for across steps (its particle index), so that a preconditioner
+    /// built on an earlier matrix can be carried over row by row; empty when rows have no
+    /// lasting identity.
+    pub row_ids: Vec<u32>,
 }
 
 impl PpeMatrix {
@@ -222,6 +226,8 @@ pub struct SolveInfo {
     pub iterations: usize,
     /// Relative residual ‖b − A x‖ / ‖b‖ after the solve.
     pub residual: f64,
+    /// Wall time of the preconditioner's setup (multigrid hierarchy, IC(0) factor) [s].
+    pub setup_seconds: f64,
 }
 
 /// A linear solver of the PPE. Implementations keep their caches (symbolic factorisations,
@@ -230,24 +236,39 @@ pub trait PressureSolver: Send {
     /// Solves A x = b; `x` holds the initial guess on entry.
     fn solve(&mut self, a: &PpeMatrix, b: &[f64], x: &mut [f64]) -> Result<SolveInfo, String>;
     fn name(&self) -> &'static str;
+    /// Drops what the next solve would carry over from earlier ones beyond the symbolic
+    /// structure (the multigrid hierarchy), so that it depends on its matrix alone: called
+    /// where a run may be resumed from a checkpoint or an FMU state.
+    fn forget(&mut self) {}
 }
 
 pub fn make_solver(spec: &SolverSpec) -> Box<dyn PressureSolver> {
     match spec.method {
-        PpeMethod::Cg => Box::new(CgSolver {
+        PpeMethod::Cg => Box::new(CgSolver::new(spec)),
+        PpeMethod::Cholesky => Box::new(CholeskySolver::default()),
+    }
+}
+
+impl CgSolver {
+    pub fn new(spec: &SolverSpec) -> CgSolver {
+        CgSolver {
             tolerance: spec.tolerance,
             max_iterations: spec.max_iterations,
             preconditioner: spec.preconditioner,
             ic0_blocks: spec.ic0_blocks,
             ran: match spec.preconditioner {
                 Preconditioner::Ic0 => "cg-ic0",
+                Preconditioner::Amg if spec.amg_carry_over => "cg-amg-carried",
                 Preconditioner::Amg => "cg-amg",
                 Preconditioner::Jacobi => "cg-jacobi",
             },
             amg_work: Default::default(),
+            amg_carry_over: spec.amg_carry_over,
+            amg_cache: None,
+            amg_builds: 0,
+            amg_carry_overs: 0,
             work: Default::default(),
-        }),
-        PpeMethod::Cholesky => Box::new(CholeskySolver::default()),
+        }
     }
 }
 
@@ -283,6 +304,38 @@ pub struct CgSolver {
     work: [Vec<f64>; 4],
     /// The multigrid cycle's vectors.
     amg_work: AmgWork,
+    /// Whether the multigrid hierarchy is carried over between solves
+    /// (`solver.amg_carry_over`).
+    amg_carry_over: bool,
+    /// The hierarchy of an earlier step, carried over while it keeps working.
+    amg_cache: Option<AmgCache>,
+    /// Multigrid hierarchies built from scratch, and carried over (counters for benchmarks).
+    pub amg_builds: u64,
+    pub amg_carry_overs: u64,
+}
+
+/// A multigrid hierarchy kept between solves (see [`Amg::carry_over`]).
+#[derive(Debug, Clone)]
+struct AmgCache {
+    amg: Amg,
+    /// The rows (particles) of the matrix it was last set up for.
+    ids: Vec<u32>,
+    /// CG iterations with the freshly built hierarchy, and of the last solve.
+    fresh_iterations: usize,
+    last_iterations: usize,
+    /// Solves since it was built.
+    carried: usize,
+}
+
+/// Solves a multigrid hierarchy is carried over before it is built again.
+const AMG_CARRY_LIMIT: usize = 10;
+
+impl AmgCache {
+    /// Whether the next solve may carry the hierarchy over: not too often, and not once the
+    /// iterations have grown by more than a quarter (plus one) over the fresh build's.
+    fn usable(&self) -> bool {
+        self.carried < AMG_CARRY_LIMIT && 4 * self.last_iterations <= 5 * self.fresh_iterations + 4
+    }
 }
 
 /// Rows per chunk of the fused vector loops. Each chunk's partial sum is formed in order and
@@ -386,6 +439,7 @@ fn run_cg(
         return Ok(SolveInfo {
             iterations: 0,
             residual: rr.sqrt() / b_norm,
+            setup_seconds: 0.0,
         });
     }
     let dot = |u: &[f64], v: &[f64]| {
@@ -431,6 +485,7 @@ fn run_cg(
             return Ok(SolveInfo {
                 iterations: iter + 1,
                 residual: rr.sqrt() / b_norm,
+                setup_seconds: 0.0,
             });
         }
         if !rr.is_finite() {
@@ -473,27 +528,56 @@ impl PressureSolver for CgSolver {
         }
         let (tol, max) = (self.tolerance, self.max_iterations);
         if self.preconditioner == Preconditioner::Amg {
+            // Carry the last hierarchy over when it still works (the rows have identities
+            // and the iterations have not grown); a carried-over solve that fails is solved
+            // again with a fresh hierarchy from the same start.
+            let mut cache = self.amg_cache.take().filter(|c| c.usable());
+            let start = cache.as_ref().map(|_| x.to_vec());
+            if let Some(c) = cache.as_mut() {
+                let setup = std::time::Instant::now();
+                let carried = c.amg.carry_over(&c.ids, a);
+                let setup_seconds = setup.elapsed().as_secs_f64();
+                if carried {
+                    self.amg_carry_overs += 1;
+                    c.ids.clone_from(&a.row_ids);
+                    c.carried += 1;
+                    let result = self.cg_with_amg(&c.amg, a, b, x);
+                    if let Ok(mut info) = result {
+                        c.last_iterations = info.iterations;
+                        info.setup_seconds = setup_seconds;
+                        self.amg_cache = cache;
+                        return Ok(info);
+                    }
+                }
+                x.copy_from_slice(start.as_deref().expect("kept with the cache"));
+            }
+            let setup = std::time::Instant::now();
             if let Some(amg) = Amg::new(a) {
-                self.ran = "cg-amg";
-                let work = std::cell::RefCell::new(std::mem::take(&mut self.amg_work));
-                let result = run_cg(
-                    |z| amg.apply(z, &mut work.borrow_mut()),
-                    a,
-                    b,
-                    x,
-                    tol,
-                    max,
-                    &mut self.work,
-                );
-                self.amg_work = work.into_inner();
-                return result;
+                let setup_seconds = setup.elapsed().as_secs_f64();
+                self.amg_builds += 1;
+                let mut info = self.cg_with_amg(&amg, a, b, x)?;
+                info.setup_seconds = setup_seconds;
+                if self.amg_carry_over && a.row_ids.len() == a.n {
+                    self.amg_cache = Some(AmgCache {
+                        amg,
+                        ids: a.row_ids.clone(),
+                        fresh_iterations: info.iterations,
+                        last_iterations: info.iterations,
+                        carried: 0,
+                    });
+                }
+                return Ok(info);
             }
         }
         // IC(0) when asked for, or when the multigrid setup broke down.
         if self.preconditioner != Preconditioner::Jacobi {
+            let setup = std::time::Instant::now();
             if let Some(ic) = IncompleteCholesky::new(a, self.ic0_blocks) {
+                let setup_seconds = setup.elapsed().as_secs_f64();
                 self.ran = "cg-ic0";
-                return run_cg(|z| ic.solve_in_place(z), a, b, x, tol, max, &mut self.work);
+                let mut info = run_cg(|z| ic.solve_in_place(z), a, b, x, tol, max, &mut self.work)?;
+                info.setup_seconds = setup_seconds;
+                return Ok(info);
             }
         }
         // Jacobi was asked for, or IC(0) broke down too (a pivot that is not positive).
@@ -508,6 +592,37 @@ impl PressureSolver for CgSolver {
     }
     fn name(&self) -> &'static str {
         self.ran
+    }
+    fn forget(&mut self) {
+        self.amg_cache = None;
+    }
+}
+
+impl CgSolver {
+    fn cg_with_amg(
+        &mut self,
+        amg: &Amg,
+        a: &PpeMatrix,
+        b: &[f64],
+        x: &mut [f64],
+    ) -> Result<SolveInfo, String> {
+        self.ran = if self.amg_carry_over {
+            "cg-amg-carried"
+        } else {
+            "cg-amg"
+        };
+        let work = std::cell::RefCell::new(std::mem::take(&mut self.amg_work));
+        let result = run_cg(
+            |z| amg.apply(z, &mut work.borrow_mut()),
+            a,
+            b,
+            x,
+            self.tolerance,
+            self.max_iterations,
+            &mut self.work,
+        );
+        self.amg_work = work.into_inner();
+        result
     }
 }
 
@@ -546,6 +661,7 @@ impl PressureSolver for CholeskySolver {
         Ok(SolveInfo {
             iterations: 1,
             residual: relative_residual(a, b, x),
+            setup_seconds: 0.0,
         })
     }
     fn name(&self) -> &'static str {
@@ -565,6 +681,7 @@ mod tests {
             col: Vec::new(),
             val: Vec::new(),
             par: Par::Seq,
+            row_ids: Vec::new(),
         };
         m.row_ptr.push(0);
         for i in 0..n {
@@ -737,6 +854,106 @@ mod tests {
         }
     }
 
+    /// A hierarchy carried over to a changed matrix — other coupling values, the rows in
+    /// another order, one row a particle that was not there before — still solves it, in no
+    /// more iterations than a fresh hierarchy plus two (measured: 9 against a fresh one's 12;
+    /// with each row given the prolongator row of its index instead of its particle, 78), and
+    /// `forget` makes the next solve build afresh.
+    #[test]
+    fn a_carried_over_hierarchy_still_solves_a_changed_matrix() {
+        let n = 48;
+        let a0 = crate::amg::tests::laplace_2d(n);
+        let m = a0.n;
+        // Off-diagonals scaled by 1 ± 0.3 (symmetric in i, j), the diagonal kept dominant by
+        // the same margin as before; then rows and columns shuffled (i → 7919 i mod m).
+        let to = |i: usize| (i * 7919) % m;
+        let mut entries: Vec<Vec<(usize, f64)>> = vec![Vec::new(); m];
+        for i in 0..m {
+            let r = a0.row_ptr[i]..a0.row_ptr[i + 1];
+            let (mut diag, mut off) = (0.0, 0.0);
+            for (&j, &v) in a0.col[r.clone()].iter().zip(&a0.val[r]) {
+                if j == i {
+                    diag = v;
+                } else {
+                    let w = v * (1.0 + 0.3 * (0.37 * (i + j) as f64).sin());
+                    off += v.abs() - w.abs();
+                    entries[to(i)].push((to(j), w));
+                }
+            }
+            entries[to(i)].push((to(i), diag - off));
+        }
+        let (mut row_ptr, mut col, mut val) = (vec![0], Vec::new(), Vec::new());
+        for mut e in entries {
+            e.sort_by_key(|x| x.0);
+            col.extend(e.iter().map(|x| x.0));
+            val.extend(e.iter().map(|x| x.1));
+            row_ptr.push(col.len());
+        }
+        let mut row_ids = vec![0u32; m];
+        for i in 0..m {
+            row_ids[to(i)] = i as u32;
+        }
+        row_ids[0] = m as u32 + 5;
+        let a1 = PpeMatrix {
+            n: m,
+            row_ptr,
+            col,
+            val,
+            par: Par::Seq,
+            row_ids,
+        };
+        let want: Vec<f64> = (0..m).map(|k| (k as f64 * 0.013).sin()).collect();
+        let (mut b0, mut b1) = (vec![0.0; m], vec![0.0; m]);
+        a0.mul(&want, &mut b0);
+        a1.mul(&want, &mut b1);
+        let spec = SolverSpec {
+            preconditioner: Preconditioner::Amg,
+            tolerance: 1e-8,
+            amg_carry_over: true,
+            ..SolverSpec::default()
+        };
+        let fresh = {
+            let mut x = vec![0.0; m];
+            CgSolver::new(&spec)
+                .solve(&a1, &b1, &mut x)
+                .unwrap()
+                .iterations
+        };
+        let mut cg = CgSolver::new(&spec);
+        let mut x = vec![0.0; m];
+        cg.solve(&a0, &b0, &mut x).unwrap();
+        assert_eq!((cg.amg_builds, cg.amg_carry_overs), (1, 0));
+        let mut x = vec![0.0; m];
+        let carried = cg.solve(&a1, &b1, &mut x).unwrap();
+        assert_eq!((cg.amg_builds, cg.amg_carry_overs), (1, 1));
+        let err = x
+            .iter()
+            .zip(&want)
+            .map(|(p, q)| (p - q).abs())
+            .fold(0.0, f64::max);
+        assert!(err < 1e-5, "max error {err}");
+        assert!(
+            carried.iterations <= fresh + 2,
+            "carried over {} iterations, fresh {fresh}",
+            carried.iterations
+        );
+        cg.forget();
+        cg.solve(&a1, &b1, &mut vec![0.0; m]).unwrap();
+        assert_eq!((cg.amg_builds, cg.amg_carry_overs), (2, 1));
+        assert_eq!(cg.name(), "cg-amg-carried");
+        // Without `amg_carry_over` every solve builds its own.
+        let mut cg = CgSolver::new(&SolverSpec {
+            amg_carry_over: false,
+            ..spec
+        });
+        cg.solve(&a0, &b0, &mut vec![0.0; m]).unwrap();
+        cg.solve(&a1, &b1, &mut vec![0.0; m]).unwrap();
+        assert_eq!(
+            (cg.amg_builds, cg.amg_carry_overs, cg.name()),
+            (2, 0, "cg-amg")
+        );
+    }
+
     /// A matrix without strong couplings does not coarsen: the multigrid setup refuses it
     /// (a dense coarsest grid of 5 000 would take 200 MB) and CG runs on IC(0), named so.
     #[test]
@@ -748,6 +965,7 @@ mod tests {
             col: (0..n).collect(),
             val: (0..n).map(|i| 1.0 + (i % 7) as f64).collect(),
             par: Par::Seq,
+            row_ids: Vec::new(),
         };
         assert!(Amg::new(&a).is_none());
         let mut cg = make_solver(&SolverSpec::default());
@@ -768,6 +986,7 @@ mod tests {
             col: vec![0, 1, 0, 1],
             val: vec![1.0, 2.0, 2.0, 1.0],
             par: Par::Seq,
+            row_ids: Vec::new(),
         };
         let mut cg = make_cg(1);
         assert_eq!(cg.name(), "cg-ic0");

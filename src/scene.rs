@@ -593,6 +593,15 @@ pub struct SolverSpec {
     /// changes which pairs interact. Default: max(2C, 0.2) (C the Courant number).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub neighbour_skin: Option<f64>,
+    /// With `preconditioner = "amg"`: carry the multigrid hierarchy from step to step within
+    /// an output interval (the finest grid takes each step's matrix, the coarse grids are
+    /// rebuilt every eleventh solve or once the iterations grow by a quarter) instead of
+    /// building it every step. Off by default: it saves about a quarter of a step's time at
+    /// l0 = 5 mm, and moves loads only by the run-to-run scatter any change of the solver's
+    /// round-off gives (docs/BENCH.md), but that scatter is as large as the forced-sway test's
+    /// band (`tests/remedies.rs`).
+    #[serde(skip_serializing_if = "std::ops::Not::not")]
+    pub amg_carry_over: bool,
 }
 
 impl Default for SolverSpec {
@@ -605,6 +614,7 @@ impl Default for SolverSpec {
             threads: 1,
             ic0_blocks: 1,
             neighbour_skin: None,
+            amg_carry_over: false,
         }
     }
 }
@@ -1076,6 +1086,15 @@ impl Scene {
             return bad(
                 "solver.ic0_blocks",
                 format!("must lie in 1..=1024, got {}", s.ic0_blocks),
+            );
+        }
+        if s.amg_carry_over && s.preconditioner != Preconditioner::Amg {
+            return bad(
+                "solver.amg_carry_over",
+                format!(
+                    "carries the multigrid hierarchy over: it needs preconditioner = \"amg\", not {:?}",
+                    s.preconditioner
+                ),
             );
         }
         if let Some(skin) = s.neighbour_skin {

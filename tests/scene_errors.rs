@@ -72,6 +72,11 @@ fn impossible_values_name_their_key() {
         ),
         (
             "[tank]",
+            "[solver]\npreconditioner = \"ic0\"\namg_carry_over = true\n[tank]",
+            "`solver.amg_carry_over`",
+        ),
+        (
+            "[tank]",
             "[physics]\nsurface_beta = 1.2\n[tank]",
             "`physics.surface_beta`",
         ),

@@ -13,8 +13,11 @@ pub struct StageTimes {
     pub density_source: f64,
     /// PPE assembly.
     pub assembly: f64,
-    /// PPE solve.
+    /// PPE solve: the iterations (or the factorisation), without the preconditioner's setup.
     pub solve: f64,
+    /// Setup of the PPE preconditioner (the multigrid hierarchy built or carried over, the
+    /// IC(0) factor).
+    pub preconditioner: f64,
     /// Pressure gradient and position update.
     pub corrector: f64,
     /// Close-pair collisions.

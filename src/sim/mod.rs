@@ -464,6 +464,10 @@ impl Simulation {
         }
         self.stats.last_substeps = 0;
         self.stats.last_advance_ppe_iterations = 0;
+        // What the solver carries from step to step beyond the state (the multigrid
+        // hierarchy) starts afresh here, so that a run resumed at a communication point from a
+        // checkpoint or an FMU state continues with the same bits as one that went on.
+        self.solver.forget();
         let t_start = self.t;
         let mut integral = Outputs::default();
         let result = self.advance_steps(target, eps, recorder, &mut integral);
@@ -557,6 +561,7 @@ impl Simulation {
             }
             Err(failure) => {
                 self.restore_backup();
+                self.solver.forget();
                 // The neighbour list may have been built from the failed state.
                 let _ = self.rebuild_neighbours();
                 self.compute_outputs();

@@ -44,6 +44,9 @@ impl Simulation {
         }
         timer.stop(&mut self.stats.times);
         let info = result.map_err(|reason| StepFailure::PressureSolve { reason })?;
+        let times = &mut self.stats.times;
+        times.solve -= info.setup_seconds;
+        times.preconditioner += info.setup_seconds;
         let clamp = self.cfg.clamp_negative;
         let np = self.particles.n_pressure();
         let p = &mut self.particles.pressure;
@@ -211,6 +214,7 @@ impl Simulation {
             } else {
                 Par::Seq
             },
+            row_ids: rows.iter().map(|&i| i as u32).collect(),
         };
         (a, b, unknown_of)
     }

@@ -10,7 +10,7 @@ use indicatif::{ProgressBar, ProgressStyle};
 use slosh::checkpoint::{self, Checkpoint, CheckpointPolicy};
 use slosh::recorder::{resume_csv, CsvRecorder, DiagnosticsCsvRecorder, Recorder, Recorders};
 use slosh::runner::{run_with, RunOptions, Summary};
-use slosh::scene::{Overrides, PpeMethod, Preconditioner, Scene, Variant, BUNDLED};
+use slosh::scene::{Overrides, PpeMethod, Scene, Variant, BUNDLED};
 use slosh::Simulation;
 use slosh_lab::bench::{self, BenchCase, ScalingOptions as BenchScaling};
 use std::path::{Path, PathBuf};
@@ -64,7 +64,8 @@ enum Command {
         /// Output folder of --scaling.
         #[arg(long, default_value = "slosh-out/bench")]
         out: PathBuf,
-        /// CG preconditioners to run each case with: amg, ic0, jacobi (e.g. ic0,amg).
+        /// CG preconditioners to run each case with: amg, amg-carried (the hierarchy carried
+        /// over between steps, `solver.amg_carry_over`), ic0, jacobi (e.g. ic0,amg).
         #[arg(long, value_delimiter = ',', default_values_t = vec![String::from("amg")])]
         preconditioner: Vec<String>,
         /// With --scaling: fit and plot the rows of this scaling.csv (to --out) instead of
@@ -367,25 +368,15 @@ fn resume_point(
 }
 
 /// `--preconditioner` names, in the order given.
-fn parse_preconditioners(names: &[String]) -> Result<Vec<Preconditioner>, String> {
-    names
-        .iter()
-        .map(|n| match n.trim() {
-            "ic0" => Ok(Preconditioner::Ic0),
-            "amg" => Ok(Preconditioner::Amg),
-            "jacobi" => Ok(Preconditioner::Jacobi),
-            other => Err(format!(
-                "--preconditioner `{other}`: expected ic0, amg or jacobi"
-            )),
-        })
-        .collect()
+fn parse_preconditioners(names: &[String]) -> Result<Vec<bench::PpeChoice>, String> {
+    names.iter().map(|n| bench::PpeChoice::parse(n)).collect()
 }
 
 fn bench(
     until: Option<f64>,
     cholesky: bool,
     l0s: Vec<f64>,
-    preconditioners: &[Preconditioner],
+    preconditioners: &[bench::PpeChoice],
 ) -> Result<(), String> {
     let base = Scene::bundled("dambreak_2d").map_err(|e| e.to_string())?;
     println!(
@@ -393,12 +384,12 @@ fn bench(
         until.unwrap_or(base.time.end)
     );
     bench::print_header();
-    let mut methods: Vec<(PpeMethod, Preconditioner)> = preconditioners
+    let mut methods: Vec<(PpeMethod, bench::PpeChoice)> = preconditioners
         .iter()
         .map(|&p| (PpeMethod::Cg, p))
         .collect();
     if cholesky {
-        methods.push((PpeMethod::Cholesky, Preconditioner::default()));
+        methods.push((PpeMethod::Cholesky, bench::PpeChoice::AMG));
     }
     for &l0 in &l0s {
         for &(method, preconditioner) in &methods {

@@ -6,12 +6,50 @@ use slosh::runner::{run, Summary};
 use slosh::scene::{Overrides, PpeMethod, Preconditioner, Scene, Variant};
 use slosh::sim::Simulation;
 
+/// A CG preconditioner as the benchmarks name it: `ic0`, `amg`, `amg-carried` (AMG with
+/// `solver.amg_carry_over`) or `jacobi`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct PpeChoice {
+    pub preconditioner: Preconditioner,
+    pub amg_carry_over: bool,
+}
+
+impl PpeChoice {
+    pub const AMG: PpeChoice = PpeChoice {
+        preconditioner: Preconditioner::Amg,
+        amg_carry_over: false,
+    };
+
+    pub fn parse(name: &str) -> Result<PpeChoice, String> {
+        let (preconditioner, amg_carry_over) = match name.trim() {
+            "ic0" => (Preconditioner::Ic0, false),
+            "amg" => (Preconditioner::Amg, false),
+            "amg-carried" => (Preconditioner::Amg, true),
+            "jacobi" => (Preconditioner::Jacobi, false),
+            other => {
+                return Err(format!(
+                    "--preconditioner `{other}`: expected ic0, amg, amg-carried or jacobi"
+                ))
+            }
+        };
+        Ok(PpeChoice {
+            preconditioner,
+            amg_carry_over,
+        })
+    }
+
+    fn apply(&self, scene: &mut Scene) {
+        scene.solver.preconditioner = self.preconditioner;
+        scene.solver.amg_carry_over = self.amg_carry_over;
+    }
+}
+
 pub struct BenchCase {
     pub l0: f64,
     pub threads: usize,
     pub variant: Variant,
     pub method: PpeMethod,
-    pub preconditioner: Preconditioner,
+    pub preconditioner: PpeChoice,
 }
 
 pub fn run_case(base: &Scene, case: &BenchCase, until: Option<f64>) -> Result<Summary, String> {
@@ -25,7 +63,9 @@ pub fn run_case(base: &Scene, case: &BenchCase, until: Option<f64>) -> Result<Su
     }
     .apply(&mut scene)
     .map_err(|e| e.to_string())?;
-    scene.solver.preconditioner = case.preconditioner;
+    if case.method == PpeMethod::Cg {
+        case.preconditioner.apply(&mut scene);
+    }
     let mut sim = Simulation::new(scene).map_err(|e| e.to_string())?;
     Ok(run(&mut sim, until, &mut NoRecorder, |_, _| {}))
 }
@@ -77,7 +117,7 @@ pub struct ScalingOptions {
     /// Thread counts to run each spacing on.
     pub threads: Vec<usize>,
     /// CG preconditioners to run each spacing with.
-    pub preconditioners: Vec<Preconditioner>,
+    pub preconditioners: Vec<PpeChoice>,
     /// Untimed steps before the timed ones (the first steps build lists and warm the caches).
     pub warmup_steps: u64,
     /// Timed steps.
@@ -129,10 +169,13 @@ pub struct ScalingRow {
     pub wall_s: f64,
     pub us_per_particle_step: f64,
     pub ppe_iterations_mean: f64,
-    /// Shares of the timed wall time: PPE solve, PPE assembly, neighbour search.
+    /// Shares of the timed wall time: PPE solve (iterations), PPE assembly, neighbour
+    /// search, preconditioner setup (0 in a scaling.csv written before it had its own
+    /// timer, when the solve share included it).
     pub solve_share: f64,
     pub assembly_share: f64,
     pub neighbours_share: f64,
+    pub preconditioner_share: f64,
     /// Largest live heap of the case above what was live before it, and per particle
     /// (0 when the counting allocator is not installed).
     pub peak_bytes: usize,
@@ -141,28 +184,32 @@ pub struct ScalingRow {
     pub status: String,
 }
 
-/// Runs one resolution: builds the dam break at `l0`, takes `warmup_steps` steps, then times
-/// `steps` more, one solver step per [`Simulation::advance_to`] call.
+/// Runs one resolution: builds the dam break at `l0`, takes at least `warmup_steps` steps,
+/// then times at least `steps` more, about eleven solver steps per
+/// [`Simulation::advance_to`] call (whole calls: the counts may exceed the ones asked for).
 pub fn scaling_case(
     base: &Scene,
     l0: f64,
     threads: usize,
-    preconditioner: Preconditioner,
+    preconditioner: PpeChoice,
     warmup_steps: u64,
     steps: u64,
 ) -> Result<ScalingRow, String> {
     use crate::alloc;
     use std::time::Instant;
     let mut scene = scaling_scene(base, l0, threads)?;
-    scene.solver.preconditioner = preconditioner;
+    preconditioner.apply(&mut scene);
     let live_before = alloc::live_bytes();
     alloc::reset_peak();
     let started = Instant::now();
     let mut sim = Simulation::new(scene).map_err(|e| e.to_string())?;
     let setup_s = started.elapsed().as_secs_f64();
     let mut status = String::from("ok");
+    // Each call advances about SPAN steps, as a run does between output times (the
+    // multigrid hierarchy is carried over within a call, src/ppe.rs).
+    const SPAN: f64 = 11.0;
     let mut step = |sim: &mut Simulation| -> bool {
-        let target = sim.time() + sim.dt_limit();
+        let target = sim.time() + SPAN * sim.dt_limit();
         match sim.advance_to(target, &mut NoRecorder) {
             Ok(()) => true,
             Err(e) => {
@@ -172,8 +219,8 @@ pub fn scaling_case(
         }
     };
     let mut ok = true;
-    for _ in 0..warmup_steps {
-        ok = ok && step(&mut sim);
+    while ok && sim.stats().steps < warmup_steps {
+        ok = step(&mut sim);
     }
     let before = sim.stats().clone();
     let timer = Instant::now();
@@ -202,6 +249,7 @@ pub fn scaling_case(
         solve_share: stage(|t| t.solve),
         assembly_share: stage(|t| t.assembly),
         neighbours_share: stage(|t| t.neighbours),
+        preconditioner_share: stage(|t| t.preconditioner),
         peak_bytes,
         bytes_per_particle: peak_bytes as f64 / total as f64,
         status,
@@ -210,7 +258,7 @@ pub fn scaling_case(
 
 pub fn print_scaling_header() {
     println!(
-        "{:<9} {:>7} {:>3} {:>8} {:>8} {:>7} {:>5} {:>8} {:>9} {:>8} {:>6} {:>6} {:>6} {:>9} {:>8}",
+        "{:<9} {:>7} {:>3} {:>8} {:>8} {:>7} {:>5} {:>8} {:>9} {:>8} {:>6} {:>6} {:>6} {:>6} {:>9} {:>8}",
         "l0",
         "solver",
         "thr",
@@ -222,6 +270,7 @@ pub fn print_scaling_header() {
         "us/p-st",
         "ppe_it",
         "solve",
+        "precon",
         "assem",
         "neigh",
         "peak_MB",
@@ -238,7 +287,7 @@ pub fn print_scaling_row(r: &ScalingRow) {
         }
     };
     println!(
-        "{:<9} {:>7} {:>3} {:>8} {:>8} {:>7.2} {:>5} {:>8.2} {:>9.3} {:>8.1} {:>5.0}% {:>5.0}% {:>5.0}% {:>9} {:>8}   {}",
+        "{:<9} {:>7} {:>3} {:>8} {:>8} {:>7.2} {:>5} {:>8.2} {:>9.3} {:>8.1} {:>5.0}% {:>5.0}% {:>5.0}% {:>5.0}% {:>9} {:>8}   {}",
         r.l0,
         r.solver,
         r.threads,
@@ -250,6 +299,7 @@ pub fn print_scaling_row(r: &ScalingRow) {
         r.us_per_particle_step,
         r.ppe_iterations_mean,
         100.0 * r.solve_share,
+        100.0 * r.preconditioner_share,
         100.0 * r.assembly_share,
         100.0 * r.neighbours_share,
         mem(format!("{:.1}", r.peak_bytes as f64 / 1e6)),
@@ -261,11 +311,11 @@ pub fn print_scaling_row(r: &ScalingRow) {
 /// The rows as CSV (one line per case, with a header).
 pub fn scaling_csv(rows: &[ScalingRow]) -> String {
     let mut s = String::from(
-        "l0,solver,threads,fluid,total,setup_s,steps,wall_s,us_per_particle_step,ppe_iterations_mean,solve_share,assembly_share,neighbours_share,peak_bytes,bytes_per_particle,status\n",
+        "l0,solver,threads,fluid,total,setup_s,steps,wall_s,us_per_particle_step,ppe_iterations_mean,solve_share,assembly_share,neighbours_share,preconditioner_share,peak_bytes,bytes_per_particle,status\n",
     );
     for r in rows {
         s += &format!(
-            "{},{},{},{},{},{:.4},{},{:.4},{:.5},{:.2},{:.4},{:.4},{:.4},{},{:.1},\"{}\"\n",
+            "{},{},{},{},{},{:.4},{},{:.4},{:.5},{:.2},{:.4},{:.4},{:.4},{:.4},{},{:.1},\"{}\"\n",
             r.l0,
             r.solver,
             r.threads,
@@ -279,6 +329,7 @@ pub fn scaling_csv(rows: &[ScalingRow]) -> String {
             r.solve_share,
             r.assembly_share,
             r.neighbours_share,
+            r.preconditioner_share,
             r.peak_bytes,
             r.bytes_per_particle,
             r.status.replace('"', "'")
@@ -304,9 +355,12 @@ pub fn parse_scaling_csv(text: &str) -> Result<Vec<ScalingRow>, String> {
                 .split_once(",\"")
                 .ok_or_else(|| bad("no quoted status at the end"))?;
             let f: Vec<&str> = fields.split(',').collect();
-            if f.len() != 15 {
-                return Err(bad("expected 16 fields"));
-            }
+            // 16 fields with the preconditioner share, 15 before it had its own column.
+            let extra = match f.len() {
+                15 => 0,
+                16 => 1,
+                _ => return Err(bad("expected 17 fields (16 in an older file)")),
+            };
             let num = |i: usize| {
                 f[i].parse::<f64>()
                     .map_err(|_| bad("a field is not a number"))
@@ -325,8 +379,9 @@ pub fn parse_scaling_csv(text: &str) -> Result<Vec<ScalingRow>, String> {
                 solve_share: num(10)?,
                 assembly_share: num(11)?,
                 neighbours_share: num(12)?,
-                peak_bytes: num(13)? as usize,
-                bytes_per_particle: num(14)?,
+                preconditioner_share: if extra == 1 { num(13)? } else { 0.0 },
+                peak_bytes: num(13 + extra)? as usize,
+                bytes_per_particle: num(14 + extra)?,
                 status: status.trim_end_matches('"').to_string(),
             })
         })
@@ -515,17 +570,19 @@ mod tests {
         let base = Scene::bundled("dambreak_2d").unwrap();
         let rows: Vec<ScalingRow> = [0.04, 0.02]
             .iter()
-            .map(|&l0| scaling_case(&base, l0, 1, Preconditioner::Ic0, 1, 3).unwrap())
+            .map(|&l0| scaling_case(&base, l0, 1, PpeChoice::parse("ic0").unwrap(), 1, 3).unwrap())
             .collect();
         for r in &rows {
             assert_eq!(r.status, "ok");
-            assert_eq!(r.steps, 3);
+            // Whole spans of about eleven steps: at least the three asked for.
+            assert!(r.steps >= 3 && r.steps < 30, "{r:?}");
             assert!(r.total > r.fluid && r.fluid > 0);
             assert!(
                 r.us_per_particle_step > 0.0 && r.ppe_iterations_mean >= 1.0,
                 "{r:?}"
             );
-            let shares = r.solve_share + r.assembly_share + r.neighbours_share;
+            let shares =
+                r.solve_share + r.assembly_share + r.neighbours_share + r.preconditioner_share;
             assert!(shares > 0.0 && shares <= 1.0 + 1e-9, "{r:?}");
         }
         assert!(rows[1].fluid > 3 * rows[0].fluid, "{rows:?}");
@@ -539,7 +596,7 @@ mod tests {
         assert_eq!(back.len(), 2);
         assert_eq!(
             (back[1].fluid, back[1].steps, back[1].solver.as_str()),
-            (rows[1].fluid, 3, "cg-ic0")
+            (rows[1].fluid, rows[1].steps, "cg-ic0")
         );
         assert!((back[1].us_per_particle_step - rows[1].us_per_particle_step).abs() < 1e-5);
         assert!(parse_scaling_csv("t,x\n").is_err());
@@ -551,7 +608,7 @@ mod tests {
         let mut opts = ScalingOptions {
             l0s: SCALING_L0S.to_vec(),
             threads: vec![1, 2],
-            preconditioners: vec![Preconditioner::Amg],
+            preconditioners: vec![PpeChoice::AMG],
             warmup_steps: 1,
             steps: 1,
         };
