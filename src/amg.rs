@@ -294,6 +294,10 @@ pub struct Amg {
     /// Lower Cholesky factor of the coarsest matrix, row-major.
     coarse_l: Vec<f64>,
     par: Par,
+    /// The finest grid's prolongator and damping as built: every carry-over starts from
+    /// these, so a particle that left the unknowns for a step gets its row back.
+    built_p: Csr,
+    built_omega: f64,
 }
 
 /// Work vectors of one V-cycle, per level: x, b, residual.
@@ -382,26 +386,31 @@ impl Amg {
                 l[i * m + j] = 0.0;
             }
         }
+        let (built_p, built_omega) = levels
+            .first()
+            .map_or((Csr::default(), 1.0), |l| (l.p.clone(), l.omega));
         Some(Amg {
             levels,
             coarse_n: m,
             coarse_l: l,
             par,
+            built_p,
+            built_omega,
         })
     }
 
-    /// Carries this hierarchy, built on an earlier matrix whose rows were the particles
-    /// `old_ids`, over to `a` (rows `a.row_ids`): the finest grid takes `a` itself (the
-    /// smoother sees the current matrix), each row keeps the prolongator row of the same
-    /// particle (none for a particle that was not an unknown then), and the coarse grids stay
-    /// as they were. Setting up costs one pass over `a` instead of the Galerkin products. The
-    /// cycle stays symmetric, and positive as long as the smoother contracts (ω λ_max < 2,
-    /// kept by the Gershgorin bound of D⁻¹A), so it is still a valid CG preconditioner; how
-    /// well it works as the particles move is for the caller to watch (the iteration count).
-    /// False, leaving the hierarchy unusable, when `a` has a non-positive diagonal or no row
-    /// identities.
-    pub fn carry_over(&mut self, old_ids: &[u32], a: &PpeMatrix) -> bool {
-        if self.levels.is_empty() || a.row_ids.len() != a.n || old_ids.is_empty() {
+    /// Carries this hierarchy, built on a matrix whose rows were the particles `built_ids`,
+    /// over to `a` (rows `a.row_ids`): the finest grid takes `a` itself (the smoother sees
+    /// the current matrix), each row takes the prolongator row its particle had when the
+    /// hierarchy was built (none for a particle that was not an unknown then), and the coarse
+    /// grids stay as they were. Setting up costs a copy of `a`, a row-sum pass, the
+    /// prolongator's rows and a transpose instead of the Galerkin products. The cycle stays
+    /// symmetric, and positive as long as the smoother contracts (ω λ_max < 2, kept by the
+    /// Gershgorin bound of D⁻¹A), so it is still a valid CG preconditioner; how well it works
+    /// as the particles move is for the caller to watch (the iteration count). False, with
+    /// the hierarchy unchanged, when `a` has a non-positive diagonal or no row identities.
+    pub fn carry_over(&mut self, built_ids: &[u32], a: &PpeMatrix) -> bool {
+        if self.levels.is_empty() || a.row_ids.len() != a.n || built_ids.is_empty() {
             return false;
         }
         let fine = Csr::from_ppe(a);
@@ -414,18 +423,18 @@ impl Amg {
         let bound = (0..fine.rows)
             .map(|i| fine.row(i).1.iter().map(|v| v.abs()).sum::<f64>() * inv_diag[i])
             .fold(0.0, f64::max);
+        let omega = self.built_omega.min(1.9 / bound.max(1e-300));
         let level = &mut self.levels[0];
-        let omega = level.omega.min(1.9 / bound.max(1e-300));
-        let span = old_ids
+        let span = built_ids
             .iter()
             .chain(&a.row_ids)
             .map(|&i| i as usize + 1)
             .max();
         let mut old_row = vec![u32::MAX; span.unwrap_or(0)];
-        for (r, &id) in old_ids.iter().enumerate() {
+        for (r, &id) in built_ids.iter().enumerate() {
             old_row[id as usize] = r as u32;
         }
-        let old_p = &level.p;
+        let old_p = &self.built_p;
         let mut p = Csr {
             rows: a.n,
             cols: old_p.cols,

@@ -318,7 +318,7 @@ pub struct CgSolver {
 #[derive(Debug, Clone)]
 struct AmgCache {
     amg: Amg,
-    /// The rows (particles) of the matrix it was last set up for.
+    /// The rows (particles) of the matrix it was built for.
     ids: Vec<u32>,
     /// CG iterations with the freshly built hierarchy, and of the last solve.
     fresh_iterations: usize,
@@ -539,9 +539,11 @@ impl PressureSolver for CgSolver {
                 let setup_seconds = setup.elapsed().as_secs_f64();
                 if carried {
                     self.amg_carry_overs += 1;
-                    c.ids.clone_from(&a.row_ids);
                     c.carried += 1;
-                    let result = self.cg_with_amg(&c.amg, a, b, x);
+                    // A carried hierarchy gets a few more iterations than the fresh one
+                    // took, not the full limit: past them a fresh build is cheaper.
+                    let cap = (2 * c.fresh_iterations + 10).min(self.max_iterations);
+                    let result = self.cg_with_amg(&c.amg, a, b, x, cap);
                     if let Ok(mut info) = result {
                         c.last_iterations = info.iterations;
                         info.setup_seconds = setup_seconds;
@@ -555,7 +557,7 @@ impl PressureSolver for CgSolver {
             if let Some(amg) = Amg::new(a) {
                 let setup_seconds = setup.elapsed().as_secs_f64();
                 self.amg_builds += 1;
-                let mut info = self.cg_with_amg(&amg, a, b, x)?;
+                let mut info = self.cg_with_amg(&amg, a, b, x, self.max_iterations)?;
                 info.setup_seconds = setup_seconds;
                 if self.amg_carry_over && a.row_ids.len() == a.n {
                     self.amg_cache = Some(AmgCache {
@@ -605,6 +607,7 @@ impl CgSolver {
         a: &PpeMatrix,
         b: &[f64],
         x: &mut [f64],
+        max_iterations: usize,
     ) -> Result<SolveInfo, String> {
         self.ran = if self.amg_carry_over {
             "cg-amg-carried"
@@ -618,7 +621,7 @@ impl CgSolver {
             b,
             x,
             self.tolerance,
-            self.max_iterations,
+            max_iterations,
             &mut self.work,
         );
         self.amg_work = work.into_inner();
@@ -937,9 +940,42 @@ mod tests {
             "carried over {} iterations, fresh {fresh}",
             carried.iterations
         );
+        // Fewer unknowns: a0 without its first 100 rows and columns (their particles left),
+        // carried over from the hierarchy as built.
+        let keep = 100..m;
+        let (mut row_ptr, mut col, mut val) = (vec![0], Vec::new(), Vec::new());
+        for i in keep.clone() {
+            let r = a0.row_ptr[i]..a0.row_ptr[i + 1];
+            for (&j, &v) in a0.col[r.clone()].iter().zip(&a0.val[r]) {
+                if keep.contains(&j) {
+                    col.push(j - 100);
+                    val.push(v);
+                }
+            }
+            row_ptr.push(col.len());
+        }
+        let a2 = PpeMatrix {
+            n: m - 100,
+            row_ptr,
+            col,
+            val,
+            par: Par::Seq,
+            row_ids: keep.map(|i| i as u32).collect(),
+        };
+        let mut b2 = vec![0.0; a2.n];
+        a2.mul(&want[..a2.n], &mut b2);
+        let mut x = vec![0.0; a2.n];
+        cg.solve(&a2, &b2, &mut x).unwrap();
+        assert_eq!((cg.amg_builds, cg.amg_carry_overs), (1, 2));
+        let err = x
+            .iter()
+            .zip(&want)
+            .map(|(p, q)| (p - q).abs())
+            .fold(0.0, f64::max);
+        assert!(err < 1e-5, "fewer unknowns: max error {err}");
         cg.forget();
         cg.solve(&a1, &b1, &mut vec![0.0; m]).unwrap();
-        assert_eq!((cg.amg_builds, cg.amg_carry_overs), (2, 1));
+        assert_eq!((cg.amg_builds, cg.amg_carry_overs), (2, 2));
         assert_eq!(cg.name(), "cg-amg-carried");
         // Without `amg_carry_over` every solve builds its own.
         let mut cg = CgSolver::new(&SolverSpec {

@@ -1088,12 +1088,14 @@ impl Scene {
                 format!("must lie in 1..=1024, got {}", s.ic0_blocks),
             );
         }
-        if s.amg_carry_over && s.preconditioner != Preconditioner::Amg {
+        if s.amg_carry_over
+            && (s.preconditioner != Preconditioner::Amg || s.method != PpeMethod::Cg)
+        {
             return bad(
                 "solver.amg_carry_over",
                 format!(
-                    "carries the multigrid hierarchy over: it needs preconditioner = \"amg\", not {:?}",
-                    s.preconditioner
+                    "carries the multigrid hierarchy over: it needs method = \"cg\" with preconditioner = \"amg\", not {:?} with {:?}",
+                    s.method, s.preconditioner
                 ),
             );
         }

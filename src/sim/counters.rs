@@ -13,10 +13,11 @@ pub struct StageTimes {
     pub density_source: f64,
     /// PPE assembly.
     pub assembly: f64,
-    /// PPE solve: the iterations (or the factorisation), without the preconditioner's setup.
+    /// PPE solve: the iterations (or the factorisation), and the setup of any attempt that
+    /// failed before the one that solved.
     pub solve: f64,
-    /// Setup of the PPE preconditioner (the multigrid hierarchy built or carried over, the
-    /// IC(0) factor).
+    /// Setup of the preconditioner of the PPE solve that succeeded (the multigrid hierarchy
+    /// built or carried over, the IC(0) factor).
     pub preconditioner: f64,
     /// Pressure gradient and position update.
     pub corrector: f64,

@@ -52,10 +52,10 @@ enum Command {
         /// scaling.png to --out.
         #[arg(long)]
         scaling: bool,
-        /// Timed steps per case (--scaling).
+        /// Timed steps per case (--scaling; at least these: whole runs of about eleven steps).
         #[arg(long, default_value_t = 10)]
         steps: u64,
-        /// Untimed steps before them (--scaling).
+        /// Untimed steps before them (--scaling; at least these).
         #[arg(long, default_value_t = 2)]
         warmup: u64,
         /// Thread counts (--scaling).
@@ -426,7 +426,7 @@ fn bench_scaling(opts: BenchScaling, out: &Path) -> Result<(), String> {
     bench::check_scaling(&base, &opts)?;
     let (load1, _, _) = load_average();
     println!(
-        "dam break scaling: {} untimed + {} timed steps per case, load average {load1:.2} at the start",
+        "dam break scaling: at least {} untimed + {} timed steps per case (whole runs of about eleven), load average {load1:.2} at the start",
         opts.warmup_steps, opts.steps
     );
     bench::print_scaling_header();

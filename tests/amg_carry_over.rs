@@ -1,0 +1,61 @@
+//! `solver.amg_carry_over` (performance issue): the multigrid hierarchy carried from step to
+//! step must leave a run reproducible: the same bits on one and two threads, and the same
+//! bits after a restore at an output time as without the stop.
+
+use slosh::recorder::NoRecorder;
+use slosh::Simulation;
+
+/// The benchmark dam break at l0 = 20 mm with the given `[solver]` lines.
+fn dam_break(solver: &str) -> Simulation {
+    Simulation::from_toml_str(&format!(
+        "name = \"carry\"\nl0 = 0.02\n[tank]\nlength = 1.0\nheight = 0.6\n[fluid]\n\
+         column = {{ width = 0.25, height = 0.5 }}\n[time]\nend = 1.0\n[solver]\n{solver}\n"
+    ))
+    .unwrap()
+}
+
+/// Output times every 5 ms from the simulation's time up to `until`.
+fn advance(sim: &mut Simulation, until: f64) {
+    while sim.time() < until - 1e-12 {
+        let next = ((sim.time() / 0.005).round() + 1.0) * 0.005;
+        sim.advance_to(next.min(until), &mut NoRecorder).unwrap();
+    }
+}
+
+fn bits(sim: &Simulation) -> Vec<u64> {
+    let p = sim.particles();
+    p.pos
+        .iter()
+        .flat_map(|v| [v.x.to_bits(), v.y.to_bits()])
+        .chain(p.pressure.iter().map(|x| x.to_bits()))
+        .collect()
+}
+
+#[test]
+fn a_carried_hierarchy_keeps_runs_reproducible() {
+    let carried = "preconditioner = \"amg\"\namg_carry_over = true";
+    let mut one = dam_break(&format!("{carried}\nthreads = 1"));
+    let mut two = dam_break(&format!("{carried}\nthreads = 2"));
+    let mut fresh = dam_break("preconditioner = \"amg\"\nthreads = 1");
+    assert_eq!(one.solver_name(), "cg-amg-carried");
+    advance(&mut one, 0.1);
+    advance(&mut two, 0.1);
+    advance(&mut fresh, 0.1);
+    assert_eq!(bits(&one), bits(&two), "two threads changed a carried run");
+    // The hierarchy really was carried: its CG iterates differ within the tolerance, so
+    // the bits differ from those of a fresh hierarchy every step.
+    assert_ne!(bits(&one), bits(&fresh), "nothing was carried over");
+
+    // Stopped at an output time, saved, restored into a new simulation, continued.
+    let mut first = dam_break(&format!("{carried}\nthreads = 1"));
+    advance(&mut first, 0.05);
+    let state = first.save_state();
+    let mut resumed = dam_break(&format!("{carried}\nthreads = 1"));
+    resumed.restore_state(&state).unwrap();
+    advance(&mut resumed, 0.1);
+    assert_eq!(
+        bits(&resumed),
+        bits(&one),
+        "a restored run left the uninterrupted one"
+    );
+}
