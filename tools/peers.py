@@ -1,7 +1,7 @@
 """Peer benchmark: slosh against SPlisHSPlasH's DFSPH on the same 2D dam break.
 
     python3 tools/peers.py [--rounds 3] [--l0 0.005] [--slosh PATH] [--until 0.5] [--venv DIR]
-                           [--dfsph-boundary volume-map|particles]
+                           [--dfsph-boundary volume-map|particles] [--slosh-scene SCENE]
 
 The case is cases/dambreak_2d.toml (read here with tomllib): a 0.25 m x 0.5 m water column
 against the left wall of a 1.0 m x 0.6 m tank, gravity 9.81 m/s^2, to t = 0.5 s.
@@ -435,11 +435,12 @@ def run_dfsph(py, scene, rnd):
     return r
 
 
-def run_slosh(slosh, l0, until, rnd):
+def run_slosh(slosh, l0, until, rnd, scene=None):
     out = OUT / ("slosh_r%d" % rnd)
     if out.exists():
         shutil.rmtree(out)
-    cmd = [slosh, "run", str(CASE.relative_to(REPO)), "--l0", repr(l0), "--threads", "1", "--quiet",
+    scene = str(CASE.relative_to(REPO)) if scene is None else str(Path(scene).resolve())
+    cmd = [slosh, "run", scene, "--l0", repr(l0), "--threads", "1", "--quiet",
            "--until", repr(until), "--out", str(out.relative_to(REPO))]
     p = run(cmd, cwd=REPO, capture_output=True, text=True)
     if p.returncode != 0:
@@ -488,6 +489,9 @@ def main(argv=None):
     ap.add_argument("--slosh", default=DEFAULT_SLOSH)
     ap.add_argument("--until", type=float, default=None, help="end time (default: the case's)")
     ap.add_argument("--venv", type=Path, default=DEFAULT_VENV)
+    ap.add_argument("--slosh-scene", default=None,
+                    help="the scene slosh runs (default cases/dambreak_2d.toml): a variant of the "
+                         "same dam break with other [time] or [solver] settings, e.g. courant = 0.5")
     ap.add_argument("--dfsph-boundary", choices=["volume-map", "particles"], default="volume-map")
     ap.add_argument("--child", nargs=3, metavar=("SCENE", "OUT", "RESULT"), help=argparse.SUPPRESS)
     a = ap.parse_args(argv)
@@ -502,6 +506,8 @@ def main(argv=None):
         raise Failure("the slosh binary %s is missing or not executable (--slosh PATH)" % slosh)
     case = read_case()
     until = case_params(case)["end"] if a.until is None else a.until
+    if a.slosh_scene is not None and not os.path.isfile(a.slosh_scene):
+        raise Failure("--slosh-scene %s: no such file" % a.slosh_scene)
     check_system_libs()
     py = ensure_venv(a.venv.resolve())
     OUT.mkdir(parents=True, exist_ok=True)
@@ -509,14 +515,15 @@ def main(argv=None):
     if scene_dir.exists():
         shutil.rmtree(scene_dir)
     scene = write_scene(case, a.l0, until, scene_dir, a.dfsph_boundary)
-    print("peers: case %s, l0 = %g m, to t = %g s, %d round(s), one thread each; slosh %s; "
-          "DFSPH %s (boundary: %s)" % (CASE.relative_to(REPO), a.l0, until, a.rounds, slosh,
-                                       PINS[0], a.dfsph_boundary), flush=True)
+    print("peers: case %s, l0 = %g m, to t = %g s, %d round(s), one thread each; slosh %s "
+          "(scene %s); DFSPH %s (boundary: %s)"
+          % (CASE.relative_to(REPO), a.l0, until, a.rounds, slosh,
+             a.slosh_scene or CASE.relative_to(REPO), PINS[0], a.dfsph_boundary), flush=True)
 
     rounds = []
     for k in range(1, a.rounds + 1):
         ls = load()
-        s = run_slosh(slosh, a.l0, until, k)
+        s = run_slosh(slosh, a.l0, until, k, a.slosh_scene)
         ld = load()
         d = run_dfsph(py, scene, k)
         rs = row("slosh", s["wall_seconds"], s["t_end"], s["steps"], s["particles_fluid"],
