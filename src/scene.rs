@@ -590,13 +590,13 @@ pub struct SolverSpec {
     /// Skin of the neighbour list [l0]: the list holds the pairs within r_max + skin and is
     /// rebuilt only once some particle has moved half the skin since the build (a Verlet
     /// list). A larger skin means fewer builds and more pairs in every operator loop; it never
-    /// changes which pairs interact. Default: max(2C, 0.2) (C the Courant number).
+    /// changes which pairs interact. Default: 2C within [0.2, 0.3] (C the Courant number).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub neighbour_skin: Option<f64>,
     /// With `preconditioner = "amg"`: carry the multigrid hierarchy from step to step within
     /// an output interval (the finest grid takes each step's matrix, the coarse grids are
     /// rebuilt every eleventh solve or once the iterations grow by a quarter) instead of
-    /// building it every step. Off by default: it saves about a quarter of a step's time at
+    /// building it every step. Off by default: it saves 10–27 % of a step's time on the dam break at
     /// l0 = 5 mm, and moves loads only by the run-to-run scatter any change of the solver's
     /// round-off gives (docs/BENCH.md), but that scatter is as large as the forced-sway test's
     /// band (`tests/remedies.rs`).

@@ -70,14 +70,18 @@ impl Config {
             .unwrap_or(Vec2::new(scene.tank.length / 2.0, 0.0));
         let frozen = p.frozen;
         // Relative motion of a pair in one step is at most 2 C l0 (Courant limit): the default
-        // skin covers that; the list is rebuilt once a particle has moved half the skin.
+        // skin covers that up to C = 0.15; the list is rebuilt once a particle has moved half
+        // the skin. Above, a skin of 2C would still be used up within a step or two in a
+        // Courant-limited flow while every operator loop pays for its extra pairs: at C = 0.5
+        // the 5 mm dam break took 27.3 s with 1.0 l0, 22.2 s with 0.6 and 19.3 s with 0.3
+        // (docs/BENCH.md), so the default stops at 0.3 l0.
         let skin = if frozen {
             0.0
         } else {
             scene
                 .solver
                 .neighbour_skin
-                .unwrap_or((2.0 * scene.time.courant).max(0.2))
+                .unwrap_or((2.0 * scene.time.courant).clamp(0.2, 0.3))
                 * l0
         };
         let search_radius = if frozen {
