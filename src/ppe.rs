@@ -929,11 +929,13 @@ mod tests {
         let mut x = vec![0.0; m];
         let carried = cg.solve(&a1, &b1, &mut x).unwrap();
         assert_eq!((cg.amg_builds, cg.amg_carry_overs), (1, 1));
-        let err = x
-            .iter()
-            .zip(&want)
-            .map(|(p, q)| (p - q).abs())
-            .fold(0.0, f64::max);
+        let max_error = |x: &[f64]| {
+            x.iter()
+                .zip(&want)
+                .map(|(p, q)| (p - q).abs())
+                .fold(0.0, f64::max)
+        };
+        let err = max_error(&x);
         assert!(err < 1e-5, "max error {err}");
         assert!(
             carried.iterations <= fresh + 2,
@@ -967,11 +969,7 @@ mod tests {
         let mut x = vec![0.0; a2.n];
         cg.solve(&a2, &b2, &mut x).unwrap();
         assert_eq!((cg.amg_builds, cg.amg_carry_overs), (1, 2));
-        let err = x
-            .iter()
-            .zip(&want)
-            .map(|(p, q)| (p - q).abs())
-            .fold(0.0, f64::max);
+        let err = max_error(&x);
         assert!(err < 1e-5, "fewer unknowns: max error {err}");
         cg.forget();
         cg.solve(&a1, &b1, &mut vec![0.0; m]).unwrap();
