@@ -676,6 +676,14 @@ impl PressureSolver for CholeskySolver {
 mod tests {
     use super::*;
 
+    /// max_i |x_i − y_i| over the shorter of the two.
+    fn max_error(x: &[f64], y: &[f64]) -> f64 {
+        x.iter()
+            .zip(y)
+            .map(|(p, q)| (p - q).abs())
+            .fold(0.0, f64::max)
+    }
+
     /// 1D Dirichlet Laplacian, SPD.
     fn laplace_1d(n: usize) -> PpeMatrix {
         let mut m = PpeMatrix {
@@ -724,11 +732,7 @@ mod tests {
         ] {
             let mut x = vec![0.0; 200];
             let info = solver.solve(&a, &b, &mut x).unwrap();
-            let err = x
-                .iter()
-                .zip(&want)
-                .map(|(p, q)| (p - q).abs())
-                .fold(0.0, f64::max);
+            let err = max_error(&x, &want);
             assert!(err < 1e-8, "{}: max error {err}", solver.name());
             assert!(
                 info.residual < 1e-10,
@@ -749,11 +753,7 @@ mod tests {
             let mut cg = make_cg(blocks);
             let mut x = vec![0.0; 301];
             let info = cg.solve(&a, &b, &mut x).unwrap();
-            let err = x
-                .iter()
-                .zip(&want)
-                .map(|(p, q)| (p - q).abs())
-                .fold(0.0, f64::max);
+            let err = max_error(&x, &want);
             assert!(
                 err < 1e-7,
                 "{blocks} blocks: max error {err} after {} iterations",
@@ -815,11 +815,7 @@ mod tests {
         });
         let mut x = vec![0.0; a.n];
         let info = solver.solve(&a, &b, &mut x).unwrap();
-        let err = x
-            .iter()
-            .zip(&want)
-            .map(|(p, q)| (p - q).abs())
-            .fold(0.0, f64::max);
+        let err = max_error(&x, &want);
         assert!(err < 1e-5, "{preconditioner:?} n = {n}: max error {err}");
         (info, x)
     }
@@ -929,13 +925,7 @@ mod tests {
         let mut x = vec![0.0; m];
         let carried = cg.solve(&a1, &b1, &mut x).unwrap();
         assert_eq!((cg.amg_builds, cg.amg_carry_overs), (1, 1));
-        let max_error = |x: &[f64]| {
-            x.iter()
-                .zip(&want)
-                .map(|(p, q)| (p - q).abs())
-                .fold(0.0, f64::max)
-        };
-        let err = max_error(&x);
+        let err = max_error(&x, &want);
         assert!(err < 1e-5, "max error {err}");
         assert!(
             carried.iterations <= fresh + 2,
@@ -969,7 +959,7 @@ mod tests {
         let mut x = vec![0.0; a2.n];
         cg.solve(&a2, &b2, &mut x).unwrap();
         assert_eq!((cg.amg_builds, cg.amg_carry_overs), (1, 2));
-        let err = max_error(&x);
+        let err = max_error(&x, &want);
         assert!(err < 1e-5, "fewer unknowns: max error {err}");
         cg.forget();
         cg.solve(&a1, &b1, &mut vec![0.0; m]).unwrap();

@@ -532,18 +532,12 @@ fn main() -> ExitCode {
             ..
         }) => Err("--from-csv reads a scaling ladder: give --scaling with it".into()),
         Some(Command::Bench {
-            until,
-            cholesky,
-            l0,
             scaling: true,
-            steps,
-            warmup,
-            threads,
             out,
-            preconditioner,
             from_csv: Some(csv),
+            ..
         }) => {
-            let _ = (until, cholesky, l0, steps, warmup, threads, preconditioner);
+            // The other run options are not used (the help says so).
             std::fs::read_to_string(&csv)
                 .map_err(|e| format!("--from-csv {}: {e}", csv.display()))
                 .and_then(|text| bench::parse_scaling_csv(&text))
