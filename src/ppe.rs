@@ -258,12 +258,12 @@ impl CgSolver {
             ic0_blocks: spec.ic0_blocks,
             ran: match spec.preconditioner {
                 Preconditioner::Ic0 => "cg-ic0",
-                Preconditioner::Amg if spec.amg_carry_over => "cg-amg-carried",
+                Preconditioner::Amg if spec.carries_amg_hierarchy() => "cg-amg-carried",
                 Preconditioner::Amg => "cg-amg",
                 Preconditioner::Jacobi => "cg-jacobi",
             },
             amg_work: Default::default(),
-            amg_carry_over: spec.amg_carry_over,
+            amg_carry_over: spec.carries_amg_hierarchy(),
             amg_cache: None,
             amg_builds: 0,
             amg_carry_overs: 0,
@@ -908,7 +908,7 @@ mod tests {
         let spec = SolverSpec {
             preconditioner: Preconditioner::Amg,
             tolerance: 1e-8,
-            amg_carry_over: true,
+            amg_carry_over: Some(true),
             ..SolverSpec::default()
         };
         let fresh = {
@@ -967,7 +967,7 @@ mod tests {
         assert_eq!(cg.name(), "cg-amg-carried");
         // Without `amg_carry_over` every solve builds its own.
         let mut cg = CgSolver::new(&SolverSpec {
-            amg_carry_over: false,
+            amg_carry_over: Some(false),
             ..spec
         });
         cg.solve(&a0, &b0, &mut vec![0.0; m]).unwrap();

@@ -596,12 +596,22 @@ pub struct SolverSpec {
     /// With `preconditioner = "amg"`: carry the multigrid hierarchy from step to step within
     /// an output interval (the finest grid takes each step's matrix, the coarse grids are
     /// rebuilt every eleventh solve or once the iterations grow by a quarter) instead of
-    /// building it every step. Off by default: it saves 10–27 % of a step's time on the dam break at
-    /// l0 = 5 mm, and moves loads only by the run-to-run scatter any change of the solver's
-    /// round-off gives (docs/BENCH.md), but that scatter is as large as the forced-sway test's
-    /// band (`tests/remedies.rs`).
-    #[serde(skip_serializing_if = "std::ops::Not::not")]
-    pub amg_carry_over: bool,
+    /// building it every step. On by default with CG and AMG (`false` turns it off; `true`
+    /// with another solver is an error): it saves 10–27 % of a step's time on the dam break
+    /// at l0 = 5 mm and moves loads only by the run-to-run scatter any change of the
+    /// solver's round-off gives (docs/BENCH.md; `tests/remedies.rs` checks the forced-sway
+    /// force on ensembles of such realisations).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub amg_carry_over: Option<bool>,
+}
+
+impl SolverSpec {
+    /// Whether the AMG hierarchy is carried over between steps: `amg_carry_over` as given,
+    /// else on wherever it applies (CG with AMG).
+    pub fn carries_amg_hierarchy(&self) -> bool {
+        self.amg_carry_over
+            .unwrap_or(self.method == PpeMethod::Cg && self.preconditioner == Preconditioner::Amg)
+    }
 }
 
 impl Default for SolverSpec {
@@ -614,7 +624,7 @@ impl Default for SolverSpec {
             threads: 1,
             ic0_blocks: 1,
             neighbour_skin: None,
-            amg_carry_over: false,
+            amg_carry_over: None,
         }
     }
 }
@@ -1088,7 +1098,7 @@ impl Scene {
                 format!("must lie in 1..=1024, got {}", s.ic0_blocks),
             );
         }
-        if s.amg_carry_over
+        if s.amg_carry_over == Some(true)
             && (s.preconditioner != Preconditioner::Amg || s.method != PpeMethod::Cg)
         {
             return bad(

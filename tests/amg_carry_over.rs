@@ -36,8 +36,16 @@ fn a_carried_hierarchy_keeps_runs_reproducible() {
     let carried = "preconditioner = \"amg\"\namg_carry_over = true";
     let mut one = dam_break(&format!("{carried}\nthreads = 1"));
     let mut two = dam_break(&format!("{carried}\nthreads = 2"));
-    let mut fresh = dam_break("preconditioner = \"amg\"\nthreads = 1");
+    let mut fresh = dam_break("preconditioner = \"amg\"\namg_carry_over = false\nthreads = 1");
     assert_eq!(one.solver_name(), "cg-amg-carried");
+    assert_eq!(fresh.solver_name(), "cg-amg");
+    // Carried over by default wherever it applies, and only there.
+    assert_eq!(dam_break("").solver_name(), "cg-amg-carried");
+    assert_eq!(
+        dam_break("preconditioner = \"ic0\"").solver_name(),
+        "cg-ic0"
+    );
+    assert_eq!(dam_break("method = \"cholesky\"").solver_name(), "cholesky");
     advance(&mut one, 0.1);
     advance(&mut two, 0.1);
     advance(&mut fresh, 0.1);

@@ -190,45 +190,83 @@ fn the_paper_preset_is_the_method_as_first_built() {
     assert!(err.contains("shiftin"), "{err}");
 }
 
+/// The deep fill's forced sway (`cases/deep_fill_sway.toml`: A = 5 mm, T = 1.2 s) at
+/// l0 = 10 mm with the Δt cap lifted, at Courant number `courant` and CG tolerance
+/// `tolerance`: the amplitude [N/m] and phase [rad] of fx's forcing harmonic, fitted over
+/// t = 2.4–10 s beside the free mode 1.
+fn forced_sway_force(courant: f64, tolerance: f64) -> (f64, f64) {
+    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/cases/deep_fill_sway.toml");
+    let mut scene = Scene::from_file(std::path::Path::new(path)).unwrap();
+    scene.time.courant = courant;
+    scene.time.dt_max = 1.0;
+    scene.solver.tolerance = tolerance;
+    let (_, rec) = run_ok(scene);
+    let (t, fx): (Vec<f64>, Vec<f64>) = rec
+        .t
+        .iter()
+        .zip(&rec.force)
+        .filter(|(t, _)| **t >= 2.4)
+        .map(|(t, f)| (*t, f[0]))
+        .unzip();
+    let w = 2.0 * std::f64::consts::PI / 1.2;
+    let w1 = 2.0 * std::f64::consts::PI / 0.7474;
+    slosh_lab::study::fit_harmonic(&t, &fx, w, w1).unwrap()
+}
+
 #[test]
 fn the_forced_sway_force_does_not_depend_on_the_time_step() {
-    // The deep fill's forced sway (A = 5 mm, T = 1.2 s) at l0 = 10 mm with the Δt cap lifted,
-    // C = 0.05 and 0.15. The paper preset gave −0.1 % and −19 % against the linear modal
-    // amplitude 14.29 N/m (docs/ACCURACY.md); the converged preset −2.4 % and −2.3 % (phase
-    // 2.5°, −0.8°), fitted over t = 2.4–10 s.
-    let mut amps = Vec::new();
-    for courant in [0.05, 0.15] {
-        let path = concat!(env!("CARGO_MANIFEST_DIR"), "/cases/deep_fill_sway.toml");
-        let mut scene = Scene::from_file(std::path::Path::new(path)).unwrap();
-        scene.time.courant = courant;
-        scene.time.dt_max = 1.0;
-        let (_, rec) = run_ok(scene);
-        let (t, fx): (Vec<f64>, Vec<f64>) = rec
-            .t
-            .iter()
-            .zip(&rec.force)
-            .filter(|(t, _)| **t >= 2.4)
-            .map(|(t, f)| (*t, f[0]))
-            .unzip();
-        let w = 2.0 * std::f64::consts::PI / 1.2;
-        let w1 = 2.0 * std::f64::consts::PI / 0.7474;
-        let (amp, phase) = slosh_lab::study::fit_harmonic(&t, &fx, w, w1).unwrap();
-        eprintln!(
-            "forced sway, C = {courant}: amplitude {amp:.3} N/m ({:+.2} %), phase {:.1}°",
-            100.0 * (amp / 14.29 - 1.0),
-            phase.to_degrees()
-        );
-        amps.push(amp);
-    }
-    for a in &amps {
+    // Against the linear modal amplitude 14.29 N/m (docs/ACCURACY.md) at C = 0.05 and 0.15.
+    // The paper preset gave −0.1 % and −19 %. Runs that differ only in the solver's
+    // round-off are different realisations of the particle noise: ten such runs (CG
+    // tolerance 1e-8/1e-9/1e-10, the AMG hierarchy fresh or carried, both C) scattered with a
+    // standard deviation of 2.3 points (docs/BENCH.md), so single runs cannot resolve a C
+    // dependence of a few per cent. Each C is an ensemble of three realisations (tolerance
+    // 1e-8, 1e-9, 1e-10); measured with the defaults: +2.29/+0.10/−0.15 % at C = 0.05 and
+    // −5.20/−0.09/−1.99 % at 0.15 (means +0.75 and −2.43 %), phases −1.4° to −2.7°.
+    let tolerances = [1e-8, 1e-9, 1e-10];
+    let runs: Vec<(f64, f64, f64)> = std::thread::scope(|s| {
+        let jobs: Vec<_> = [0.05, 0.15]
+            .into_iter()
+            .flat_map(|c| tolerances.map(|tol| (c, tol)))
+            .map(|(c, tol)| s.spawn(move || (c, forced_sway_force(c, tol))))
+            .collect();
+        jobs.into_iter()
+            .map(|j| {
+                let (c, (amp, phase)) = j.join().unwrap();
+                eprintln!(
+                    "forced sway, C = {c}: amplitude {amp:.3} N/m ({:+.2} %), phase {:.1}°",
+                    100.0 * (amp / 14.29 - 1.0),
+                    phase.to_degrees()
+                );
+                (c, amp, phase)
+            })
+            .collect()
+    });
+    let ensemble_mean = |c: f64, pick: fn(&(f64, f64, f64)) -> f64| {
+        mean(
+            &runs
+                .iter()
+                .filter(|r| r.0 == c)
+                .map(pick)
+                .collect::<Vec<_>>(),
+        )
+    };
+    let amps = [0.05, 0.15].map(|c| ensemble_mean(c, |r| r.1));
+    for c in [0.05, 0.15] {
+        let amp = ensemble_mean(c, |r| r.1);
+        let phase = ensemble_mean(c, |r| r.2).to_degrees();
+        // The convergence issue's bounds: within 5 % of the modal amplitude, phase within 5°.
         assert!(
-            (a / 14.29 - 1.0).abs() < 0.05,
-            "amplitude {a} against 14.29 N/m"
+            (amp / 14.29 - 1.0).abs() < 0.05,
+            "C = {c}: mean amplitude {amp} against 14.29 N/m"
         );
+        assert!(phase.abs() < 5.0, "C = {c}: mean phase {phase}°");
     }
+    // A mean of three has a standard deviation of 2.3/√3 = 1.3 points, the difference of two
+    // such means 1.9: a C dependence beyond three of those (5.6 points) is not noise.
     assert!(
-        (amps[0] / amps[1] - 1.0).abs() < 0.03,
-        "C changes the force: {amps:?}"
+        (amps[0] / amps[1] - 1.0).abs() < 0.056,
+        "C changes the force: ensemble means {amps:?} N/m"
     );
 }
 

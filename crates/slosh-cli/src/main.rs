@@ -64,9 +64,10 @@ enum Command {
         /// Output folder of --scaling.
         #[arg(long, default_value = "slosh-out/bench")]
         out: PathBuf,
-        /// CG preconditioners to run each case with: amg, amg-carried (the hierarchy carried
-        /// over between steps, `solver.amg_carry_over`), ic0, jacobi (e.g. ic0,amg).
-        #[arg(long, value_delimiter = ',', default_values_t = vec![String::from("amg")])]
+        /// CG preconditioners to run each case with: amg-carried (the default: the hierarchy
+        /// carried over between steps, `solver.amg_carry_over`), amg (a fresh hierarchy every
+        /// step), ic0, jacobi (e.g. ic0,amg-carried).
+        #[arg(long, value_delimiter = ',', default_values_t = vec![String::from("amg-carried")])]
         preconditioner: Vec<String>,
         /// With --scaling: fit and plot the rows of this scaling.csv (to --out) instead of
         /// running; the other run options are not used.

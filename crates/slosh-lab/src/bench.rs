@@ -40,7 +40,7 @@ impl PpeChoice {
 
     fn apply(&self, scene: &mut Scene) {
         scene.solver.preconditioner = self.preconditioner;
-        scene.solver.amg_carry_over = self.amg_carry_over;
+        scene.solver.amg_carry_over = Some(self.amg_carry_over);
     }
 }
 
