@@ -233,6 +233,21 @@ pub enum Preset {
     Converged,
 }
 
+impl Preset {
+    /// The Courant number a scene gets without `time.courant`. Paper: 0.15, the Δt the method
+    /// was first built and measured with (it diverged above Δt ≈ 0.7–0.95 l0/√(gh)).
+    /// Converged: 0.3, the largest C at which `tools/courant_sweep.py` kept every figure of
+    /// the convergence issue (still-water level −1.39 % against −1.48 % at 0.15, mode-1 period
+    /// within ±0.6 % and its 40-row decay 0.081 1/s, the forced-sway force and the dam-break
+    /// front within their run-to-run scatter; docs/BENCH.md), at half the steps.
+    pub fn default_courant(self) -> f64 {
+        match self {
+            Preset::Paper => 0.15,
+            Preset::Converged => 0.3,
+        }
+    }
+}
+
 /// `[physics]` as a table: the preset's values, overlaid with the keys the scene gives.
 fn physics_with_preset<'de, D: serde::Deserializer<'de>>(d: D) -> Result<Physics, D::Error> {
     use serde::de::Error;
@@ -512,9 +527,10 @@ pub struct TimeSpec {
     /// Output interval of probes.csv [s].
     #[serde(default = "default_output_interval")]
     pub output_interval: f64,
-    /// Courant number C = |u|max Δt / l0.
-    #[serde(default = "default_courant")]
-    pub courant: f64,
+    /// Courant number C = |u|max Δt / l0 (default: the physics preset's,
+    /// [`Scene::courant`]).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub courant: Option<f64>,
     /// Upper bound on Δt [s].
     #[serde(default = "default_dt_max")]
     pub dt_max: f64,
@@ -531,9 +547,6 @@ pub struct TimeSpec {
 
 fn default_output_interval() -> f64 {
     0.01
-}
-fn default_courant() -> f64 {
-    0.15
 }
 fn default_dt_max() -> f64 {
     1.0e-3
@@ -780,6 +793,14 @@ impl Scene {
     pub fn wall_layers(&self) -> usize {
         let re = self.max_re();
         (re - 1e-9).ceil().max(2.0) as usize
+    }
+
+    /// The Courant number of the run: `time.courant`, else the physics preset's
+    /// ([`Preset::default_courant`]).
+    pub fn courant(&self) -> f64 {
+        self.time
+            .courant
+            .unwrap_or(self.physics.preset.default_courant())
     }
 
     /// Largest of the three influence radii [l0].
@@ -1066,11 +1087,10 @@ impl Scene {
         let t = &self.time;
         finite_pos("time.end", t.end)?;
         finite_pos("time.output_interval", t.output_interval)?;
-        if !(t.courant > 0.0 && t.courant <= 0.5) {
-            return bad(
-                "time.courant",
-                format!("must lie in (0, 0.5], got {}", t.courant),
-            );
+        if let Some(c) = t.courant {
+            if !(c > 0.0 && c <= 0.5) {
+                return bad("time.courant", format!("must lie in (0, 0.5], got {c}"));
+            }
         }
         finite_pos("time.dt_max", t.dt_max)?;
         if let Some(dt) = t.dt_fixed {

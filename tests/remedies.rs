@@ -102,7 +102,7 @@ fn the_neumann_wall_condition_gives_the_still_water_its_weight_at_every_step() {
             .map(|&courant| {
                 let scene = still_water(|s| {
                     s.time.end = 4.0;
-                    s.time.courant = courant;
+                    s.time.courant = Some(courant);
                     s.time.dt_max = 1.0;
                     s.physics.wall_condition = condition;
                 });
@@ -138,7 +138,7 @@ fn a_relaxation_time_keeps_the_hydrostatic_level_at_large_steps() {
     // with τ = 0.03 s it stays at 0.99 and −0.9 % (release figures).
     let large_steps = |s: &mut Scene| {
         s.time.end = 2.0;
-        s.time.courant = 0.3;
+        s.time.courant = Some(0.3);
         s.time.dt_max = 1.0;
     };
     let (with_tau, _) = settled_errors(still_water(large_steps), 1.0);
@@ -197,7 +197,7 @@ fn the_paper_preset_is_the_method_as_first_built() {
 fn forced_sway_force(courant: f64, tolerance: f64) -> (f64, f64) {
     let path = concat!(env!("CARGO_MANIFEST_DIR"), "/cases/deep_fill_sway.toml");
     let mut scene = Scene::from_file(std::path::Path::new(path)).unwrap();
-    scene.time.courant = courant;
+    scene.time.courant = Some(courant);
     scene.time.dt_max = 1.0;
     scene.solver.tolerance = tolerance;
     let (_, rec) = run_ok(scene);

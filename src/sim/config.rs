@@ -81,7 +81,7 @@ impl Config {
             scene
                 .solver
                 .neighbour_skin
-                .unwrap_or((2.0 * scene.time.courant).clamp(0.2, 0.3))
+                .unwrap_or((2.0 * scene.courant()).clamp(0.2, 0.3))
                 * l0
         };
         let search_radius = if frozen {
@@ -119,7 +119,7 @@ impl Config {
             clamp_negative: p.clamp_negative_pressure,
             density_correction: p.density_correction,
             density_relaxation_time: p.density_relaxation_time,
-            courant: scene.time.courant,
+            courant: scene.courant(),
             dt_max: scene.time.dt_max,
             dt_fixed: scene.time.dt_fixed,
             roll_axis,

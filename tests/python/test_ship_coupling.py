@@ -148,7 +148,7 @@ def test_ship_fmu_validates_refuses_bad_values_and_restores_its_state(ship_fmu):
     t.freeInstance()
 
 
-LIGHT = {"wave.moment": 5.0, "wave.period": 1.6, "wave.ramp": 3.2, "inertia": 0.5,
+LIGHT = {"wave.moment": 5.0, "wave.period": 1.6, "wave.ramp": 3.2, "inertia": 0.25,
          "addedInertia": 0.0}
 # The whole tank moment exchanged and held (the lagged inertia alone, as docs/COUPLING.md's
 # stability table; extrapolating a lagged inertia diverges sooner still, at 0.24 s).
@@ -156,12 +156,14 @@ BARE = dict(LIGHT, rigidFluidOnLhs=False, extrapolateTankMoment=False)
 
 
 def test_a_light_ship_needs_the_frozen_fluid_on_its_left_hand_side(ship_fmu, fmu_path):
-    """I_f = 1.12 kg m² against I44 + A44 = 0.5: the whole tank moment, one step late,
-    makes the loop diverge (measured: the roll rate passes the tank's 100 rad/s input limit
-    at 1.12 s with the AMG preconditioner, 3.61 s with IC(0): round-off starts the growth,
-    so the time is not the point), and the tank refuses it; with the frozen fluid on the
-    ship's side the same run stays below 0.01 rad (measured 0.0075 with AMG, 0.0054 with
-    IC(0), the sloshing part extrapolated; 0.0043 held, IC(0))."""
+    """I_f = 1.12 kg m² (frozen) against I44 + A44 = 0.25: the whole tank moment, one step
+    late, makes the loop diverge (measured: the roll rate passes the tank's 100 rad/s input
+    limit at 0.26 s), and the tank refuses it; with the frozen fluid on the ship's side the
+    same run stays below 0.01 rad (measured 0.0075, the sloshing part extrapolated). The
+    sloshing fluid answers the loop's parasitic 4h-period oscillation with less than its
+    frozen inertia: with the default solver since session 12 the bare loop diverged at
+    I44 = 0.4 (0.32 s) but not at 0.5 within 8 s (earlier solvers: at 1.12 s and 3.61 s),
+    so the test's ship is light enough to sit well inside the unstable side."""
     bare = ship_roll.run(ship_fmu, fmu_path, 4.0, H, BARE, {"l0": L0})
     assert bare.status != "ok" and bare.t_last_good < 4.0, bare.status
     # The rows kept up to the stop are the run's own: a run stopped by its stop time at half
@@ -181,13 +183,14 @@ def test_a_diverging_loop_stops_cleanly_in_every_host(ship_fmu, fmu_path, slosh_
     stopped status (OSP) that names the last good time, with the rows up to it kept. The
     Rust host stops where fmpy does, to the step (the same calls in the same order); OSP's
     nanosecond time points start the divergence from other round-off, which it amplifies
-    (measured with AMG: OSP stopped at 0.79 s, fmpy at 1.12 s; with IC(0) 3.29 and 3.61 s),
-    so OSP is only held to stopping."""
+    (measured at I44 = 0.5 with earlier solvers: OSP stopped at 0.79 s, fmpy at 1.12 s; with
+    IC(0) 3.29 and 3.61 s; at I44 = 0.25 with the session-12 defaults both at 0.26 s), so OSP
+    is only held to stopping."""
     ref = ship_roll.run(ship_fmu, fmu_path, 4.0, H, BARE, {"l0": L0})
     out = tmp_path / "rust.csv"
     args = [str(slosh_bin), "fmu", "couple", "--ship", str(ship_fmu), "--tank", str(fmu_path),
             "--stop", "4", "--step", str(H), "--l0", str(L0), "--wave-moment", "5",
-            "--wave-period", "1.6", "--no-lhs", "--hold-tank-moment", "--ship-param", "inertia=0.5",
+            "--wave-period", "1.6", "--no-lhs", "--hold-tank-moment", "--ship-param", "inertia=0.25",
             "--ship-param", "addedInertia=0", "--csv", str(out)]
     p = subprocess.run(args, capture_output=True, text=True)
     assert p.returncode != 0

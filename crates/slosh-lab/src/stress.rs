@@ -394,7 +394,7 @@ position = 0.05
     let mut s = Scene::bundled("dambreak_2d").expect("bundled dam break");
     s.name = "courant_max".into();
     s.l0 = if q { 0.02 } else { 0.01 };
-    s.time.courant = 0.5;
+    s.time.courant = Some(0.5);
     s.time.end = 2.0;
     v.push(StressCase {
         name: "courant_max",

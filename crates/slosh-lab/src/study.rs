@@ -352,7 +352,7 @@ output_interval = 0.005
     scene.physics.variant = s.variant;
     scene.solver.tolerance = s.tolerance;
     scene.solver.threads = 1;
-    scene.time.courant = s.courant;
+    scene.time.courant = Some(s.courant);
     scene.time.dt_max = s.dt_max;
     scene.validate().map_err(|e| e.to_string())?;
     Ok(scene)

@@ -174,7 +174,7 @@ fn courant_number_at_the_top_of_the_allowed_range() {
     assert_ran_clean(&r, 0.5, 1.0);
     // The default C = 0.15 on the same scene, for comparison.
     let mut base = stress::case("courant_max", Mode::Quick);
-    base.scene.time.courant = 0.15;
+    base.scene.time.courant = Some(0.15);
     let r15 = stress::run_case(&base).unwrap();
     eprintln!(
         "courant 0.15: {} after {} steps, drift {:.3} final {:+.3}",

@@ -229,7 +229,7 @@ pub fn index_html(
          {} l0/|u| and the acceleration limit (<code>solver.substeps</code> counts them). The \
          inputs are not interpolated.</li>",
         num(scene.time.dt_max),
-        num(scene.time.courant)
+        num(scene.courant())
     );
     h.push_str(
         "<li>A step shorter than half the solver's previous sub-step (a remainder or an event \
