@@ -151,6 +151,10 @@ pub enum Sweep {
 }
 
 const DEFAULT_TOL: f64 = 1e-8;
+/// The study's reference Courant number: the one docs/ACCURACY.md's tables were measured at.
+/// Scenes of the converged preset default to 0.3 since session 12 (`Preset::default_courant`),
+/// which the sweep's C variations and `tools/courant_sweep.py` cover; the study moves to it
+/// with its next refresh.
 const DEFAULT_C: f64 = 0.15;
 const STUDY_DT_MAX: f64 = 1.0;
 
