@@ -148,3 +148,26 @@ fn a_restored_state_gives_back_its_interval_mean() {
     assert_eq!(other.interval_mean(), &mean);
     assert_eq!(other.outputs(), sim.outputs());
 }
+
+#[test]
+fn the_courant_number_defaults_to_the_physics_presets() {
+    // The dam break at l0 = 20 mm to 0.2 s: Courant-limited once the column falls, so the
+    // Δt limit shows which C ran. Converged preset: 0.3 unless given; paper preset: 0.15.
+    let run = |physics: &str, courant: &str| {
+        let text = format!(
+            "name = \"c\"\nl0 = 0.02\n[tank]\nlength = 1.0\nheight = 0.6\n[fluid]\n\
+             column = {{ width = 0.25, height = 0.5 }}\n[physics]\n{physics}\n\
+             [time]\nend = 1.0\ndt_max = 1.0\n{courant}\n"
+        );
+        let mut sim = Simulation::from_toml_str(&text).unwrap();
+        sim.advance_to(0.2, &mut NoRecorder).unwrap();
+        (sim.scene().courant(), sim.dt_limit())
+    };
+    let converged = run("", "");
+    assert_eq!(converged.0, 0.3);
+    assert_eq!(converged, run("", "courant = 0.3"));
+    assert_ne!(converged.1, run("", "courant = 0.15").1);
+    let paper = run("preset = \"paper\"", "");
+    assert_eq!(paper.0, 0.15);
+    assert_eq!(paper, run("preset = \"paper\"", "courant = 0.15"));
+}
