@@ -62,7 +62,9 @@ impl Checkpoint {
         Checkpoint {
             meta: CheckpointMeta {
                 slosh_version: env!("CARGO_PKG_VERSION").into(),
-                scene_toml: toml::to_string(sim.scene()).unwrap_or_default(),
+                // Resolved: the checkpoint resumes with the settings it ran with, even under
+                // other defaults.
+                scene_toml: toml::to_string(&sim.scene().resolved()).unwrap_or_default(),
                 // Absolute, so that a resume from another folder finds the motion tables.
                 base_dir: sim
                     .scene()
@@ -182,7 +184,7 @@ mod tests {
             let ck = Checkpoint::capture(&sim, 3, 1.5, 2.0, DiagnosticsSummary::default());
             let back = Checkpoint::from_bytes(&ck.to_bytes()).unwrap();
             assert_eq!(back, ck, "{name}");
-            assert_eq!(back.scene().unwrap(), scene, "{name}");
+            assert_eq!(back.scene().unwrap(), scene.resolved(), "{name}");
             let restored = back.restore(None).unwrap();
             assert_eq!(restored.save_state(), ck.state, "{name}");
         }

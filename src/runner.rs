@@ -30,7 +30,8 @@ pub struct Summary {
     pub mean_dt: f64,
     /// Mean PPE iterations per accepted step.
     pub ppe_iterations_mean: f64,
-    /// PPE solver that ran last (`cg-ic0`, `cg-jacobi` or `cholesky`).
+    /// PPE solver that ran last (`cg-amg-carried`, `cg-amg`, `cg-ic0`, `cg-jacobi` or
+    /// `cholesky`).
     pub ppe_solver: String,
     /// Method variant (`sl-sv` or `hl-hv`).
     pub variant: String,

@@ -803,6 +803,16 @@ impl Scene {
             .unwrap_or(self.physics.preset.default_courant())
     }
 
+    /// This scene with every default that depends on other keys written out
+    /// (`time.courant`, `solver.amg_carry_over`): two scenes that run the same have the same
+    /// resolved form, and its TOML says what ran, whatever the defaults become.
+    pub fn resolved(&self) -> Scene {
+        let mut scene = self.clone();
+        scene.time.courant = Some(self.courant());
+        scene.solver.amg_carry_over = Some(self.solver.carries_amg_hierarchy());
+        scene
+    }
+
     /// Largest of the three influence radii [l0].
     pub fn max_re(&self) -> f64 {
         let p = &self.physics;

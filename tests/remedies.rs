@@ -215,26 +215,28 @@ fn forced_sway_force(courant: f64, tolerance: f64) -> (f64, f64) {
 
 #[test]
 fn the_forced_sway_force_does_not_depend_on_the_time_step() {
-    // Against the linear modal amplitude 14.29 N/m (docs/ACCURACY.md) at C = 0.05 and 0.15.
-    // The paper preset gave −0.1 % and −19 %. Runs that differ only in the solver's
-    // round-off are different realisations of the particle noise: ten such runs (CG
-    // tolerance 1e-8/1e-9/1e-10, the AMG hierarchy fresh or carried, both C) scattered with a
-    // standard deviation of 2.3 points (docs/BENCH.md), so single runs cannot resolve a C
-    // dependence of a few per cent. Each C is an ensemble of three realisations (tolerance
-    // 1e-8, 1e-9, 1e-10); measured with the defaults: +2.29/+0.10/−0.15 % at C = 0.05 and
-    // −5.20/−0.09/−1.99 % at 0.15 (means +0.75 and −2.43 %), phases −1.4° to −2.7°.
+    // Against the linear modal amplitude 14.29 N/m (docs/ACCURACY.md) at C = 0.05, 0.15 and
+    // the default 0.3. The paper preset gave −0.1 % and −19 % at 0.05 and 0.15. Runs that
+    // differ only in the solver (CG tolerance 1e-8/1e-9/1e-10, the AMG hierarchy fresh or
+    // carried) are different realisations of the particle noise: thirteen such runs scattered
+    // with a standard deviation of 1.9 points about their C's mean (pooled, 10 degrees of
+    // freedom; docs/BENCH.md), so single runs cannot resolve a C dependence of a few per cent.
+    // Each C is an ensemble of three realisations (tolerance 1e-8, 1e-9, 1e-10; measured with
+    // the defaults: +0.10/−0.15/+2.29 % at C = 0.05, −0.09/−1.99/−5.20 % at 0.15,
+    // −2.41/−2.67/−2.76 % at 0.3; means +0.75, −2.43 and −2.61 %), phases −0.9° to −2.7°.
+    let courants = [0.05, 0.15, 0.3];
     let tolerances = [1e-8, 1e-9, 1e-10];
     let runs: Vec<(f64, f64, f64)> = std::thread::scope(|s| {
-        let jobs: Vec<_> = [0.05, 0.15]
+        let jobs: Vec<_> = courants
             .into_iter()
             .flat_map(|c| tolerances.map(|tol| (c, tol)))
-            .map(|(c, tol)| s.spawn(move || (c, forced_sway_force(c, tol))))
+            .map(|(c, tol)| s.spawn(move || (c, tol, forced_sway_force(c, tol))))
             .collect();
         jobs.into_iter()
             .map(|j| {
-                let (c, (amp, phase)) = j.join().unwrap();
+                let (c, tol, (amp, phase)) = j.join().unwrap();
                 eprintln!(
-                    "forced sway, C = {c}: amplitude {amp:.3} N/m ({:+.2} %), phase {:.1}°",
+                    "forced sway, C = {c}, tolerance {tol:e}: amplitude {amp:.3} N/m ({:+.2} %), phase {:.1}°",
                     100.0 * (amp / 14.29 - 1.0),
                     phase.to_degrees()
                 );
@@ -251,22 +253,28 @@ fn the_forced_sway_force_does_not_depend_on_the_time_step() {
                 .collect::<Vec<_>>(),
         )
     };
-    let amps = [0.05, 0.15].map(|c| ensemble_mean(c, |r| r.1));
-    for c in [0.05, 0.15] {
+    let amps = courants.map(|c| ensemble_mean(c, |r| r.1));
+    for c in courants {
         let amp = ensemble_mean(c, |r| r.1);
         let phase = ensemble_mean(c, |r| r.2).to_degrees();
         // The convergence issue's bounds: within 5 % of the modal amplitude, phase within 5°.
+        // (The C = 0.15 and 0.3 means sit 2.4 and 2.2 standard deviations of a mean of three
+        // inside it: a change of round-off that draws new realisations fails it about once in
+        // 40; five realisations per C would make that once in 250 at 5/3 of the time.)
         assert!(
             (amp / 14.29 - 1.0).abs() < 0.05,
             "C = {c}: mean amplitude {amp} against 14.29 N/m"
         );
         assert!(phase.abs() < 5.0, "C = {c}: mean phase {phase}°");
     }
-    // A mean of three has a standard deviation of 2.3/√3 = 1.3 points, the difference of two
-    // such means 1.9: a C dependence beyond three of those (5.6 points) is not noise.
+    // A mean of three has a standard deviation of 1.9/√3 = 1.09 points, the difference of two
+    // such means 1.54: a C dependence beyond three of those (4.6 points) is not noise.
+    let (lo, hi) = amps.iter().fold((f64::INFINITY, 0.0_f64), |(lo, hi), &a| {
+        (lo.min(a), hi.max(a))
+    });
     assert!(
-        (amps[0] / amps[1] - 1.0).abs() < 0.056,
-        "C changes the force: ensemble means {amps:?} N/m"
+        hi / lo - 1.0 < 0.046,
+        "C changes the force: ensemble means {amps:?} N/m at C = {courants:?}"
     );
 }
 

@@ -171,3 +171,30 @@ fn the_courant_number_defaults_to_the_physics_presets() {
     assert_eq!(paper.0, 0.15);
     assert_eq!(paper, run("preset = \"paper\"", "courant = 0.15"));
 }
+
+#[test]
+fn a_state_belongs_to_the_run_not_to_how_its_defaults_were_spelt() {
+    // The fingerprint is of the resolved scene: a default left out or written out is the same
+    // run, another value is another.
+    let scene = |extra: &str| {
+        format!(
+            "name = \"s\"\nl0 = 0.02\n[tank]\nlength = 0.4\nheight = 0.3\n[fluid]\ndepth = 0.1\n\
+             [time]\nend = 1.0\n{extra}"
+        )
+    };
+    let mut sim = Simulation::from_toml_str(&scene("")).unwrap();
+    sim.advance_to(0.05, &mut NoRecorder).unwrap();
+    let state = sim.save_state();
+    let spelt = scene("courant = 0.3\n[solver]\namg_carry_over = true\n");
+    let mut same = Simulation::from_toml_str(&spelt).unwrap();
+    same.restore_state(&state).unwrap();
+    assert_eq!(same.time(), 0.05);
+    for other in [
+        scene("courant = 0.15\n"),
+        scene("[solver]\namg_carry_over = false\n"),
+    ] {
+        let mut sim = Simulation::from_toml_str(&other).unwrap();
+        let err = sim.restore_state(&state).unwrap_err().to_string();
+        assert!(err.contains("different scene"), "{err}");
+    }
+}

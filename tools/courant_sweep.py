@@ -10,7 +10,8 @@ Each run is one `slosh study --run-one SPEC` (the study's own scenes and error m
 docs/ACCURACY.md): hydrostatic and linear sloshing and forced sway at l0 = 10 mm (20 rows),
 linear sloshing at 5 mm, the dam break at the study's 7.3 mm; each C at tolerance 1e-8, each
 tolerance at C = 0.15. Runs are single-threaded, `--jobs` at a time. Writes courant.json (every result) and prints a markdown table: the error measure,
-its change from the reference run (C = 0.15, tolerance 1e-8), the steps, the wall time and
+its change from the reference run (C = 0.15, tolerance 1e-8: the study's reference C and the
+scenes' default before session 12; the converged preset's default is now 0.3), the steps, the wall time and
 its ratio to the reference. The wall times
 are of runs sharing the machine `--jobs` at a time: read them as ratios.
 """

@@ -69,9 +69,10 @@ impl Config {
             .map(|a| Vec2::new(a[0], a[1]))
             .unwrap_or(Vec2::new(scene.tank.length / 2.0, 0.0));
         let frozen = p.frozen;
-        // Relative motion of a pair in one step is at most 2 C l0 (Courant limit): the default
-        // skin covers that up to C = 0.15; the list is rebuilt once a particle has moved half
-        // the skin. Above, a skin of 2C would still be used up within a step or two in a
+        // Relative motion of a pair in one step is at most 2 C l0 (Courant limit): a skin of
+        // 2C covers that up to C = 0.15; the list is rebuilt once a particle has moved half
+        // the skin. Above (the default C = 0.3 included: the 5 mm dam break rebuilt it in
+        // 1 344 of 1 354 steps), a skin of 2C would still be used up within a step or two in a
         // Courant-limited flow while every operator loop pays for its extra pairs: at C = 0.5
         // the 5 mm dam break took 27.3 s with 1.0 l0, 22.2 s with 0.6 and 19.3 s with 0.3
         // (docs/BENCH.md), so the default stops at 0.3 l0.

@@ -10,8 +10,11 @@ use crate::sim::{Simulation, Status};
 
 const MAGIC: &[u8; 8] = b"SLOSHST1";
 /// 2: the counters `rejected_steps`, `wall_clamps` and `last_substeps` are saved too;
-/// 4: the interval means; 5: the positions the neighbour list was built from.
-const VERSION: u32 = 5;
+/// 4: the interval means; 5: the positions the neighbour list was built from; 6: the
+/// fingerprint is of the resolved scene ([`crate::scene::Scene::resolved`]), so a state saved
+/// before the defaults of `time.courant` and `solver.amg_carry_over` changed is refused
+/// instead of continued with other settings.
+const VERSION: u32 = 6;
 
 /// The offset basis of 64-bit FNV-1a.
 pub const FNV_BASIS: u64 = 0xcbf29ce484222325;
@@ -23,9 +26,10 @@ pub fn fnv1a(basis: u64, bytes: &[u8]) -> u64 {
         .fold(basis, |h, &b| (h ^ b as u64).wrapping_mul(0x100000001b3))
 }
 
-/// FNV-1a of the scene's canonical TOML: two simulations of the same scene share it.
+/// FNV-1a of the resolved scene's canonical TOML: two simulations that run the same share it
+/// (a key given at its default value or left out alike).
 pub fn scene_fingerprint(sim: &Simulation) -> u64 {
-    let text = toml::to_string(sim.scene()).unwrap_or_default();
+    let text = toml::to_string(&sim.scene().resolved()).unwrap_or_default();
     fnv1a(FNV_BASIS, text.as_bytes())
 }
 

@@ -151,7 +151,8 @@ def test_ship_fmu_validates_refuses_bad_values_and_restores_its_state(ship_fmu):
 LIGHT = {"wave.moment": 5.0, "wave.period": 1.6, "wave.ramp": 3.2, "inertia": 0.25,
          "addedInertia": 0.0}
 # The whole tank moment exchanged and held (the lagged inertia alone, as docs/COUPLING.md's
-# stability table; extrapolating a lagged inertia diverges sooner still, at 0.24 s).
+# stability table; extrapolating a lagged inertia diverges sooner still: at 0.21 s against
+# the held moment's 0.26 s, measured with `slosh fmu couple` at I44 = 0.25).
 BARE = dict(LIGHT, rigidFluidOnLhs=False, extrapolateTankMoment=False)
 
 

@@ -563,7 +563,8 @@ mod tests {
         let healthy = Health::default();
         assert!(healthy.clean());
         assert_eq!(healthy.verdict(), None);
-        // docs/STRESS.md's resonant sway at 3× case 2 finished "ok" at 0.159.
+        // The resonant sway at 3× case 2 finished "ok" at 0.159 (docs/STRESS.md before
+        // session 12; 0.142 with its defaults).
         let dense = Health {
             max_density_error: 0.1592,
             ..Health::default()

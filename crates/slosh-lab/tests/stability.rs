@@ -172,7 +172,7 @@ fn courant_number_at_the_top_of_the_allowed_range() {
     // surface_count_beta = 0.8: ok in 500 steps (610 at C = 0.15), drift 0.13 (energy lost).
     let r = quick("courant_max");
     assert_ran_clean(&r, 0.5, 1.0);
-    // The default C = 0.15 on the same scene, for comparison.
+    // C = 0.15 (the default before session 12) on the same scene, for comparison.
     let mut base = stress::case("courant_max", Mode::Quick);
     base.scene.time.courant = Some(0.15);
     let r15 = stress::run_case(&base).unwrap();

@@ -57,9 +57,9 @@ pub struct Var {
 /// Bound of |tank.vx| and |tank.vy| [m/s], enforced by the FMU. Ships sway and heave at a
 /// few m/s and shake tables move at 1–2 m/s; even the forward speed of the fastest ships
 /// (about 25 m/s at 50 knots) is 4× below it. The solver's Courant limit Δt ≤ C l0/|u|
-/// makes the cost of a step grow with the speed: at 100 m/s, l0 = 6 mm and C = 0.15,
-/// Δt = 9 µs, about 1100 sub-steps per 10 ms step (issue 13 measured 31 s for one 10 ms
-/// step at 1000 m/s). Faster inputs are almost surely a unit or sign error of the host.
+/// makes the cost of a step grow with the speed: at 100 m/s, l0 = 6 mm and the default
+/// C = 0.3, Δt = 18 µs, about 550 sub-steps per 10 ms step (issue 13 measured 31 s for one
+/// 10 ms step at 1000 m/s, with C = 0.15). Faster inputs are almost surely a unit or sign error of the host.
 pub const MAX_TANK_SPEED: f64 = 100.0;
 
 /// Bound of |tank.omega| [rad/s]: ships roll at well below 1 rad/s; at 100 rad/s a wall
