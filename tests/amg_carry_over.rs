@@ -2,17 +2,11 @@
 //! step must leave a run reproducible: the same bits on one and two threads, and the same
 //! bits after a restore at an output time as without the stop.
 
+mod common;
+
+use common::{dam_break, state_bits};
 use slosh::recorder::NoRecorder;
 use slosh::Simulation;
-
-/// The benchmark dam break at l0 = 20 mm with the given `[solver]` lines.
-fn dam_break(solver: &str) -> Simulation {
-    Simulation::from_toml_str(&format!(
-        "name = \"carry\"\nl0 = 0.02\n[tank]\nlength = 1.0\nheight = 0.6\n[fluid]\n\
-         column = {{ width = 0.25, height = 0.5 }}\n[time]\nend = 1.0\n[solver]\n{solver}\n"
-    ))
-    .unwrap()
-}
 
 /// Output times every 5 ms from the simulation's time up to `until`.
 fn advance(sim: &mut Simulation, until: f64) {
@@ -20,15 +14,6 @@ fn advance(sim: &mut Simulation, until: f64) {
         let next = ((sim.time() / 0.005).round() + 1.0) * 0.005;
         sim.advance_to(next.min(until), &mut NoRecorder).unwrap();
     }
-}
-
-fn bits(sim: &Simulation) -> Vec<u64> {
-    let p = sim.particles();
-    p.pos
-        .iter()
-        .flat_map(|v| [v.x.to_bits(), v.y.to_bits()])
-        .chain(p.pressure.iter().map(|x| x.to_bits()))
-        .collect()
 }
 
 #[test]
@@ -49,10 +34,18 @@ fn a_carried_hierarchy_keeps_runs_reproducible() {
     advance(&mut one, 0.1);
     advance(&mut two, 0.1);
     advance(&mut fresh, 0.1);
-    assert_eq!(bits(&one), bits(&two), "two threads changed a carried run");
+    assert_eq!(
+        state_bits(&one),
+        state_bits(&two),
+        "two threads changed a carried run"
+    );
     // The hierarchy really was carried: its CG iterates differ within the tolerance, so
     // the bits differ from those of a fresh hierarchy every step.
-    assert_ne!(bits(&one), bits(&fresh), "nothing was carried over");
+    assert_ne!(
+        state_bits(&one),
+        state_bits(&fresh),
+        "nothing was carried over"
+    );
 
     // Stopped at an output time, saved, restored into a new simulation, continued.
     let mut first = dam_break(&format!("{carried}\nthreads = 1"));
@@ -62,8 +55,8 @@ fn a_carried_hierarchy_keeps_runs_reproducible() {
     resumed.restore_state(&state).unwrap();
     advance(&mut resumed, 0.1);
     assert_eq!(
-        bits(&resumed),
-        bits(&one),
+        state_bits(&resumed),
+        state_bits(&one),
         "a restored run left the uninterrupted one"
     );
 }

@@ -1,17 +1,11 @@
 //! The neighbour list kept across steps (a Verlet list, performance issue): it must give the
 //! answer of a list rebuilt before every stage, to round-off, while building far less often.
 
+mod common;
+
+use common::{dam_break, state_bits};
 use slosh::recorder::NoRecorder;
 use slosh::Simulation;
-
-/// The benchmark dam break at l0 = 20 mm (fast, violent motion), with the given `[solver]` lines.
-fn dam_break(solver: &str) -> Simulation {
-    Simulation::from_toml_str(&format!(
-        "name = \"verlet\"\nl0 = 0.02\n[tank]\nlength = 1.0\nheight = 0.6\n[fluid]\n\
-         column = {{ width = 0.25, height = 0.5 }}\n[time]\nend = 1.0\n[solver]\n{solver}\n"
-    ))
-    .unwrap()
-}
 
 /// The 0.4 × 0.3 m tank, 0.1 m fill at l0 = 10 mm, swaying (A = 5 mm, T = 1.2 s), with the
 /// given `[solver]` lines.
@@ -114,16 +108,8 @@ fn a_restored_state_continues_bit_for_bit_with_the_kept_list() {
     b.restore_state(&state).unwrap();
     a.advance_to(0.25, &mut NoRecorder).unwrap();
     b.advance_to(0.25, &mut NoRecorder).unwrap();
-    let bits = |s: &Simulation| -> Vec<u64> {
-        let p = s.particles();
-        p.pos
-            .iter()
-            .flat_map(|v| [v.x.to_bits(), v.y.to_bits()])
-            .chain(p.pressure.iter().map(|x| x.to_bits()))
-            .collect()
-    };
     assert!(
-        bits(&a) == bits(&b),
+        state_bits(&a) == state_bits(&b),
         "the restored run left the uninterrupted one"
     );
     assert_eq!(
