@@ -258,17 +258,26 @@ impl CgSolver {
             ic0_blocks: spec.ic0_blocks,
             ran: match spec.preconditioner {
                 Preconditioner::Ic0 => "cg-ic0",
-                Preconditioner::Amg if spec.carries_amg_hierarchy() => "cg-amg-carried",
-                Preconditioner::Amg => "cg-amg",
+                Preconditioner::Amg => amg_solver_name(spec.carries_amg_hierarchy()),
                 Preconditioner::Jacobi => "cg-jacobi",
             },
             amg_work: Default::default(),
             amg_carry_over: spec.carries_amg_hierarchy(),
             amg_cache: None,
+            carried_start: Vec::new(),
             amg_builds: 0,
             amg_carry_overs: 0,
             work: Default::default(),
         }
+    }
+}
+
+/// The solver's name with a multigrid preconditioner, carried over between steps or not.
+fn amg_solver_name(carried: bool) -> &'static str {
+    if carried {
+        "cg-amg-carried"
+    } else {
+        "cg-amg"
     }
 }
 
@@ -309,6 +318,8 @@ pub struct CgSolver {
     amg_carry_over: bool,
     /// The hierarchy of an earlier step, carried over while it keeps working.
     amg_cache: Option<AmgCache>,
+    /// The initial guess of a carried-over solve, kept between steps (no allocation).
+    carried_start: Vec<f64>,
     /// Multigrid hierarchies built from scratch, and carried over (counters for benchmarks).
     pub amg_builds: u64,
     pub amg_carry_overs: u64,
@@ -532,8 +543,10 @@ impl PressureSolver for CgSolver {
             // and the iterations have not grown); a carried-over solve that fails is solved
             // again with a fresh hierarchy from the same start.
             let mut cache = self.amg_cache.take().filter(|c| c.usable());
-            let start = cache.as_ref().map(|_| x.to_vec());
             if let Some(c) = cache.as_mut() {
+                // The start, for a fresh attempt should the carried one fail.
+                self.carried_start.clear();
+                self.carried_start.extend_from_slice(x);
                 let setup = std::time::Instant::now();
                 let carried = c.amg.carry_over(&c.ids, a);
                 let setup_seconds = setup.elapsed().as_secs_f64();
@@ -551,7 +564,7 @@ impl PressureSolver for CgSolver {
                         return Ok(info);
                     }
                 }
-                x.copy_from_slice(start.as_deref().expect("kept with the cache"));
+                x.copy_from_slice(&self.carried_start);
             }
             let setup = std::time::Instant::now();
             if let Some(amg) = Amg::new(a) {
@@ -609,11 +622,7 @@ impl CgSolver {
         x: &mut [f64],
         max_iterations: usize,
     ) -> Result<SolveInfo, String> {
-        self.ran = if self.amg_carry_over {
-            "cg-amg-carried"
-        } else {
-            "cg-amg"
-        };
+        self.ran = amg_solver_name(self.amg_carry_over);
         let work = std::cell::RefCell::new(std::mem::take(&mut self.amg_work));
         let result = run_cg(
             |z| amg.apply(z, &mut work.borrow_mut()),

@@ -619,11 +619,16 @@ pub struct SolverSpec {
 }
 
 impl SolverSpec {
+    /// Whether a multigrid hierarchy can be carried over at all: CG with AMG.
+    fn can_carry_amg_hierarchy(&self) -> bool {
+        self.method == PpeMethod::Cg && self.preconditioner == Preconditioner::Amg
+    }
+
     /// Whether the AMG hierarchy is carried over between steps: `amg_carry_over` as given,
-    /// else on wherever it applies (CG with AMG).
+    /// else on wherever it can be.
     pub fn carries_amg_hierarchy(&self) -> bool {
         self.amg_carry_over
-            .unwrap_or(self.method == PpeMethod::Cg && self.preconditioner == Preconditioner::Amg)
+            .unwrap_or(self.can_carry_amg_hierarchy())
     }
 }
 
@@ -1128,9 +1133,7 @@ impl Scene {
                 format!("must lie in 1..=1024, got {}", s.ic0_blocks),
             );
         }
-        if s.amg_carry_over == Some(true)
-            && (s.preconditioner != Preconditioner::Amg || s.method != PpeMethod::Cg)
-        {
+        if s.amg_carry_over == Some(true) && !s.can_carry_amg_hierarchy() {
             return bad(
                 "solver.amg_carry_over",
                 format!(
