@@ -10,6 +10,7 @@
 //! loop with a fixed summation order, so the result is the same on any number of threads.
 
 use crate::ppe::PpeMatrix;
+use crate::sparse::Csr;
 use faer::Par;
 use rayon::prelude::*;
 
@@ -26,152 +27,6 @@ const DENSE_LIMIT: usize = 1500;
 const SWEEPS: usize = 2;
 /// Rows per parallel chunk of the level loops.
 const CHUNK: usize = 2048;
-
-/// Compressed sparse rows with u32 columns.
-#[derive(Debug, Clone, Default)]
-struct Csr {
-    rows: usize,
-    cols: usize,
-    row_ptr: Vec<usize>,
-    col: Vec<u32>,
-    val: Vec<f64>,
-}
-
-impl Csr {
-    fn from_ppe(a: &PpeMatrix) -> Csr {
-        Csr {
-            rows: a.n,
-            cols: a.n,
-            row_ptr: a.row_ptr.clone(),
-            col: a.col.iter().map(|&c| c as u32).collect(),
-            val: a.val.clone(),
-        }
-    }
-
-    #[inline]
-    fn row(&self, i: usize) -> (&[u32], &[f64]) {
-        let r = self.row_ptr[i]..self.row_ptr[i + 1];
-        (&self.col[r.clone()], &self.val[r])
-    }
-
-    #[inline]
-    fn row_dot(&self, i: usize, x: &[f64]) -> f64 {
-        let (c, v) = self.row(i);
-        c.iter().zip(v).map(|(&j, &a)| a * x[j as usize]).sum()
-    }
-
-    fn diagonal(&self) -> Vec<f64> {
-        (0..self.rows)
-            .map(|i| {
-                let (c, v) = self.row(i);
-                c.iter()
-                    .zip(v)
-                    .find(|(j, _)| **j as usize == i)
-                    .map_or(0.0, |(_, a)| *a)
-            })
-            .collect()
-    }
-
-    /// Aᵀ (a counting sort by column).
-    fn transpose(&self) -> Csr {
-        let mut count = vec![0usize; self.cols + 1];
-        for &j in &self.col {
-            count[j as usize + 1] += 1;
-        }
-        for k in 0..self.cols {
-            count[k + 1] += count[k];
-        }
-        let row_ptr = count.clone();
-        let mut next = count;
-        let mut col = vec![0u32; self.col.len()];
-        let mut val = vec![0.0; self.val.len()];
-        for i in 0..self.rows {
-            let (c, v) = self.row(i);
-            for (&j, &a) in c.iter().zip(v) {
-                let p = next[j as usize];
-                col[p] = i as u32;
-                val[p] = a;
-                next[j as usize] += 1;
-            }
-        }
-        Csr {
-            rows: self.cols,
-            cols: self.rows,
-            row_ptr,
-            col,
-            val,
-        }
-    }
-
-    /// A B (Gustavson's row-by-row product with a dense accumulator; columns in first-touched
-    /// order, which nothing downstream needs sorted). Rows in parallel chunks when `par` is;
-    /// each row is formed alone, so the result has the same bits either way.
-    fn times(&self, b: &Csr, par: Par) -> Csr {
-        let chunk_rows = |lo: usize, hi: usize, acc: &mut Vec<f64>, seen: &mut Vec<bool>| {
-            let (mut lens, mut col, mut val) =
-                (Vec::with_capacity(hi - lo), Vec::new(), Vec::new());
-            let mut touched: Vec<u32> = Vec::new();
-            for i in lo..hi {
-                let (ca, va) = self.row(i);
-                for (&k, &a) in ca.iter().zip(va) {
-                    let (cb, vb) = b.row(k as usize);
-                    for (&j, &bv) in cb.iter().zip(vb) {
-                        let j = j as usize;
-                        if !seen[j] {
-                            seen[j] = true;
-                            touched.push(j as u32);
-                        }
-                        acc[j] += a * bv;
-                    }
-                }
-                for &j in &touched {
-                    let j = j as usize;
-                    col.push(j as u32);
-                    val.push(acc[j]);
-                    acc[j] = 0.0;
-                    seen[j] = false;
-                }
-                lens.push(touched.len());
-                touched.clear();
-            }
-            (lens, col, val)
-        };
-        let chunks = self.rows.div_ceil(CHUNK);
-        let parts: Vec<(Vec<usize>, Vec<u32>, Vec<f64>)> =
-            if matches!(par, Par::Rayon(_)) && chunks > 1 {
-                (0..chunks)
-                    .into_par_iter()
-                    .map_init(
-                        || (vec![0.0; b.cols], vec![false; b.cols]),
-                        |(acc, seen), c| {
-                            chunk_rows(c * CHUNK, ((c + 1) * CHUNK).min(self.rows), acc, seen)
-                        },
-                    )
-                    .collect()
-            } else {
-                let (mut acc, mut seen) = (vec![0.0; b.cols], vec![false; b.cols]);
-                vec![chunk_rows(0, self.rows, &mut acc, &mut seen)]
-            };
-        let total: usize = parts.iter().map(|p| p.1.len()).sum();
-        let mut row_ptr = Vec::with_capacity(self.rows + 1);
-        row_ptr.push(0);
-        let (mut col, mut val) = (Vec::with_capacity(total), Vec::with_capacity(total));
-        for (lens, c, v) in parts {
-            for l in lens {
-                row_ptr.push(row_ptr[row_ptr.len() - 1] + l);
-            }
-            col.extend(c);
-            val.extend(v);
-        }
-        Csr {
-            rows: self.rows,
-            cols: b.cols,
-            row_ptr,
-            col,
-            val,
-        }
-    }
-}
 
 /// y = f(i) for every row i, in parallel chunks when `par` is.
 fn for_rows(par: Par, y: &mut [f64], f: impl Fn(usize) -> f64 + Sync) {
@@ -194,7 +49,7 @@ fn for_rows(par: Par, y: &mut [f64], f: impl Fn(usize) -> f64 + Sync) {
 /// neighbours. Returns the aggregate of every node and the aggregate count.
 fn aggregate(a: &Csr, diag: &[f64]) -> (Vec<u32>, usize) {
     const FREE: u32 = u32::MAX;
-    let n = a.rows;
+    let n = a.rows();
     let strong = |i: usize, j: usize, v: f64| {
         j != i && v != 0.0 && v * v >= STRENGTH * STRENGTH * diag[i] * diag[j]
     };
@@ -253,7 +108,7 @@ fn aggregate(a: &Csr, diag: &[f64]) -> (Vec<u32>, usize) {
 /// Largest eigenvalue of D⁻¹A by power iteration (a few steps from a fixed start: only the
 /// damping factors use it, and they need it within tens of per cent).
 fn spectral_radius(a: &Csr, inv_diag: &[f64], par: Par) -> f64 {
-    let n = a.rows;
+    let n = a.rows();
     let mut x: Vec<f64> = (0..n)
         .map(|i| 1.0 + ((i * 7919) % 13) as f64 / 13.0)
         .collect();
@@ -315,36 +170,30 @@ impl Amg {
     pub fn new(a: &PpeMatrix) -> Option<Amg> {
         let par = a.par;
         let mut levels = Vec::new();
-        let mut current = Csr::from_ppe(a);
-        while current.rows > COARSEST && levels.len() < MAX_LEVELS {
+        let mut current = a.matrix().clone();
+        while current.rows() > COARSEST && levels.len() < MAX_LEVELS {
             let diag = current.diagonal();
             if diag.iter().any(|d| !(*d > 0.0)) {
                 return None;
             }
             let inv_diag: Vec<f64> = diag.iter().map(|d| 1.0 / d).collect();
             let (agg, nc) = aggregate(&current, &diag);
-            if nc == 0 || nc * 10 > current.rows * 9 {
+            if nc == 0 || nc * 10 > current.rows() * 9 {
                 break; // the grid no longer coarsens
             }
             let omega = 4.0 / (3.0 * spectral_radius(&current, &inv_diag, par).max(1e-300));
             // P = (I − ω D⁻¹ A) P₀, P₀ the aggregates' indicator columns.
-            let n = current.rows;
-            let p0 = Csr {
-                rows: n,
-                cols: nc,
-                row_ptr: (0..=n).collect(),
-                col: agg.clone(),
-                val: vec![1.0; n],
-            };
+            let n = current.rows();
+            let p0 = Csr::new(n, nc, (0..=n).collect(), agg.clone(), vec![1.0; n]).ok()?;
             let ap0 = current.times(&p0, par);
             let mut p = ap0;
             for i in 0..n {
                 let s = -omega * inv_diag[i];
-                let r = p.row_ptr[i]..p.row_ptr[i + 1];
-                for k in r {
-                    p.val[k] *= s;
-                    if p.col[k] == agg[i] {
-                        p.val[k] += 1.0;
+                let (cols, vals) = p.row_values_mut(i);
+                for (&j, v) in cols.iter().zip(vals) {
+                    *v *= s;
+                    if j == agg[i] {
+                        *v += 1.0;
                     }
                 }
             }
@@ -360,7 +209,7 @@ impl Amg {
             current = coarse;
         }
         // Dense Cholesky of the coarsest grid.
-        let m = current.rows;
+        let m = current.rows();
         if m > DENSE_LIMIT {
             return None;
         }
@@ -410,17 +259,17 @@ impl Amg {
     /// as the particles move is for the caller to watch (the iteration count). False, with
     /// the hierarchy unchanged, when `a` has a non-positive diagonal or no row identities.
     pub fn carry_over(&mut self, built_ids: &[u32], a: &PpeMatrix) -> bool {
-        if self.levels.is_empty() || a.row_ids.len() != a.n || built_ids.is_empty() {
+        if self.levels.is_empty() || a.row_ids.len() != a.n() || built_ids.is_empty() {
             return false;
         }
-        let fine = Csr::from_ppe(a);
+        let fine = a.matrix().clone();
         let diag = fine.diagonal();
         if diag.iter().any(|d| !(*d > 0.0)) {
             return false;
         }
         let inv_diag: Vec<f64> = diag.iter().map(|d| 1.0 / d).collect();
         // Gershgorin: λ_max(D⁻¹A) ≤ max_i Σ_j |a_ij| / a_ii.
-        let bound = (0..fine.rows)
+        let bound = (0..fine.rows())
             .map(|i| fine.row(i).1.iter().map(|v| v.abs()).sum::<f64>() * inv_diag[i])
             .fold(0.0, f64::max);
         let omega = self.built_omega.min(1.9 / bound.max(1e-300));
@@ -435,23 +284,22 @@ impl Amg {
             old_row[id as usize] = r as u32;
         }
         let old_p = &self.built_p;
-        let mut p = Csr {
-            rows: a.n,
-            cols: old_p.cols,
-            row_ptr: Vec::with_capacity(a.n + 1),
-            col: Vec::with_capacity(old_p.col.len()),
-            val: Vec::with_capacity(old_p.val.len()),
-        };
-        p.row_ptr.push(0);
+        let mut row_ptr = Vec::with_capacity(a.n() + 1);
+        let mut col = Vec::with_capacity(old_p.nnz());
+        let mut val = Vec::with_capacity(old_p.nnz());
+        row_ptr.push(0);
         for &id in &a.row_ids {
             let r = old_row[id as usize];
             if r != u32::MAX {
                 let (c, v) = old_p.row(r as usize);
-                p.col.extend_from_slice(c);
-                p.val.extend_from_slice(v);
+                col.extend_from_slice(c);
+                val.extend_from_slice(v);
             }
-            p.row_ptr.push(p.col.len());
+            row_ptr.push(col.len());
         }
+        let Ok(p) = Csr::new(a.n(), old_p.cols(), row_ptr, col, val) else {
+            return false;
+        };
         level.r = p.transpose();
         level.p = p;
         level.a = fine;
@@ -462,7 +310,7 @@ impl Amg {
 
     /// Unknowns of each grid, finest first.
     pub fn sizes(&self) -> Vec<usize> {
-        let mut s: Vec<usize> = self.levels.iter().map(|l| l.a.rows).collect();
+        let mut s: Vec<usize> = self.levels.iter().map(|l| l.a.rows()).collect();
         s.push(self.coarse_n);
         s
     }
@@ -572,39 +420,27 @@ pub(crate) mod tests {
                 }
                 e.sort_by_key(|x| x.0);
                 for (c, v) in e {
-                    col.push(c);
+                    col.push(c as u32);
                     val.push(v);
                 }
                 row_ptr.push(col.len());
             }
         }
-        PpeMatrix {
-            n: n * n,
-            row_ptr,
-            col,
-            val,
-            par: Par::Seq,
-            row_ids: (0..(n * n) as u32).collect(),
-        }
+        let m = Csr::new(n * n, n * n, row_ptr, col, val).unwrap();
+        PpeMatrix::new(m, Par::Seq, (0..(n * n) as u32).collect()).unwrap()
     }
 
     #[test]
     fn the_galerkin_product_is_the_dense_one() {
-        let a = Csr::from_ppe(&laplace_2d(5));
+        let a = laplace_2d(5).matrix().clone();
         let diag = a.diagonal();
         let (agg, nc) = aggregate(&a, &diag);
         assert!(nc > 1 && nc < 25, "{nc}");
-        let p = Csr {
-            rows: 25,
-            cols: nc,
-            row_ptr: (0..=25).collect(),
-            col: agg,
-            val: vec![1.0; 25],
-        };
+        let p = Csr::new(25, nc, (0..=25).collect(), agg, vec![1.0; 25]).unwrap();
         let c = p.transpose().times(&a.times(&p, Par::Seq), Par::Seq);
         let dense = |m: &Csr| {
-            let mut d = vec![vec![0.0; m.cols]; m.rows];
-            for i in 0..m.rows {
+            let mut d = vec![vec![0.0; m.cols()]; m.rows()];
+            for i in 0..m.rows() {
                 let (cc, vv) = m.row(i);
                 for (&j, &v) in cc.iter().zip(vv) {
                     d[i][j as usize] += v;
@@ -633,8 +469,8 @@ pub(crate) mod tests {
         let amg = Amg::new(&a).unwrap();
         assert!(amg.sizes().len() >= 3, "{:?}", amg.sizes());
         let mut work = AmgWork::default();
-        let u: Vec<f64> = (0..a.n).map(|i| ((i * 37) % 11) as f64 - 5.0).collect();
-        let v: Vec<f64> = (0..a.n).map(|i| ((i * 17) % 7) as f64 - 3.0).collect();
+        let u: Vec<f64> = (0..a.n()).map(|i| ((i * 37) % 11) as f64 - 5.0).collect();
+        let v: Vec<f64> = (0..a.n()).map(|i| ((i * 17) % 7) as f64 - 3.0).collect();
         let (mut mu, mut mv) = (u.clone(), v.clone());
         amg.apply(&mut mu, &mut work);
         amg.apply(&mut mv, &mut work);

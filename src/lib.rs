@@ -25,6 +25,7 @@ pub mod recorder;
 pub mod runner;
 pub mod scene;
 pub mod sim;
+mod sparse;
 
 pub use error::{SceneError, SloshError};
 pub use motion::Kinematics;

@@ -3,6 +3,7 @@
 
 use crate::amg::{Amg, AmgWork};
 use crate::scene::{PpeMethod, Preconditioner, SolverSpec};
+use crate::sparse::Csr;
 use faer::linalg::solvers::SolveCore;
 use faer::sparse::linalg::solvers::{Llt, SymbolicLlt};
 use faer::sparse::{SparseColMatRef, SymbolicSparseColMatRef};
@@ -48,13 +49,11 @@ pub fn order_unknowns_spatially(rows: &mut [usize], pos: &[crate::particles::Vec
     }
 }
 
-/// Compressed-row SPD matrix with sorted columns; symmetric, so it is its own CSC form.
+/// The PPE's SPD matrix: square compressed rows with sorted columns (symmetric, so it is its
+/// own CSC form), how its products run, and what each row stands for.
 #[derive(Debug, Clone)]
 pub struct PpeMatrix {
-    pub n: usize,
-    pub row_ptr: Vec<usize>,
-    pub col: Vec<usize>,
-    pub val: Vec<f64>,
+    matrix: Csr,
     /// Parallelism of the matrix-vector product (each row is one dot product, so the result
     /// is the same for any thread count).
     pub par: Par,
@@ -65,27 +64,45 @@ pub struct PpeMatrix {
 }
 
 impl PpeMatrix {
-    pub fn diagonal(&self) -> Vec<f64> {
-        (0..self.n)
-            .map(|i| {
-                let r = self.row_ptr[i]..self.row_ptr[i + 1];
-                self.col[r.clone()]
-                    .iter()
-                    .zip(&self.val[r])
-                    .find(|(c, _)| **c == i)
-                    .map(|(_, v)| *v)
-                    .unwrap_or(0.0)
-            })
-            .collect()
+    /// An error when `matrix` is not square or `row_ids` is neither empty nor one per row.
+    pub fn new(matrix: Csr, par: Par, row_ids: Vec<u32>) -> Result<PpeMatrix, String> {
+        if matrix.rows() != matrix.cols() {
+            return Err(format!(
+                "a PPE matrix of {} rows and {} columns",
+                matrix.rows(),
+                matrix.cols()
+            ));
+        }
+        if !row_ids.is_empty() && row_ids.len() != matrix.rows() {
+            return Err(format!(
+                "{} row identities for {} rows",
+                row_ids.len(),
+                matrix.rows()
+            ));
+        }
+        Ok(PpeMatrix {
+            matrix,
+            par,
+            row_ids,
+        })
     }
 
+    /// Unknowns (rows).
+    pub fn n(&self) -> usize {
+        self.matrix.rows()
+    }
+
+    pub fn matrix(&self) -> &Csr {
+        &self.matrix
+    }
+
+    pub fn diagonal(&self) -> Vec<f64> {
+        self.matrix.diagonal()
+    }
+
+    #[inline]
     fn row_dot(&self, i: usize, x: &[f64]) -> f64 {
-        let r = self.row_ptr[i]..self.row_ptr[i + 1];
-        self.col[r.clone()]
-            .iter()
-            .zip(&self.val[r])
-            .map(|(&c, &v)| v * x[c])
-            .sum()
+        self.matrix.row_dot(i, x)
     }
 
     pub fn mul(&self, x: &[f64], y: &mut [f64]) {
@@ -118,7 +135,7 @@ impl IncompleteCholesky {
     /// Factorises in `nblocks` independent diagonal blocks (couplings between blocks are
     /// dropped); None if a pivot is not positive (the caller falls back to Jacobi).
     pub fn new(a: &PpeMatrix, nblocks: usize) -> Option<IncompleteCholesky> {
-        let n = a.n;
+        let n = a.n();
         let nb = nblocks.clamp(1, n.max(1));
         let blocks: Vec<usize> = (0..=nb).map(|k| k * n / nb).collect();
         let mut block_start = vec![0usize; n];
@@ -135,13 +152,14 @@ impl IncompleteCholesky {
         for i in 0..n {
             let start = col.len();
             let mut a_ii = 0.0;
-            for k in a.row_ptr[i]..a.row_ptr[i + 1] {
-                let j = a.col[k];
+            let (cols, vals) = a.matrix().row(i);
+            for (&j, &v) in cols.iter().zip(vals) {
+                let j = j as usize;
                 if j < i && j >= block_start[i] {
                     col.push(j as u32);
-                    val.push(a.val[k]);
+                    val.push(v);
                 } else if j == i {
-                    a_ii = a.val[k];
+                    a_ii = v;
                 }
             }
             // L_ik = (A_ik − Σ_{j<k} L_ij L_kj) / L_kk, over the pattern of row i.
@@ -282,7 +300,7 @@ fn amg_solver_name(carried: bool) -> &'static str {
 }
 
 fn relative_residual(a: &PpeMatrix, b: &[f64], x: &[f64]) -> f64 {
-    let mut ax = vec![0.0; a.n];
+    let mut ax = vec![0.0; a.n()];
     a.mul(x, &mut ax);
     let num: f64 = ax
         .iter()
@@ -422,7 +440,7 @@ fn run_cg(
     max_iterations: usize,
     work: &mut [Vec<f64>; 4],
 ) -> Result<SolveInfo, String> {
-    let n = a.n;
+    let n = a.n();
     let par = a.par;
     for w in work.iter_mut() {
         w.clear();
@@ -526,7 +544,7 @@ fn run_cg(
 
 impl PressureSolver for CgSolver {
     fn solve(&mut self, a: &PpeMatrix, b: &[f64], x: &mut [f64]) -> Result<SolveInfo, String> {
-        if a.n == 0 {
+        if a.n() == 0 {
             return Ok(SolveInfo::default());
         }
         let diag = a.diagonal();
@@ -572,7 +590,7 @@ impl PressureSolver for CgSolver {
                 self.amg_builds += 1;
                 let mut info = self.cg_with_amg(&amg, a, b, x, self.max_iterations)?;
                 info.setup_seconds = setup_seconds;
-                if self.amg_carry_over && a.row_ids.len() == a.n {
+                if self.amg_carry_over && a.row_ids.len() == a.n() {
                     self.amg_cache = Some(AmgCache {
                         amg,
                         ids: a.row_ids.clone(),
@@ -641,7 +659,9 @@ impl CgSolver {
 /// Sparse Cholesky (faer) whose symbolic analysis is reused while the pattern is unchanged.
 #[derive(Default)]
 pub struct CholeskySolver {
-    pattern: (Vec<usize>, Vec<usize>),
+    /// Row pointers and columns of the analysed pattern, and the columns as faer's indices.
+    pattern: (Vec<usize>, Vec<u32>),
+    col_usize: Vec<usize>,
     symbolic: Option<SymbolicLlt<usize>>,
     /// Symbolic analyses performed (a counter for benchmarks).
     pub analyses: usize,
@@ -649,21 +669,26 @@ pub struct CholeskySolver {
 
 impl PressureSolver for CholeskySolver {
     fn solve(&mut self, a: &PpeMatrix, b: &[f64], x: &mut [f64]) -> Result<SolveInfo, String> {
-        let n = a.n;
+        let n = a.n();
         if n == 0 {
             return Ok(SolveInfo::default());
         }
-        let sym = SymbolicSparseColMatRef::new_checked(n, n, &a.row_ptr, None, &a.col);
+        let m = a.matrix();
         let same =
-            self.symbolic.is_some() && self.pattern.0 == a.row_ptr && self.pattern.1 == a.col;
+            self.symbolic.is_some() && self.pattern.0 == m.row_ptr() && self.pattern.1 == m.col();
         if !same {
+            self.pattern = (m.row_ptr().to_vec(), m.col().to_vec());
+            self.col_usize = m.col().iter().map(|&c| c as usize).collect();
+            let sym =
+                SymbolicSparseColMatRef::new_checked(n, n, &self.pattern.0, None, &self.col_usize);
             let s = SymbolicLlt::try_new(sym, Side::Upper)
                 .map_err(|e| format!("symbolic Cholesky failed: {e:?}"))?;
             self.symbolic = Some(s);
-            self.pattern = (a.row_ptr.clone(), a.col.clone());
             self.analyses += 1;
         }
-        let mat = SparseColMatRef::new(sym, &a.val);
+        let sym =
+            SymbolicSparseColMatRef::new_checked(n, n, &self.pattern.0, None, &self.col_usize);
+        let mat = SparseColMatRef::new(sym, m.val());
         let llt = Llt::try_new_with_symbolic(self.symbolic.clone().unwrap(), mat, Side::Upper)
             .map_err(|e| {
                 format!("Cholesky factorisation failed (matrix not positive definite?): {e:?}")
@@ -693,31 +718,46 @@ mod tests {
             .fold(0.0, f64::max)
     }
 
+    /// A sequential PPE matrix from its compressed rows (columns as usize for the tests).
+    fn ppe(
+        n: usize,
+        row_ptr: Vec<usize>,
+        col: Vec<usize>,
+        val: Vec<f64>,
+        row_ids: Vec<u32>,
+    ) -> PpeMatrix {
+        let col = col.into_iter().map(|c| c as u32).collect();
+        PpeMatrix::new(
+            Csr::new(n, n, row_ptr, col, val).unwrap(),
+            Par::Seq,
+            row_ids,
+        )
+        .unwrap()
+    }
+
+    /// Row i of `a` as (column, value) pairs.
+    fn row_entries(a: &PpeMatrix, i: usize) -> impl Iterator<Item = (usize, f64)> + '_ {
+        let (c, v) = a.matrix().row(i);
+        c.iter().zip(v).map(|(&j, &x)| (j as usize, x))
+    }
+
     /// 1D Dirichlet Laplacian, SPD.
     fn laplace_1d(n: usize) -> PpeMatrix {
-        let mut m = PpeMatrix {
-            n,
-            row_ptr: Vec::new(),
-            col: Vec::new(),
-            val: Vec::new(),
-            par: Par::Seq,
-            row_ids: Vec::new(),
-        };
-        m.row_ptr.push(0);
+        let (mut row_ptr, mut col, mut val) = (vec![0], Vec::new(), Vec::new());
         for i in 0..n {
             if i > 0 {
-                m.col.push(i - 1);
-                m.val.push(-1.0);
+                col.push(i - 1);
+                val.push(-1.0);
             }
-            m.col.push(i);
-            m.val.push(2.0);
+            col.push(i);
+            val.push(2.0);
             if i + 1 < n {
-                m.col.push(i + 1);
-                m.val.push(-1.0);
+                col.push(i + 1);
+                val.push(-1.0);
             }
-            m.row_ptr.push(m.col.len());
+            row_ptr.push(col.len());
         }
-        m
+        ppe(n, row_ptr, col, val, Vec::new())
     }
 
     #[test]
@@ -812,17 +852,17 @@ mod tests {
     fn solve_2d(n: usize, preconditioner: Preconditioner, par: Par) -> (SolveInfo, Vec<f64>) {
         let mut a = crate::amg::tests::laplace_2d(n);
         a.par = par;
-        let want: Vec<f64> = (0..a.n)
+        let want: Vec<f64> = (0..a.n())
             .map(|k| ((k / n) as f64 * 0.07).sin() * ((k % n) as f64 * 0.05).cos())
             .collect();
-        let mut b = vec![0.0; a.n];
+        let mut b = vec![0.0; a.n()];
         a.mul(&want, &mut b);
         let mut solver = make_solver(&SolverSpec {
             preconditioner,
             tolerance: 1e-8,
             ..SolverSpec::default()
         });
-        let mut x = vec![0.0; a.n];
+        let mut x = vec![0.0; a.n()];
         let info = solver.solve(&a, &b, &mut x).unwrap();
         let err = max_error(&x, &want);
         assert!(err < 1e-5, "{preconditioner:?} n = {n}: max error {err}");
@@ -871,15 +911,14 @@ mod tests {
     fn a_carried_over_hierarchy_still_solves_a_changed_matrix() {
         let n = 48;
         let a0 = crate::amg::tests::laplace_2d(n);
-        let m = a0.n;
+        let m = a0.n();
         // Off-diagonals scaled by 1 ± 0.3 (symmetric in i, j), the diagonal kept dominant by
         // the same margin as before; then rows and columns shuffled (i → 7919 i mod m).
         let to = |i: usize| (i * 7919) % m;
         let mut entries: Vec<Vec<(usize, f64)>> = vec![Vec::new(); m];
         for i in 0..m {
-            let r = a0.row_ptr[i]..a0.row_ptr[i + 1];
             let (mut diag, mut off) = (0.0, 0.0);
-            for (&j, &v) in a0.col[r.clone()].iter().zip(&a0.val[r]) {
+            for (j, v) in row_entries(&a0, i) {
                 if j == i {
                     diag = v;
                 } else {
@@ -902,14 +941,7 @@ mod tests {
             row_ids[to(i)] = i as u32;
         }
         row_ids[0] = m as u32 + 5;
-        let a1 = PpeMatrix {
-            n: m,
-            row_ptr,
-            col,
-            val,
-            par: Par::Seq,
-            row_ids,
-        };
+        let a1 = ppe(m, row_ptr, col, val, row_ids);
         let want: Vec<f64> = (0..m).map(|k| (k as f64 * 0.013).sin()).collect();
         let (mut b0, mut b1) = (vec![0.0; m], vec![0.0; m]);
         a0.mul(&want, &mut b0);
@@ -946,8 +978,7 @@ mod tests {
         let keep = 100..m;
         let (mut row_ptr, mut col, mut val) = (vec![0], Vec::new(), Vec::new());
         for i in keep.clone() {
-            let r = a0.row_ptr[i]..a0.row_ptr[i + 1];
-            for (&j, &v) in a0.col[r.clone()].iter().zip(&a0.val[r]) {
+            for (j, v) in row_entries(&a0, i) {
                 if keep.contains(&j) {
                     col.push(j - 100);
                     val.push(v);
@@ -955,17 +986,10 @@ mod tests {
             }
             row_ptr.push(col.len());
         }
-        let a2 = PpeMatrix {
-            n: m - 100,
-            row_ptr,
-            col,
-            val,
-            par: Par::Seq,
-            row_ids: keep.map(|i| i as u32).collect(),
-        };
-        let mut b2 = vec![0.0; a2.n];
-        a2.mul(&want[..a2.n], &mut b2);
-        let mut x = vec![0.0; a2.n];
+        let a2 = ppe(m - 100, row_ptr, col, val, keep.map(|i| i as u32).collect());
+        let mut b2 = vec![0.0; a2.n()];
+        a2.mul(&want[..a2.n()], &mut b2);
+        let mut x = vec![0.0; a2.n()];
         cg.solve(&a2, &b2, &mut x).unwrap();
         assert_eq!((cg.amg_builds, cg.amg_carry_overs), (1, 2));
         let err = max_error(&x, &want);
@@ -992,14 +1016,13 @@ mod tests {
     #[test]
     fn amg_falls_back_to_ic0_where_the_grid_does_not_coarsen() {
         let n = 5000;
-        let a = PpeMatrix {
+        let a = ppe(
             n,
-            row_ptr: (0..=n).collect(),
-            col: (0..n).collect(),
-            val: (0..n).map(|i| 1.0 + (i % 7) as f64).collect(),
-            par: Par::Seq,
-            row_ids: Vec::new(),
-        };
+            (0..=n).collect(),
+            (0..n).collect(),
+            (0..n).map(|i| 1.0 + (i % 7) as f64).collect(),
+            Vec::new(),
+        );
         assert!(Amg::new(&a).is_none());
         let mut cg = make_solver(&SolverSpec::default());
         let b = vec![1.0; n];
@@ -1013,14 +1036,13 @@ mod tests {
     fn the_name_says_which_preconditioner_ran() {
         // An indefinite matrix: IC(0) breaks down (negative pivot) and Jacobi runs instead;
         // the diagonal stays positive so CG is attempted.
-        let a = PpeMatrix {
-            n: 2,
-            row_ptr: vec![0, 2, 4],
-            col: vec![0, 1, 0, 1],
-            val: vec![1.0, 2.0, 2.0, 1.0],
-            par: Par::Seq,
-            row_ids: Vec::new(),
-        };
+        let a = ppe(
+            2,
+            vec![0, 2, 4],
+            vec![0, 1, 0, 1],
+            vec![1.0, 2.0, 2.0, 1.0],
+            Vec::new(),
+        );
         let mut cg = make_cg(1);
         assert_eq!(cg.name(), "cg-ic0");
         let _ = cg.solve(&a, &[1.0, 1.0], &mut [0.0, 0.0]);

@@ -12,6 +12,7 @@ use crate::operators;
 use crate::particles::Vec2;
 use crate::ppe::{order_unknowns_spatially, PpeMatrix};
 use crate::scene::{Frame, SurfaceCondition, WallCondition};
+use crate::sparse::Csr;
 use faer::Par;
 use rayon::prelude::*;
 
@@ -22,11 +23,11 @@ impl Simulation {
     /// Solves the PPE for the predicted state (wall kinematics `kin1` at the step's end).
     pub(super) fn solve_pressure(&mut self, kin1: &Kinematics) -> Result<(), StepFailure> {
         let timer = StageTimer::start(Stage::Assembly);
-        let (mut a, mut b, mut unknown_of) = self.assemble(kin1);
+        let (mut a, mut b, mut unknown_of) = self.assemble(kin1)?;
         timer.stop(&mut self.stats.times);
         let timer = StageTimer::start(Stage::Solve);
         // Warm start from the last pressures, in the unknowns' order.
-        let mut x = vec![0.0; a.n];
+        let mut x = vec![0.0; a.n()];
         for (i, &u) in unknown_of.iter().enumerate() {
             if u != NOT_UNKNOWN {
                 x[u as usize] = self.particles.pressure[i];
@@ -37,8 +38,8 @@ impl Simulation {
             // A cluster of unknowns with no free-surface neighbour makes A singular: pin one
             // particle of each such cluster to p = 0 and solve again.
             if self.anchor_floating_clusters() {
-                (a, b, unknown_of) = self.assemble(kin1);
-                x = vec![0.0; a.n];
+                (a, b, unknown_of) = self.assemble(kin1)?;
+                x = vec![0.0; a.n()];
                 result = self.solver.solve(&a, &b, &mut x);
             }
         }
@@ -119,7 +120,7 @@ impl Simulation {
     }
 
     /// Assembles A = −L and b = −source over the unknowns; returns the particle→unknown map.
-    fn assemble(&self, kin1: &Kinematics) -> (PpeMatrix, Vec<f64>, Vec<u32>) {
+    fn assemble(&self, kin1: &Kinematics) -> Result<(PpeMatrix, Vec<f64>, Vec<u32>), StepFailure> {
         let np = self.particles.n_pressure();
         let source = &self.scratch.source;
         let mut unknown_of = vec![NOT_UNKNOWN; np];
@@ -137,7 +138,7 @@ impl Simulation {
             unknown_of[i] = k as u32;
         }
         let re2 = lap.re() * lap.re();
-        let (row_ptr, entries) = build_rows(rows.len(), |k, out: &mut Vec<(usize, f64)>| {
+        let (row_ptr, entries) = build_rows(rows.len(), |k, out: &mut Vec<(u32, f64)>| {
             let i = rows[k];
             let pi = pos[i];
             let start = out.len();
@@ -155,13 +156,13 @@ impl Simulation {
                 diag += a;
                 let u = unknown_of[j];
                 if u != NOT_UNKNOWN {
-                    out.push((u as usize, -a));
+                    out.push((u, -a));
                 }
             }
-            out.push((k, diag));
+            out.push((k as u32, diag));
             out[start..].sort_unstable_by_key(|e| e.0);
         });
-        let (col, val): (Vec<usize>, Vec<f64>) = entries.into_iter().unzip();
+        let (col, val): (Vec<u32>, Vec<f64>) = entries.into_iter().unzip();
         // A boundary row has no source: it is the surface condition, not the PPE (the HS sum
         // over a one-sided neighbourhood measures no divergence). With
         // `wall_condition = "neumann"` a wet wall particle's row is the wall condition:
@@ -204,19 +205,19 @@ impl Simulation {
             })
             .collect();
         let threads = self.workers.threads();
-        let a = PpeMatrix {
-            n: rows.len(),
-            row_ptr,
-            col,
-            val,
-            par: if threads > 1 {
-                Par::rayon(threads)
-            } else {
-                Par::Seq
-            },
-            row_ids: rows.iter().map(|&i| i as u32).collect(),
+        let par = if threads > 1 {
+            Par::rayon(threads)
+        } else {
+            Par::Seq
         };
-        (a, b, unknown_of)
+        let n = rows.len();
+        let row_ids = rows.iter().map(|&i| i as u32).collect();
+        let a = Csr::new(n, n, row_ptr, col, val)
+            .and_then(|m| PpeMatrix::new(m, par, row_ids))
+            .map_err(|reason| StepFailure::PressureSolve {
+                reason: format!("the assembled PPE matrix is malformed: {reason}"),
+            })?;
+        Ok((a, b, unknown_of))
     }
 
     /// Marks the highest particle of every cluster of unknowns that touches no Dirichlet

@@ -1,0 +1,286 @@
+//! Compressed sparse rows with u32 columns: the PPE matrix, the multigrid grids and their
+//! transfer operators share this one type.
+//!
+//! The structure is checked once, when a matrix is formed ([`Csr::new`]): row pointers that
+//! start at 0, never decrease and end at the entry count, and every column below `cols`. The
+//! row products then gather x[j] without a bounds check per entry; on the 5 mm dam break those
+//! checks cost a sixth of the PPE solve (docs/BENCH.md, session 13). Values may change after
+//! construction ([`Csr::row_values_mut`]), the structure may not.
+
+use faer::Par;
+use rayon::prelude::*;
+
+/// Rows per parallel chunk of [`Csr::times`] (each row is formed alone, so the chunking does
+/// not change the result).
+const CHUNK: usize = 2048;
+
+/// A `rows × cols` sparse matrix in compressed rows; see the module comment for what holds.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Csr {
+    rows: usize,
+    cols: usize,
+    row_ptr: Vec<usize>,
+    col: Vec<u32>,
+    val: Vec<f64>,
+}
+
+impl Csr {
+    /// The matrix with these rows; an error that names the fault when the structure is not
+    /// a valid compressed-row one.
+    pub fn new(
+        rows: usize,
+        cols: usize,
+        row_ptr: Vec<usize>,
+        col: Vec<u32>,
+        val: Vec<f64>,
+    ) -> Result<Csr, String> {
+        if cols > u32::MAX as usize + 1 {
+            return Err(format!("{cols} columns do not fit u32 indices"));
+        }
+        if row_ptr.len() != rows + 1 {
+            return Err(format!(
+                "{} row pointers for {rows} rows (want rows + 1)",
+                row_ptr.len()
+            ));
+        }
+        if row_ptr[0] != 0 || row_ptr[rows] != col.len() || col.len() != val.len() {
+            return Err(format!(
+                "row pointers run from {} to {}, with {} columns and {} values",
+                row_ptr[0],
+                row_ptr[rows],
+                col.len(),
+                val.len()
+            ));
+        }
+        if let Some(i) = (0..rows).find(|&i| row_ptr[i] > row_ptr[i + 1]) {
+            return Err(format!("row {i} ends before it starts"));
+        }
+        if let Some(k) = col.iter().position(|&j| j as usize >= cols) {
+            return Err(format!("entry {k} has column {} of {cols}", col[k]));
+        }
+        Ok(Csr {
+            rows,
+            cols,
+            row_ptr,
+            col,
+            val,
+        })
+    }
+
+    /// A matrix whose structure this module formed itself and knows to be valid (checked
+    /// again in debug builds).
+    fn trusted(rows: usize, cols: usize, row_ptr: Vec<usize>, col: Vec<u32>, val: Vec<f64>) -> Csr {
+        let m = Csr {
+            rows,
+            cols,
+            row_ptr,
+            col,
+            val,
+        };
+        debug_assert!(Csr::new(
+            m.rows,
+            m.cols,
+            m.row_ptr.clone(),
+            m.col.clone(),
+            m.val.clone()
+        )
+        .is_ok());
+        m
+    }
+
+    pub fn rows(&self) -> usize {
+        self.rows
+    }
+
+    pub fn cols(&self) -> usize {
+        self.cols
+    }
+
+    /// Stored entries.
+    pub fn nnz(&self) -> usize {
+        self.col.len()
+    }
+
+    pub fn row_ptr(&self) -> &[usize] {
+        &self.row_ptr
+    }
+
+    pub fn col(&self) -> &[u32] {
+        &self.col
+    }
+
+    pub fn val(&self) -> &[f64] {
+        &self.val
+    }
+
+    /// Row i's columns and values.
+    #[inline]
+    pub fn row(&self, i: usize) -> (&[u32], &[f64]) {
+        let r = self.row_ptr[i]..self.row_ptr[i + 1];
+        (&self.col[r.clone()], &self.val[r])
+    }
+
+    /// Row i's columns and its values to change.
+    #[inline]
+    pub fn row_values_mut(&mut self, i: usize) -> (&[u32], &mut [f64]) {
+        let r = self.row_ptr[i]..self.row_ptr[i + 1];
+        (&self.col[r.clone()], &mut self.val[r])
+    }
+
+    /// Σ_j a_ij x_j, summed in the row's column order.
+    #[inline(always)]
+    pub fn row_dot(&self, i: usize, x: &[f64]) -> f64 {
+        if x.len() < self.cols {
+            short_vector(x.len(), self.cols);
+        }
+        let (c, v) = self.row(i);
+        c.iter()
+            .zip(v)
+            // SAFETY: every column is below `cols` (checked when the matrix was formed) and
+            // x has at least `cols` entries (checked above).
+            .map(|(&j, &a)| a * unsafe { *x.get_unchecked(j as usize) })
+            .sum()
+    }
+
+    /// The diagonal (0 where a row stores none).
+    pub fn diagonal(&self) -> Vec<f64> {
+        (0..self.rows)
+            .map(|i| {
+                let (c, v) = self.row(i);
+                c.iter()
+                    .zip(v)
+                    .find(|(j, _)| **j as usize == i)
+                    .map_or(0.0, |(_, a)| *a)
+            })
+            .collect()
+    }
+
+    /// Aᵀ (a counting sort by column).
+    pub fn transpose(&self) -> Csr {
+        let mut count = vec![0usize; self.cols + 1];
+        for &j in &self.col {
+            count[j as usize + 1] += 1;
+        }
+        for k in 0..self.cols {
+            count[k + 1] += count[k];
+        }
+        let row_ptr = count.clone();
+        let mut next = count;
+        let mut col = vec![0u32; self.col.len()];
+        let mut val = vec![0.0; self.val.len()];
+        for i in 0..self.rows {
+            let (c, v) = self.row(i);
+            for (&j, &a) in c.iter().zip(v) {
+                let p = next[j as usize];
+                col[p] = i as u32;
+                val[p] = a;
+                next[j as usize] += 1;
+            }
+        }
+        Csr::trusted(self.cols, self.rows, row_ptr, col, val)
+    }
+
+    /// A B (Gustavson's row-by-row product with a dense accumulator; columns in first-touched
+    /// order, which nothing downstream needs sorted). Rows in parallel chunks when `par` is;
+    /// each row is formed alone, so the result has the same bits either way.
+    pub fn times(&self, b: &Csr, par: Par) -> Csr {
+        assert_eq!(self.cols, b.rows, "A B with A's columns not B's rows");
+        let chunk_rows = |lo: usize, hi: usize, acc: &mut Vec<f64>, seen: &mut Vec<bool>| {
+            let (mut lens, mut col, mut val) =
+                (Vec::with_capacity(hi - lo), Vec::new(), Vec::new());
+            let mut touched: Vec<u32> = Vec::new();
+            for i in lo..hi {
+                let (ca, va) = self.row(i);
+                for (&k, &a) in ca.iter().zip(va) {
+                    let (cb, vb) = b.row(k as usize);
+                    for (&j, &bv) in cb.iter().zip(vb) {
+                        let j = j as usize;
+                        if !seen[j] {
+                            seen[j] = true;
+                            touched.push(j as u32);
+                        }
+                        acc[j] += a * bv;
+                    }
+                }
+                for &j in &touched {
+                    let j = j as usize;
+                    col.push(j as u32);
+                    val.push(acc[j]);
+                    acc[j] = 0.0;
+                    seen[j] = false;
+                }
+                lens.push(touched.len());
+                touched.clear();
+            }
+            (lens, col, val)
+        };
+        let chunks = self.rows.div_ceil(CHUNK);
+        let parts: Vec<(Vec<usize>, Vec<u32>, Vec<f64>)> =
+            if matches!(par, Par::Rayon(_)) && chunks > 1 {
+                (0..chunks)
+                    .into_par_iter()
+                    .map_init(
+                        || (vec![0.0; b.cols], vec![false; b.cols]),
+                        |(acc, seen), c| {
+                            chunk_rows(c * CHUNK, ((c + 1) * CHUNK).min(self.rows), acc, seen)
+                        },
+                    )
+                    .collect()
+            } else {
+                let (mut acc, mut seen) = (vec![0.0; b.cols], vec![false; b.cols]);
+                vec![chunk_rows(0, self.rows, &mut acc, &mut seen)]
+            };
+        let total: usize = parts.iter().map(|p| p.1.len()).sum();
+        let mut row_ptr = Vec::with_capacity(self.rows + 1);
+        row_ptr.push(0);
+        let (mut col, mut val) = (Vec::with_capacity(total), Vec::with_capacity(total));
+        for (lens, c, v) in parts {
+            for l in lens {
+                row_ptr.push(row_ptr[row_ptr.len() - 1] + l);
+            }
+            col.extend(c);
+            val.extend(v);
+        }
+        Csr::trusted(self.rows, b.cols, row_ptr, col, val)
+    }
+}
+
+/// The panic of a row product given too short a vector, kept out of the product's loop.
+#[cold]
+#[inline(never)]
+fn short_vector(len: usize, cols: usize) -> ! {
+    panic!("x has {len} of {cols} entries")
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_malformed_structure_is_refused_with_its_fault() {
+        let ok = || (vec![0, 2, 3], vec![0u32, 1, 1], vec![1.0, 2.0, 3.0]);
+        let (p, c, v) = ok();
+        let m = Csr::new(2, 2, p, c, v).unwrap();
+        assert_eq!(m.row_dot(0, &[10.0, 1.0]), 12.0);
+        let (p, mut c, v) = ok();
+        c[2] = 2;
+        let e = Csr::new(2, 2, p, c, v).unwrap_err();
+        assert!(e.contains("column 2 of 2"), "{e}");
+        let (_, c, v) = ok();
+        let e = Csr::new(2, 2, vec![0, 4, 3], c, v).unwrap_err();
+        assert!(e.contains("row 1 ends before it starts"), "{e}");
+        let (_, c, v) = ok();
+        let e = Csr::new(2, 2, vec![0, 2], c, v).unwrap_err();
+        assert!(e.contains("2 row pointers for 2 rows"), "{e}");
+        let (p, c, _) = ok();
+        let e = Csr::new(2, 2, p, c, vec![1.0]).unwrap_err();
+        assert!(e.contains("3 columns and 1 values"), "{e}");
+    }
+
+    #[test]
+    #[should_panic(expected = "x has 1 of 2 entries")]
+    fn a_row_product_with_a_short_vector_panics_instead_of_reading_past_it() {
+        let m = Csr::new(1, 2, vec![0, 2], vec![0, 1], vec![1.0, 1.0]).unwrap();
+        m.row_dot(0, &[1.0]);
+    }
+}
