@@ -48,6 +48,7 @@ pub fn number_density(i: usize, pos: &[Vec2], nl: &NeighbourList, re: f64) -> f6
 /// it lets one close partner outweigh the whole one-sided neighbourhood, which hid clumped
 /// surface pairs (0.29 l0 against 0.48 with the linear weight). Infinite with no neighbour.
 #[inline]
+#[cfg(test)]
 pub fn centroid_offset(i: usize, pos: &[Vec2], nl: &NeighbourList, re: f64) -> f64 {
     let (sum, wsum) = weighted_offset_sum(i, pos, nl, re);
     if wsum > 0.0 {
@@ -152,6 +153,62 @@ pub fn hs_sum(
         }
     }
     s
+}
+
+/// What the density stage needs of particle i, from one pass over its neighbours instead of
+/// one per sum: the number density n_i ([`number_density`], radius `re`), the HS sum
+/// ([`hs_sum`], radius `re`) when `HS`, and the centroid offset ([`centroid_offset`], radius
+/// `re_surface`) when `CENTROID` (0 for a sum not asked for). Each sum takes its terms in the
+/// same order as its own function, so the values have the same bits; the distance is computed
+/// once per pair, not once per sum.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct DensitySums {
+    pub number_density: f64,
+    pub hs: f64,
+    pub centroid_offset: f64,
+}
+
+#[inline]
+pub fn density_sums<const HS: bool, const CENTROID: bool>(
+    i: usize,
+    pos: &[Vec2],
+    vel: &[Vec2],
+    nl: &NeighbourList,
+    re: f64,
+    r_floor: f64,
+    re_surface: f64,
+) -> DensitySums {
+    let pi = pos[i];
+    let ui = vel[i];
+    let (mut n, mut hs) = (0.0, 0.0);
+    let (mut offset, mut wsum) = (Vec2::zeros(), 0.0);
+    for &j in nl.of(i) {
+        let j = j as usize;
+        let rij = pos[j] - pi;
+        let r2 = rij.norm_squared();
+        let r = r2.sqrt();
+        n += weight(r, re);
+        if HS && r2 < re * re && r2 > 0.0 {
+            let rf = r.max(r_floor);
+            hs += re / (rf * rf * r) * rij.dot(&(vel[j] - ui));
+        }
+        let w = 1.0 - r / re_surface;
+        if CENTROID && w > 0.0 {
+            offset += w * rij;
+            wsum += w;
+        }
+    }
+    DensitySums {
+        number_density: n,
+        hs,
+        centroid_offset: if !CENTROID {
+            0.0
+        } else if wsum > 0.0 {
+            offset.norm() / wsum
+        } else {
+            f64::INFINITY
+        },
+    }
 }
 
 /// p̂_i: the minimum pressure over i and its pressure-carrying neighbours within r_e.
@@ -514,6 +571,54 @@ mod tests {
         let dn =
             (number_density(centre, &moved, &nl, re) - number_density(centre, &pos, &nl, re)) / h;
         assert!((s + dn).abs() < 1e-4 * dn.abs(), "HS {s} vs −Dn/Dt {}", -dn);
+    }
+
+    /// The fused pass of the density stage gives the bits of the three sums it replaces, on a
+    /// jittered lattice with moving particles, at equal and at different radii.
+    #[test]
+    fn the_fused_density_sums_are_the_separate_ones() {
+        let (mut pos, _) = lattice(6);
+        let mut state = 12345u64;
+        let mut jitter = || {
+            state = state
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            ((state >> 11) as f64 / (1u64 << 53) as f64 - 0.5) * 0.3 * L0
+        };
+        for p in pos.iter_mut() {
+            *p += Vec2::new(jitter(), jitter());
+        }
+        let vel: Vec<Vec2> = pos
+            .iter()
+            .map(|_| Vec2::new(jitter(), jitter()) / L0)
+            .collect();
+        for (re_l, re_s_l) in [(2.1, 2.1), (2.1, 3.1), (3.1, 2.1)] {
+            let (re, re_s) = (re_l * L0, re_s_l * L0);
+            let nl = neighbours::build(&pos, pos.len(), re.max(re_s) + 0.3 * L0).unwrap();
+            for i in 0..pos.len() {
+                let fused = density_sums::<true, true>(i, &pos, &vel, &nl, re, 0.5 * L0, re_s);
+                let alone = density_sums::<false, false>(i, &pos, &vel, &nl, re, 0.5 * L0, re_s);
+                assert_eq!(
+                    alone.number_density.to_bits(),
+                    fused.number_density.to_bits()
+                );
+                assert_eq!((alone.hs, alone.centroid_offset), (0.0, 0.0));
+                let want = DensitySums {
+                    number_density: number_density(i, &pos, &nl, re),
+                    hs: hs_sum(i, &pos, &vel, &nl, re, 0.5 * L0),
+                    centroid_offset: centroid_offset(i, &pos, &nl, re_s),
+                };
+                assert_eq!(
+                    fused.number_density.to_bits(),
+                    want.number_density.to_bits()
+                );
+                assert_eq!(fused.hs.to_bits(), want.hs.to_bits());
+                assert_eq!(
+                    fused.centroid_offset.to_bits(),
+                    want.centroid_offset.to_bits()
+                );
+            }
+        }
     }
 
     #[test]

@@ -42,19 +42,26 @@ impl Simulation {
         let (pos_k, vel_k) = (&self.scratch.backup_pos, &self.scratch.backup_vel);
         let source = &mut self.scratch.source;
         source.resize(np, 0.0);
+        // One pass over each neighbourhood for n*, the HS sum and the centroid offset, each
+        // only where the scene's source and surface test use it.
+        let needs_hs = cfg.source != SourceTerm::Standard;
+        let centroid_test = cfg.surface_test == SurfaceTest::Centroid;
         self.number_density
             .par_iter_mut()
             .zip(source.par_iter_mut())
             .zip(self.surface.par_iter_mut())
             .enumerate()
             .for_each(|(i, ((nd_out, s_out), surface))| {
-                let nd = operators::number_density(i, pos, nl, re);
-                let density_error = -cfg.rho / (dt * dt) * (nd - n0) / n0;
-                let hs = || {
-                    cfg.rho / (n0 * dt)
-                        * operators::hs_sum(i, pos, vel, nl, re, cfg.density.r_floor)
-                        + gamma * density_error
+                let sums = match (needs_hs, centroid_test) {
+                    (true, true) => operators::density_sums::<true, true>,
+                    (true, false) => operators::density_sums::<true, false>,
+                    (false, true) => operators::density_sums::<false, true>,
+                    (false, false) => operators::density_sums::<false, false>,
                 };
+                let d = sums(i, pos, vel, nl, re, cfg.density.r_floor, cfg.re_surface);
+                let nd = d.number_density;
+                let density_error = -cfg.rho / (dt * dt) * (nd - n0) / n0;
+                let hs = || cfg.rho / (n0 * dt) * d.hs + gamma * density_error;
                 *s_out = match cfg.source {
                     SourceTerm::Hs => hs(),
                     SourceTerm::HsEcs => {
@@ -72,10 +79,7 @@ impl Simulation {
                                 && (operators::neighbour_count(i, pos, nl, re) as f64)
                                     < count_threshold)
                     }
-                    SurfaceTest::Centroid => {
-                        operators::centroid_offset(i, pos, nl, cfg.re_surface)
-                            > cfg.surface_centroid
-                    }
+                    SurfaceTest::Centroid => d.centroid_offset > cfg.surface_centroid,
                 };
             });
         timer.stop(&mut self.stats.times);
