@@ -32,8 +32,8 @@ impl Laplacian {
     }
 }
 
-/// Number density n_i = Σ_{j≠i} w(r_ij).
-#[inline]
+/// Number density n_i = Σ_{j≠i} w(r_ij) (the sum of [`density_sums`], alone for the tests).
+#[cfg(test)]
 pub fn number_density(i: usize, pos: &[Vec2], nl: &NeighbourList, re: f64) -> f64 {
     let pi = pos[i];
     nl.of(i)
@@ -127,9 +127,10 @@ pub fn laplacian_vector(
     s
 }
 
-/// The HS sum Σ (r_e/r³)(r_ij·u_ij) = −Dn_i/Dt (METHOD.md, reconstructed eqs. 5–6).
-/// Negative for approaching particles.
-#[inline]
+/// The HS sum Σ (r_e/r³)(r_ij·u_ij) = −Dn_i/Dt (METHOD.md, reconstructed eqs. 5–6),
+/// negative for approaching particles: the sum of [`density_sums`], alone for the lattice
+/// tests.
+#[cfg(test)]
 pub fn hs_sum(
     i: usize,
     pos: &[Vec2],
@@ -138,29 +139,16 @@ pub fn hs_sum(
     re: f64,
     r_floor: f64,
 ) -> f64 {
-    let pi = pos[i];
-    let ui = vel[i];
-    let mut s = 0.0;
-    for &j in nl.of(i) {
-        let j = j as usize;
-        let rij = pos[j] - pi;
-        let r2 = rij.norm_squared();
-        if r2 < re * re && r2 > 0.0 {
-            // r_ij·u_ij/r³ = (e_ij·u_ij)/r²: the distance floor applies to the 1/r² factor.
-            let r = r2.sqrt();
-            let rf = r.max(r_floor);
-            s += re / (rf * rf * r) * rij.dot(&(vel[j] - ui));
-        }
-    }
-    s
+    density_sums::<true, false>(i, pos, vel, nl, re, r_floor, re).hs
 }
 
 /// What the density stage needs of particle i, from one pass over its neighbours instead of
-/// one per sum: the number density n_i ([`number_density`], radius `re`), the HS sum
-/// ([`hs_sum`], radius `re`) when `HS`, and the centroid offset ([`centroid_offset`], radius
-/// `re_surface`) when `CENTROID` (0 for a sum not asked for). Each sum takes its terms in the
-/// same order as its own function, so the values have the same bits; the distance is computed
-/// once per pair, not once per sum.
+/// one per sum: the number density n_i (radius `re`); the HS sum Σ (r_e/r³)(r_ij·u_ij) =
+/// −Dn_i/Dt (METHOD.md, reconstructed eqs. 5–6; negative for approaching particles; radius
+/// `re`) when `HS`; and the centroid offset of the surface test (radius `re_surface`) when
+/// `CENTROID`; 0 for a sum not asked for. Each sum takes its terms in the same order as the
+/// lattice tests' `number_density` and `centroid_offset`, so the values have the same bits;
+/// the distance is computed once per pair, not once per sum.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct DensitySums {
     pub number_density: f64,
@@ -189,6 +177,7 @@ pub fn density_sums<const HS: bool, const CENTROID: bool>(
         let r = r2.sqrt();
         n += weight(r, re);
         if HS && r2 < re * re && r2 > 0.0 {
+            // r_ij·u_ij/r³ = (e_ij·u_ij)/r²: the distance floor applies to the 1/r² factor.
             let rf = r.max(r_floor);
             hs += re / (rf * rf * r) * rij.dot(&(vel[j] - ui));
         }
@@ -343,7 +332,7 @@ pub fn corrected_gradient(m: &Matrix2<f64>, g: Vec2) -> Vec2 {
 }
 
 /// Outward unit normal at a free-surface particle: minus the direction of Σ w_ij r_ij (the
-/// neighbourhood lies inward) with the linear weight of [`centroid_offset`]; zero with no
+/// neighbourhood lies inward) with the linear weight of the centroid test; zero with no
 /// neighbour or a symmetric neighbourhood.
 #[inline]
 pub fn surface_normal(i: usize, pos: &[Vec2], nl: &NeighbourList, re: f64) -> Vec2 {
@@ -573,8 +562,10 @@ mod tests {
         assert!((s + dn).abs() < 1e-4 * dn.abs(), "HS {s} vs −Dn/Dt {}", -dn);
     }
 
-    /// The fused pass of the density stage gives the bits of the three sums it replaces, on a
-    /// jittered lattice with moving particles, at equal and at different radii.
+    /// The fused pass of the density stage gives the bits of the number density and the
+    /// centroid offset computed alone, on a jittered lattice with moving particles, at equal
+    /// and at different radii, whichever sums it is asked for (the HS sum has no other
+    /// implementation: the rigid-motion and finite-difference tests check it).
     #[test]
     fn the_fused_density_sums_are_the_separate_ones() {
         let (mut pos, _) = lattice(6);
@@ -603,20 +594,12 @@ mod tests {
                     fused.number_density.to_bits()
                 );
                 assert_eq!((alone.hs, alone.centroid_offset), (0.0, 0.0));
-                let want = DensitySums {
-                    number_density: number_density(i, &pos, &nl, re),
-                    hs: hs_sum(i, &pos, &vel, &nl, re, 0.5 * L0),
-                    centroid_offset: centroid_offset(i, &pos, &nl, re_s),
-                };
-                assert_eq!(
-                    fused.number_density.to_bits(),
-                    want.number_density.to_bits()
-                );
-                assert_eq!(fused.hs.to_bits(), want.hs.to_bits());
-                assert_eq!(
-                    fused.centroid_offset.to_bits(),
-                    want.centroid_offset.to_bits()
-                );
+                let n = number_density(i, &pos, &nl, re);
+                let offset = centroid_offset(i, &pos, &nl, re_s);
+                assert_eq!(fused.number_density.to_bits(), n.to_bits());
+                assert_eq!(fused.centroid_offset.to_bits(), offset.to_bits());
+                let hs_only = density_sums::<true, false>(i, &pos, &vel, &nl, re, 0.5 * L0, re_s);
+                assert_eq!(hs_only.hs.to_bits(), fused.hs.to_bits());
             }
         }
     }

@@ -65,8 +65,17 @@ impl Simulation {
                 *s_out = match cfg.source {
                     SourceTerm::Hs => hs(),
                     SourceTerm::HsEcs => {
-                        let alpha = (operators::number_density(i, pos_k, nl, re) - n0) / n0;
-                        let dndt = -operators::hs_sum(i, pos_k, vel_k, nl, re, cfg.density.r_floor);
+                        let at_k = operators::density_sums::<true, false>(
+                            i,
+                            pos_k,
+                            vel_k,
+                            nl,
+                            re,
+                            cfg.density.r_floor,
+                            cfg.re_surface,
+                        );
+                        let alpha = (at_k.number_density - n0) / n0;
+                        let dndt = -at_k.hs;
                         hs() - cfg.rho / (n0 * dt) * (alpha.abs() * dndt + dndt.abs() * alpha)
                     }
                     SourceTerm::Standard => density_error,
