@@ -3,7 +3,7 @@
 //!
 //! The structure is checked once, when a matrix is formed ([`Csr::new`]): row pointers that
 //! start at 0, never decrease and end at the entry count, and every column below `cols`. The
-//! row products then gather x[j] without a bounds check per entry; on the 5 mm dam break those
+//! row products then gather x_j without a bounds check per entry; on the 5 mm dam break those
 //! checks cost a sixth of the PPE solve (docs/BENCH.md, session 13). Values may change after
 //! construction ([`Csr::row_values_mut`]), the structure may not.
 
