@@ -127,9 +127,8 @@ pub fn laplacian_vector(
     s
 }
 
-/// The HS sum Σ (r_e/r³)(r_ij·u_ij) = −Dn_i/Dt (METHOD.md, reconstructed eqs. 5–6),
-/// negative for approaching particles: the sum of [`density_sums`], alone for the lattice
-/// tests.
+/// The HS sum Σ (r_e/r³)(r_ij·u_ij) = −Dn_i/Dt alone, as first written: the lattice tests'
+/// reference for [`density_sums`].
 #[cfg(test)]
 pub fn hs_sum(
     i: usize,
@@ -139,7 +138,26 @@ pub fn hs_sum(
     re: f64,
     r_floor: f64,
 ) -> f64 {
-    density_sums::<true, false>(i, pos, vel, nl, re, r_floor, re).hs
+    let (pi, ui) = (pos[i], vel[i]);
+    let mut s = 0.0;
+    for &j in nl.of(i) {
+        let rij = pos[j as usize] - pi;
+        let r2 = rij.norm_squared();
+        if r2 < re * re && r2 > 0.0 {
+            let r = r2.sqrt();
+            let rf = r.max(r_floor);
+            s += re / (rf * rf * r) * rij.dot(&(vel[j as usize] - ui));
+        }
+    }
+    s
+}
+
+/// The three sums of [`density_sums`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct DensitySums {
+    pub number_density: f64,
+    pub hs: f64,
+    pub centroid_offset: f64,
 }
 
 /// What the density stage needs of particle i, from one pass over its neighbours instead of
@@ -149,13 +167,6 @@ pub fn hs_sum(
 /// `CENTROID`; 0 for a sum not asked for. Each sum takes its terms in the same order as the
 /// lattice tests' `number_density` and `centroid_offset`, so the values have the same bits;
 /// the distance is computed once per pair, not once per sum.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct DensitySums {
-    pub number_density: f64,
-    pub hs: f64,
-    pub centroid_offset: f64,
-}
-
 #[inline]
 pub fn density_sums<const HS: bool, const CENTROID: bool>(
     i: usize,
@@ -168,7 +179,9 @@ pub fn density_sums<const HS: bool, const CENTROID: bool>(
 ) -> DensitySums {
     let pi = pos[i];
     let ui = vel[i];
-    let (mut n, mut hs) = (0.0, 0.0);
+    // −0.0 is where `Iterator::sum` of f64 starts (the sum of no weights is −0.0), 0.0 where
+    // the HS loop did.
+    let (mut n, mut hs) = (-0.0, 0.0);
     let (mut offset, mut wsum) = (Vec2::zeros(), 0.0);
     for &j in nl.of(i) {
         let j = j as usize;
@@ -598,10 +611,29 @@ mod tests {
                 let offset = centroid_offset(i, &pos, &nl, re_s);
                 assert_eq!(fused.number_density.to_bits(), n.to_bits());
                 assert_eq!(fused.centroid_offset.to_bits(), offset.to_bits());
+                let hs = hs_sum(i, &pos, &vel, &nl, re, 0.5 * L0);
+                assert_eq!(fused.hs.to_bits(), hs.to_bits());
                 let hs_only = density_sums::<true, false>(i, &pos, &vel, &nl, re, 0.5 * L0, re_s);
-                assert_eq!(hs_only.hs.to_bits(), fused.hs.to_bits());
+                assert_eq!(hs_only.hs.to_bits(), hs.to_bits());
             }
         }
+        // A lone particle (a spray droplet): no neighbours, the same −0.0 density as the
+        // separate sum, an infinite centroid offset, no HS term.
+        let mut spray = pos.clone();
+        spray.push(Vec2::new(1.0, 1.0));
+        let lone = spray.len() - 1;
+        let vel: Vec<Vec2> = spray.iter().map(|_| Vec2::new(0.1, 0.0)).collect();
+        let nl = neighbours::build(&spray, spray.len(), 2.4 * L0).unwrap();
+        assert!(nl.of(lone).is_empty());
+        let fused =
+            density_sums::<true, true>(lone, &spray, &vel, &nl, 2.1 * L0, 0.5 * L0, 2.1 * L0);
+        let n = number_density(lone, &spray, &nl, 2.1 * L0);
+        assert_eq!(fused.number_density.to_bits(), n.to_bits());
+        assert_eq!(
+            fused.hs.to_bits(),
+            hs_sum(lone, &spray, &vel, &nl, 2.1 * L0, 0.5 * L0).to_bits()
+        );
+        assert_eq!(fused.centroid_offset, f64::INFINITY);
     }
 
     #[test]

@@ -73,6 +73,15 @@ impl PpeMatrix {
                 matrix.cols()
             ));
         }
+        // IC(0)'s merge and faer's analysis read each row's columns in increasing order.
+        if let Some(i) = (0..matrix.rows()).find(|&i| {
+            let (c, _) = matrix.row(i);
+            c.windows(2).any(|w| w[0] >= w[1])
+        }) {
+            return Err(format!(
+                "row {i} of the PPE matrix has unsorted or repeated columns"
+            ));
+        }
         if !row_ids.is_empty() && row_ids.len() != matrix.rows() {
             return Err(format!(
                 "{} row identities for {} rows",
@@ -677,6 +686,8 @@ impl PressureSolver for CholeskySolver {
         let same =
             self.symbolic.is_some() && self.pattern.0 == m.row_ptr() && self.pattern.1 == m.col();
         if !same {
+            // No analysis stands for the pattern until the new one has succeeded.
+            self.symbolic = None;
             self.pattern = (m.row_ptr().to_vec(), m.col().to_vec());
             self.col_usize = m.col().iter().map(|&c| c as usize).collect();
             let sym =
@@ -739,6 +750,21 @@ mod tests {
     fn row_entries(a: &PpeMatrix, i: usize) -> impl Iterator<Item = (usize, f64)> + '_ {
         let (c, v) = a.matrix().row(i);
         c.iter().zip(v).map(|(&j, &x)| (j as usize, x))
+    }
+
+    #[test]
+    fn a_ppe_matrix_must_be_square_sorted_and_its_rows_identified_one_by_one() {
+        let csr = |rows, cols, col: Vec<u32>| {
+            let n = col.len();
+            Csr::new(rows, cols, vec![0, n], col, vec![1.0; n]).unwrap()
+        };
+        let e = PpeMatrix::new(csr(1, 2, vec![0]), Par::Seq, Vec::new()).unwrap_err();
+        assert!(e.contains("1 rows and 2 columns"), "{e}");
+        let e = PpeMatrix::new(csr(1, 1, vec![0, 0]), Par::Seq, Vec::new()).unwrap_err();
+        assert!(e.contains("row 0 of the PPE matrix has unsorted"), "{e}");
+        let e = PpeMatrix::new(csr(1, 1, vec![0]), Par::Seq, vec![3, 4]).unwrap_err();
+        assert!(e.contains("2 row identities for 1 rows"), "{e}");
+        assert!(PpeMatrix::new(csr(1, 1, vec![0]), Par::Seq, vec![3]).is_ok());
     }
 
     /// 1D Dirichlet Laplacian, SPD.

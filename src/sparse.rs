@@ -3,8 +3,8 @@
 //!
 //! The structure is checked once, when a matrix is formed ([`Csr::new`]): row pointers that
 //! start at 0, never decrease and end at the entry count, and every column below `cols`. The
-//! row products then gather x_j without a bounds check per entry; on the 5 mm dam break those
-//! checks cost a sixth of the PPE solve (docs/BENCH.md, session 13). Values may change after
+//! row products then gather x_j without a bounds check per entry (the PPE solve of the 5 mm
+//! dam break 10 % faster, docs/BENCH.md, session 13). Values may change after
 //! construction ([`Csr::row_values_mut`]), the structure may not.
 
 use faer::Par;
@@ -15,13 +15,20 @@ use rayon::prelude::*;
 const CHUNK: usize = 2048;
 
 /// A `rows × cols` sparse matrix in compressed rows; see the module comment for what holds.
-#[derive(Debug, Clone, Default, PartialEq)]
+#[derive(Debug, Clone, PartialEq)]
 pub struct Csr {
     rows: usize,
     cols: usize,
     row_ptr: Vec<usize>,
     col: Vec<u32>,
     val: Vec<f64>,
+}
+
+/// The 0 × 0 matrix (one row pointer, no entries).
+impl Default for Csr {
+    fn default() -> Csr {
+        Csr::trusted(0, 0, vec![0], Vec::new(), Vec::new())
+    }
 }
 
 impl Csr {
@@ -34,30 +41,7 @@ impl Csr {
         col: Vec<u32>,
         val: Vec<f64>,
     ) -> Result<Csr, String> {
-        if cols > u32::MAX as usize + 1 {
-            return Err(format!("{cols} columns do not fit u32 indices"));
-        }
-        if row_ptr.len() != rows + 1 {
-            return Err(format!(
-                "{} row pointers for {rows} rows (want rows + 1)",
-                row_ptr.len()
-            ));
-        }
-        if row_ptr[0] != 0 || row_ptr[rows] != col.len() || col.len() != val.len() {
-            return Err(format!(
-                "row pointers run from {} to {}, with {} columns and {} values",
-                row_ptr[0],
-                row_ptr[rows],
-                col.len(),
-                val.len()
-            ));
-        }
-        if let Some(i) = (0..rows).find(|&i| row_ptr[i] > row_ptr[i + 1]) {
-            return Err(format!("row {i} ends before it starts"));
-        }
-        if let Some(k) = col.iter().position(|&j| j as usize >= cols) {
-            return Err(format!("entry {k} has column {} of {cols}", col[k]));
-        }
+        validate(rows, cols, &row_ptr, &col, &val)?;
         Ok(Csr {
             rows,
             cols,
@@ -70,22 +54,14 @@ impl Csr {
     /// A matrix whose structure this module formed itself and knows to be valid (checked
     /// again in debug builds).
     fn trusted(rows: usize, cols: usize, row_ptr: Vec<usize>, col: Vec<u32>, val: Vec<f64>) -> Csr {
-        let m = Csr {
+        debug_assert_eq!(validate(rows, cols, &row_ptr, &col, &val), Ok(()));
+        Csr {
             rows,
             cols,
             row_ptr,
             col,
             val,
-        };
-        debug_assert!(Csr::new(
-            m.rows,
-            m.cols,
-            m.row_ptr.clone(),
-            m.col.clone(),
-            m.val.clone()
-        )
-        .is_ok());
-        m
+        }
     }
 
     pub fn rows(&self) -> usize {
@@ -245,6 +221,42 @@ impl Csr {
     }
 }
 
+/// What [`Csr::new`] checks, on borrowed parts.
+fn validate(
+    rows: usize,
+    cols: usize,
+    row_ptr: &[usize],
+    col: &[u32],
+    val: &[f64],
+) -> Result<(), String> {
+    // Rows become columns in the transpose: both must fit u32 indices.
+    if cols as u64 > 1 << 32 || rows as u64 > 1 << 32 {
+        return Err(format!("{rows} × {cols} does not fit u32 indices"));
+    }
+    if row_ptr.len() != rows + 1 {
+        return Err(format!(
+            "{} row pointers for {rows} rows (want rows + 1)",
+            row_ptr.len()
+        ));
+    }
+    if row_ptr[0] != 0 || row_ptr[rows] != col.len() || col.len() != val.len() {
+        return Err(format!(
+            "row pointers run from {} to {}, with {} columns and {} values",
+            row_ptr[0],
+            row_ptr[rows],
+            col.len(),
+            val.len()
+        ));
+    }
+    if let Some(i) = (0..rows).find(|&i| row_ptr[i] > row_ptr[i + 1]) {
+        return Err(format!("row {i} ends before it starts"));
+    }
+    if let Some(k) = col.iter().position(|&j| j as usize >= cols) {
+        return Err(format!("entry {k} has column {} of {cols}", col[k]));
+    }
+    Ok(())
+}
+
 /// The panic of a row product given too short a vector, kept out of the product's loop.
 #[cold]
 #[inline(never)]
@@ -275,6 +287,13 @@ mod tests {
         let (p, c, _) = ok();
         let e = Csr::new(2, 2, p, c, vec![1.0]).unwrap_err();
         assert!(e.contains("3 columns and 1 values"), "{e}");
+        let (_, c, v) = ok();
+        let e = Csr::new(2, 2, vec![1, 2, 3], c, v).unwrap_err();
+        assert!(e.contains("row pointers run from 1 to 3"), "{e}");
+        // The empty matrix is a valid one, and so is the default.
+        let empty = Csr::new(0, 0, vec![0], Vec::new(), Vec::new()).unwrap();
+        assert_eq!(empty, Csr::default());
+        assert_eq!(empty.transpose(), empty);
     }
 
     #[test]

@@ -46,18 +46,18 @@ impl Simulation {
         // only where the scene's source and surface test use it.
         let needs_hs = cfg.source != SourceTerm::Standard;
         let centroid_test = cfg.surface_test == SurfaceTest::Centroid;
+        let sums = match (needs_hs, centroid_test) {
+            (true, true) => operators::density_sums::<true, true>,
+            (true, false) => operators::density_sums::<true, false>,
+            (false, true) => operators::density_sums::<false, true>,
+            (false, false) => operators::density_sums::<false, false>,
+        };
         self.number_density
             .par_iter_mut()
             .zip(source.par_iter_mut())
             .zip(self.surface.par_iter_mut())
             .enumerate()
             .for_each(|(i, ((nd_out, s_out), surface))| {
-                let sums = match (needs_hs, centroid_test) {
-                    (true, true) => operators::density_sums::<true, true>,
-                    (true, false) => operators::density_sums::<true, false>,
-                    (false, true) => operators::density_sums::<false, true>,
-                    (false, false) => operators::density_sums::<false, false>,
-                };
                 let d = sums(i, pos, vel, nl, re, cfg.density.r_floor, cfg.re_surface);
                 let nd = d.number_density;
                 let density_error = -cfg.rho / (dt * dt) * (nd - n0) / n0;
