@@ -575,10 +575,9 @@ mod tests {
         assert!((s + dn).abs() < 1e-4 * dn.abs(), "HS {s} vs −Dn/Dt {}", -dn);
     }
 
-    /// The fused pass of the density stage gives the bits of the number density and the
-    /// centroid offset computed alone, on a jittered lattice with moving particles, at equal
-    /// and at different radii, whichever sums it is asked for (the HS sum has no other
-    /// implementation: the rigid-motion and finite-difference tests check it).
+    /// The fused pass of the density stage gives the bits of the three sums computed alone
+    /// (the tests' references), on a jittered lattice with moving particles, at equal and at
+    /// different radii, whichever sums it is asked for, and on a lone particle.
     #[test]
     fn the_fused_density_sums_are_the_separate_ones() {
         let (mut pos, _) = lattice(6);

@@ -668,9 +668,8 @@ impl CgSolver {
 /// Sparse Cholesky (faer) whose symbolic analysis is reused while the pattern is unchanged.
 #[derive(Default)]
 pub struct CholeskySolver {
-    /// Row pointers and columns of the analysed pattern, and the columns as faer's indices.
-    pattern: (Vec<usize>, Vec<u32>),
-    col_usize: Vec<usize>,
+    /// Row pointers and columns of the analysed pattern (usize: faer's indices).
+    pattern: (Vec<usize>, Vec<usize>),
     symbolic: Option<SymbolicLlt<usize>>,
     /// Symbolic analyses performed (a counter for benchmarks).
     pub analyses: usize,
@@ -683,22 +682,30 @@ impl PressureSolver for CholeskySolver {
             return Ok(SolveInfo::default());
         }
         let m = a.matrix();
-        let same =
-            self.symbolic.is_some() && self.pattern.0 == m.row_ptr() && self.pattern.1 == m.col();
+        let same = self.symbolic.is_some()
+            && self.pattern.0 == m.row_ptr()
+            && self
+                .pattern
+                .1
+                .iter()
+                .copied()
+                .eq(m.col().iter().map(|&c| c as usize));
         if !same {
             // No analysis stands for the pattern until the new one has succeeded.
             self.symbolic = None;
-            self.pattern = (m.row_ptr().to_vec(), m.col().to_vec());
-            self.col_usize = m.col().iter().map(|&c| c as usize).collect();
-            let sym =
-                SymbolicSparseColMatRef::new_checked(n, n, &self.pattern.0, None, &self.col_usize);
+            self.pattern = (
+                m.row_ptr().to_vec(),
+                m.col().iter().map(|&c| c as usize).collect(),
+            );
+        }
+        let sym =
+            SymbolicSparseColMatRef::new_checked(n, n, &self.pattern.0, None, &self.pattern.1);
+        if !same {
             let s = SymbolicLlt::try_new(sym, Side::Upper)
                 .map_err(|e| format!("symbolic Cholesky failed: {e:?}"))?;
             self.symbolic = Some(s);
             self.analyses += 1;
         }
-        let sym =
-            SymbolicSparseColMatRef::new_checked(n, n, &self.pattern.0, None, &self.col_usize);
         let mat = SparseColMatRef::new(sym, m.val());
         let llt = Llt::try_new_with_symbolic(self.symbolic.clone().unwrap(), mat, Side::Upper)
             .map_err(|e| {

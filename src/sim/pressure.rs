@@ -23,8 +23,9 @@ impl Simulation {
     /// Solves the PPE for the predicted state (wall kinematics `kin1` at the step's end).
     pub(super) fn solve_pressure(&mut self, kin1: &Kinematics) -> Result<(), StepFailure> {
         let timer = StageTimer::start(Stage::Assembly);
-        let (mut a, mut b, mut unknown_of) = self.assemble(kin1)?;
+        let assembled = self.assemble(kin1);
         timer.stop(&mut self.stats.times);
+        let (mut a, mut b, mut unknown_of) = assembled?;
         let timer = StageTimer::start(Stage::Solve);
         // Warm start from the last pressures, in the unknowns' order.
         let mut x = vec![0.0; a.n()];
