@@ -10,7 +10,7 @@
 //! loop with a fixed summation order, so the result is the same on any number of threads.
 
 use crate::ppe::PpeMatrix;
-use crate::sparse::Csr;
+use crate::sparse::{row_task, Csr};
 use faer::Par;
 use rayon::prelude::*;
 
@@ -25,15 +25,13 @@ const MAX_LEVELS: usize = 25;
 const DENSE_LIMIT: usize = 1500;
 /// Damped-Jacobi sweeps before and after each coarse correction.
 const SWEEPS: usize = 2;
-/// Rows per parallel chunk of the level loops.
-const CHUNK: usize = 2048;
-
-/// y = f(i) for every row i, in parallel chunks when `par` is.
+/// y = f(i) for every row i, in parallel tasks when `par` is ([`row_task`]: the same bits
+/// on any number of threads).
 fn for_rows(par: Par, y: &mut [f64], f: impl Fn(usize) -> f64 + Sync) {
-    if matches!(par, Par::Rayon(_)) && y.len() > CHUNK {
-        y.par_chunks_mut(CHUNK).enumerate().for_each(|(c, ys)| {
+    if let Some(task) = row_task(y.len(), par) {
+        y.par_chunks_mut(task).enumerate().for_each(|(c, ys)| {
             for (k, yk) in ys.iter_mut().enumerate() {
-                *yk = f(c * CHUNK + k);
+                *yk = f(c * task + k);
             }
         });
     } else {
@@ -361,7 +359,7 @@ impl Amg {
             let (lo, hi) = work.x.split_at_mut(k + 1);
             let (x, xc, t) = (&mut lo[k], &hi[0], &mut work.t[k]);
             for_rows(par, t, |i| x[i] + lv.p.row_dot(i, xc));
-            x.copy_from_slice(t);
+            std::mem::swap(x, t);
         }
         for _ in 0..SWEEPS {
             self.jacobi_sweep(k, work);
@@ -378,7 +376,7 @@ impl Amg {
                 x[i] + lv.omega * lv.inv_diag[i] * (b[i] - lv.a.row_dot(i, x))
             });
         }
-        x.copy_from_slice(t);
+        std::mem::swap(x, t);
     }
 
     fn coarse_solve(&self, b: &[f64], x: &mut [f64]) {

@@ -10,9 +10,25 @@
 use faer::Par;
 use rayon::prelude::*;
 
-/// Rows per parallel chunk of [`Csr::times`] (each row is formed alone, so the chunking does
-/// not change the result).
-const CHUNK: usize = 2048;
+/// The smallest task of a parallel row loop ([`row_task`]): a few microseconds of work, well
+/// above what rayon spends to hand a task out.
+const MIN_ROW_TASK: usize = 256;
+
+/// Rows per task of a parallel row loop over `rows` rows, or `None` to run the loop on one
+/// thread. Each row's value is formed alone, so the split never changes a result, only how
+/// evenly the threads are loaded: about four tasks per thread, which work stealing evens out.
+/// (A fixed 2 048-row chunk gave two threads 3 106 and 2 048 of the 5 mm dam break's 5 154
+/// rows; docs/BENCH.md, session 14.)
+pub(crate) fn row_task(rows: usize, par: Par) -> Option<usize> {
+    let threads = match par {
+        Par::Seq => return None,
+        Par::Rayon(t) => t.get(),
+    };
+    if threads < 2 || rows < 2 * MIN_ROW_TASK {
+        return None;
+    }
+    Some(rows.div_ceil(4 * threads).max(MIN_ROW_TASK))
+}
 
 /// A `rows × cols` sparse matrix in compressed rows; see the module comment for what holds.
 #[derive(Debug, Clone, PartialEq)]
@@ -190,15 +206,14 @@ impl Csr {
             }
             (lens, col, val)
         };
-        let chunks = self.rows.div_ceil(CHUNK);
         let parts: Vec<(Vec<usize>, Vec<u32>, Vec<f64>)> =
-            if matches!(par, Par::Rayon(_)) && chunks > 1 {
-                (0..chunks)
+            if let Some(task) = row_task(self.rows, par) {
+                (0..self.rows.div_ceil(task))
                     .into_par_iter()
                     .map_init(
                         || (vec![0.0; b.cols], vec![false; b.cols]),
                         |(acc, seen), c| {
-                            chunk_rows(c * CHUNK, ((c + 1) * CHUNK).min(self.rows), acc, seen)
+                            chunk_rows(c * task, ((c + 1) * task).min(self.rows), acc, seen)
                         },
                     )
                     .collect()
