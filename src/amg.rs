@@ -260,7 +260,7 @@ impl Amg {
         if self.levels.is_empty() || a.row_ids.len() != a.n() || built_ids.is_empty() {
             return false;
         }
-        let fine = a.matrix().clone();
+        let fine = a.matrix();
         let diag = fine.diagonal();
         if diag.iter().any(|d| !(*d > 0.0)) {
             return false;
@@ -300,7 +300,7 @@ impl Amg {
         };
         level.r = p.transpose();
         level.p = p;
-        level.a = fine;
+        level.a.clone_from(fine);
         level.inv_diag = inv_diag;
         level.omega = omega;
         true

@@ -26,21 +26,8 @@ pub fn build_rows<T: Send, F>(rows: usize, fill: F) -> (Vec<usize>, Vec<T>)
 where
     F: Fn(usize, &mut Vec<T>) + Sync,
 {
-    let chunks: Vec<(Vec<usize>, Vec<T>)> = (0..rows.div_ceil(CHUNK))
-        .into_par_iter()
-        .map(|c| {
-            let lo = c * CHUNK;
-            let hi = (lo + CHUNK).min(rows);
-            let mut lens = Vec::with_capacity(hi - lo);
-            let mut out = Vec::with_capacity((hi - lo) * 24);
-            for i in lo..hi {
-                let before = out.len();
-                fill(i, &mut out);
-                lens.push(out.len() - before);
-            }
-            (lens, out)
-        })
-        .collect();
+    let mut chunks = Vec::new();
+    fill_row_chunks(rows, fill, &mut chunks);
     let total: usize = chunks.iter().map(|c| c.1.len()).sum();
     let mut start = Vec::with_capacity(rows + 1);
     let mut data = Vec::with_capacity(total);
@@ -53,6 +40,34 @@ where
         data.extend(out);
     }
     (start, data)
+}
+
+/// The parallel half of [`build_rows`], into buffers kept by the caller: chunk c of
+/// `chunks` gets rows c·CHUNK.. as (each row's entry count, the entries in row order). The
+/// chunks' buffers are cleared, not freed, so a caller that keeps them from call to call
+/// (the PPE assembly) allocates nothing once the sizes have settled.
+pub fn fill_row_chunks<T: Send, F>(rows: usize, fill: F, chunks: &mut Vec<(Vec<usize>, Vec<T>)>)
+where
+    F: Fn(usize, &mut Vec<T>) + Sync,
+{
+    chunks.truncate(rows.div_ceil(CHUNK));
+    chunks.resize_with(rows.div_ceil(CHUNK), Default::default);
+    chunks
+        .par_iter_mut()
+        .enumerate()
+        .for_each(|(c, (lens, out))| {
+            let lo = c * CHUNK;
+            let hi = (lo + CHUNK).min(rows);
+            lens.clear();
+            out.clear();
+            lens.reserve(hi - lo);
+            out.reserve((hi - lo) * 24);
+            for i in lo..hi {
+                let before = out.len();
+                fill(i, out);
+                lens.push(out.len() - before);
+            }
+        });
 }
 
 /// Finds, for each of the first `rows` particles, all particles within `radius` (excluding itself).

@@ -96,6 +96,11 @@ impl PpeMatrix {
         })
     }
 
+    /// The matrix and the row identities, for a caller that refills their buffers.
+    pub fn into_parts(self) -> (Csr, Vec<u32>) {
+        (self.matrix, self.row_ids)
+    }
+
     /// Unknowns (rows).
     pub fn n(&self) -> usize {
         self.matrix.rows()

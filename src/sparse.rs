@@ -31,13 +31,35 @@ pub(crate) fn row_task(rows: usize, par: Par) -> Option<usize> {
 }
 
 /// A `rows × cols` sparse matrix in compressed rows; see the module comment for what holds.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, PartialEq)]
 pub struct Csr {
     rows: usize,
     cols: usize,
     row_ptr: Vec<usize>,
     col: Vec<u32>,
     val: Vec<f64>,
+}
+
+/// A copy; `clone_from` reuses the target's buffers (the AMG's finest grid takes each step's
+/// PPE matrix this way, with no allocation once the sizes have settled).
+impl Clone for Csr {
+    fn clone(&self) -> Csr {
+        Csr {
+            rows: self.rows,
+            cols: self.cols,
+            row_ptr: self.row_ptr.clone(),
+            col: self.col.clone(),
+            val: self.val.clone(),
+        }
+    }
+
+    fn clone_from(&mut self, source: &Csr) {
+        self.rows = source.rows;
+        self.cols = source.cols;
+        self.row_ptr.clone_from(&source.row_ptr);
+        self.col.clone_from(&source.col);
+        self.val.clone_from(&source.val);
+    }
 }
 
 /// The 0 × 0 matrix (one row pointer, no entries).
@@ -78,6 +100,12 @@ impl Csr {
             col,
             val,
         }
+    }
+
+    /// The row pointers, columns and values, for a caller that refills them (the PPE
+    /// assembly reuses last step's buffers).
+    pub fn into_parts(self) -> (Vec<usize>, Vec<u32>, Vec<f64>) {
+        (self.row_ptr, self.col, self.val)
     }
 
     pub fn rows(&self) -> usize {

@@ -78,6 +78,8 @@ struct Scratch {
     impulse: Vec<Vec2>,
     /// Shifting displacements.
     shift: Vec<Vec2>,
+    /// The PPE matrix's buffers (see `pressure`).
+    ppe: pressure::PpeBuffers,
 }
 
 /// A sub-step shorter than this share of the previous one keeps that step's pressure field

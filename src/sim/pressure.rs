@@ -7,7 +7,7 @@ use super::counters::{Stage, StageTimer};
 use super::status::StepFailure;
 use super::Simulation;
 use crate::motion::Kinematics;
-use crate::neighbours::build_rows;
+use crate::neighbours::fill_row_chunks;
 use crate::operators;
 use crate::particles::Vec2;
 use crate::ppe::{order_unknowns_spatially, PpeMatrix};
@@ -19,11 +19,34 @@ use rayon::prelude::*;
 /// Marks a particle that is not a PPE unknown.
 const NOT_UNKNOWN: u32 = u32::MAX;
 
+/// The PPE matrix's buffers, kept from step to step: the assembly refills last step's
+/// matrix instead of allocating a new one (fresh pages for ~1 MB of entries cost the 5 mm
+/// dam break's assembly about a sixth of its time; docs/BENCH.md, session 14).
+#[derive(Debug, Default)]
+pub(super) struct PpeBuffers {
+    /// Each parallel task's rows: entry counts and (column, value) entries.
+    chunks: Vec<(Vec<usize>, Vec<(u32, f64)>)>,
+    row_ptr: Vec<usize>,
+    col: Vec<u32>,
+    val: Vec<f64>,
+    row_ids: Vec<u32>,
+}
+
+impl PpeBuffers {
+    /// Takes back a solved step's matrix for the next assembly.
+    fn recycle(&mut self, a: PpeMatrix) {
+        let (matrix, row_ids) = a.into_parts();
+        (self.row_ptr, self.col, self.val) = matrix.into_parts();
+        self.row_ids = row_ids;
+    }
+}
+
 impl Simulation {
     /// Solves the PPE for the predicted state (wall kinematics `kin1` at the step's end).
     pub(super) fn solve_pressure(&mut self, kin1: &Kinematics) -> Result<(), StepFailure> {
         let timer = StageTimer::start(Stage::Assembly);
-        let assembled = self.assemble(kin1);
+        let mut buffers = std::mem::take(&mut self.scratch.ppe);
+        let assembled = self.assemble(kin1, &mut buffers);
         timer.stop(&mut self.stats.times);
         let (mut a, mut b, mut unknown_of) = assembled?;
         let timer = StageTimer::start(Stage::Solve);
@@ -39,12 +62,14 @@ impl Simulation {
             // A cluster of unknowns with no free-surface neighbour makes A singular: pin one
             // particle of each such cluster to p = 0 and solve again.
             if self.anchor_floating_clusters() {
-                (a, b, unknown_of) = self.assemble(kin1)?;
+                (a, b, unknown_of) = self.assemble(kin1, &mut buffers)?;
                 x = vec![0.0; a.n()];
                 result = self.solver.solve(&a, &b, &mut x);
             }
         }
         timer.stop(&mut self.stats.times);
+        buffers.recycle(a);
+        self.scratch.ppe = buffers;
         let info = result.map_err(|reason| StepFailure::PressureSolve { reason })?;
         let times = &mut self.stats.times;
         times.solve -= info.setup_seconds;
@@ -121,7 +146,12 @@ impl Simulation {
     }
 
     /// Assembles A = −L and b = −source over the unknowns; returns the particle→unknown map.
-    fn assemble(&self, kin1: &Kinematics) -> Result<(PpeMatrix, Vec<f64>, Vec<u32>), StepFailure> {
+    /// `buffers` lends its vectors to the new matrix (see [`PpeBuffers`]).
+    fn assemble(
+        &self,
+        kin1: &Kinematics,
+        buffers: &mut PpeBuffers,
+    ) -> Result<(PpeMatrix, Vec<f64>, Vec<u32>), StepFailure> {
         let np = self.particles.n_pressure();
         let source = &self.scratch.source;
         let mut unknown_of = vec![NOT_UNKNOWN; np];
@@ -139,31 +169,49 @@ impl Simulation {
             unknown_of[i] = k as u32;
         }
         let re2 = lap.re() * lap.re();
-        let (row_ptr, entries) = build_rows(rows.len(), |k, out: &mut Vec<(u32, f64)>| {
-            let i = rows[k];
-            let pi = pos[i];
-            let start = out.len();
-            let mut diag = boundary[i];
-            for &j in nl.of(i) {
-                let j = j as usize;
-                if j >= np {
-                    continue;
+        fill_row_chunks(
+            rows.len(),
+            |k, out: &mut Vec<(u32, f64)>| {
+                let i = rows[k];
+                let pi = pos[i];
+                let start = out.len();
+                let mut diag = boundary[i];
+                for &j in nl.of(i) {
+                    let j = j as usize;
+                    if j >= np {
+                        continue;
+                    }
+                    let r2 = (pos[j] - pi).norm_squared();
+                    if r2 >= re2 {
+                        continue;
+                    }
+                    let a = lap.coeff(r2.sqrt());
+                    diag += a;
+                    let u = unknown_of[j];
+                    if u != NOT_UNKNOWN {
+                        out.push((u, -a));
+                    }
                 }
-                let r2 = (pos[j] - pi).norm_squared();
-                if r2 >= re2 {
-                    continue;
-                }
-                let a = lap.coeff(r2.sqrt());
-                diag += a;
-                let u = unknown_of[j];
-                if u != NOT_UNKNOWN {
-                    out.push((u, -a));
-                }
+                out.push((k as u32, diag));
+                out[start..].sort_unstable_by_key(|e| e.0);
+            },
+            &mut buffers.chunks,
+        );
+        let mut row_ptr = std::mem::take(&mut buffers.row_ptr);
+        let mut col = std::mem::take(&mut buffers.col);
+        let mut val = std::mem::take(&mut buffers.val);
+        let mut row_ids = std::mem::take(&mut buffers.row_ids);
+        row_ptr.clear();
+        col.clear();
+        val.clear();
+        row_ptr.push(0);
+        for (lens, entries) in &buffers.chunks {
+            for &l in lens {
+                row_ptr.push(row_ptr[row_ptr.len() - 1] + l);
             }
-            out.push((k as u32, diag));
-            out[start..].sort_unstable_by_key(|e| e.0);
-        });
-        let (col, val): (Vec<u32>, Vec<f64>) = entries.into_iter().unzip();
+            col.extend(entries.iter().map(|e| e.0));
+            val.extend(entries.iter().map(|e| e.1));
+        }
         // A boundary row has no source: it is the surface condition, not the PPE (the HS sum
         // over a one-sided neighbourhood measures no divergence). With
         // `wall_condition = "neumann"` a wet wall particle's row is the wall condition:
@@ -212,7 +260,8 @@ impl Simulation {
             Par::Seq
         };
         let n = rows.len();
-        let row_ids = rows.iter().map(|&i| i as u32).collect();
+        row_ids.clear();
+        row_ids.extend(rows.iter().map(|&i| i as u32));
         let a = Csr::new(n, n, row_ptr, col, val)
             .and_then(|m| PpeMatrix::new(m, par, row_ids))
             .map_err(|reason| StepFailure::PressureSolve {
