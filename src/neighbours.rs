@@ -118,6 +118,9 @@ pub fn build(pos: &[Vec2], rows: usize, radius: f64) -> Option<NeighbourList> {
         sorted[fill[c] as usize] = i as u32;
         fill[c] += 1;
     }
+    // The positions in cell order, so that a cell's candidates are read from one run of
+    // memory instead of gathered particle by particle.
+    let cell_pos: Vec<Vec2> = sorted.iter().map(|&j| pos[j as usize]).collect();
     let r2 = radius * radius;
     let (start, idx) = build_rows(rows, |i, out: &mut Vec<u32>| {
         let pi = pos[i];
@@ -125,11 +128,20 @@ pub fn build(pos: &[Vec2], rows: usize, radius: f64) -> Option<NeighbourList> {
         for yy in cy.saturating_sub(1)..=(cy + 1).min(ny - 1) {
             for xx in cx.saturating_sub(1)..=(cx + 1).min(nx - 1) {
                 let c = yy * nx + xx;
-                for &j in &sorted[count[c] as usize..count[c + 1] as usize] {
-                    if j as usize != i && (pos[j as usize] - pi).norm_squared() < r2 {
-                        out.push(j);
-                    }
+                let cell = count[c] as usize..count[c + 1] as usize;
+                // Branch-free filter: every candidate is written, and the end advances only
+                // past those within the radius (about a third of the 3 × 3 cells' area, so a
+                // branch on it would be mispredicted often). The list's order is the
+                // candidates' order, as before.
+                let base = out.len();
+                out.resize(base + cell.len(), 0);
+                let mut kept = 0;
+                for (&j, q) in sorted[cell.clone()].iter().zip(&cell_pos[cell]) {
+                    out[base + kept] = j;
+                    let near = (*q - pi).norm_squared() < r2;
+                    kept += (near & (j as usize != i)) as usize;
                 }
+                out.truncate(base + kept);
             }
         }
     });
