@@ -25,6 +25,31 @@ const MAX_LEVELS: usize = 25;
 const DENSE_LIMIT: usize = 1500;
 /// Damped-Jacobi sweeps before and after each coarse correction.
 const SWEEPS: usize = 2;
+/// y_i = f(i, (A x)_i) for every row i, the products by [`Csr::row_dot_pair`] (the bits of
+/// `row_dot`), in parallel tasks when `par` is (the same bits on any number of threads).
+fn for_rows_dot(par: Par, y: &mut [f64], a: &Csr, x: &[f64], f: impl Fn(usize, f64) -> f64 + Sync) {
+    let rows = |lo: usize, ys: &mut [f64]| {
+        let end = lo + ys.len();
+        let mut pairs = ys.chunks_exact_mut(2);
+        for (k, yk) in (&mut pairs).enumerate() {
+            let i = lo + 2 * k;
+            let [d0, d1] = a.row_dot_pair(i, x);
+            yk[0] = f(i, d0);
+            yk[1] = f(i + 1, d1);
+        }
+        if let [last] = pairs.into_remainder() {
+            *last = f(end - 1, a.row_dot(end - 1, x));
+        }
+    };
+    if let Some(task) = row_task(y.len(), par) {
+        y.par_chunks_mut(task)
+            .enumerate()
+            .for_each(|(c, ys)| rows(c * task, ys));
+    } else {
+        rows(0, y);
+    }
+}
+
 /// y = f(i) for every row i, in parallel tasks when `par` is ([`row_task`]: the same bits
 /// on any number of threads).
 fn for_rows(par: Par, y: &mut [f64], f: impl Fn(usize) -> f64 + Sync) {
@@ -113,7 +138,7 @@ fn spectral_radius(a: &Csr, inv_diag: &[f64], par: Par) -> f64 {
     let mut y = vec![0.0; n];
     let mut lambda = 1.0;
     for _ in 0..12 {
-        for_rows(par, &mut y, |i| inv_diag[i] * a.row_dot(i, &x));
+        for_rows_dot(par, &mut y, a, &x, |i, ax| inv_diag[i] * ax);
         let norm = y.iter().map(|v| v * v).sum::<f64>().sqrt();
         let xnorm = x.iter().map(|v| v * v).sum::<f64>().sqrt();
         if !(norm > 0.0) || !(xnorm > 0.0) {
@@ -345,20 +370,20 @@ impl Amg {
         // Residual, restricted to the next grid.
         {
             let (b, x, t) = (&work.b[k], &work.x[k], &mut work.t[k]);
-            for_rows(par, t, |i| b[i] - lv.a.row_dot(i, x));
+            for_rows_dot(par, t, &lv.a, x, |i, ax| b[i] - ax);
         }
         {
             let (lo, hi) = work.b.split_at_mut(k + 1);
             let (t, bc) = (&work.t[k], &mut hi[0]);
             let _ = lo;
-            for_rows(par, bc, |i| lv.r.row_dot(i, t));
+            for_rows_dot(par, bc, &lv.r, t, |_, rt| rt);
         }
         self.cycle(k + 1, work);
         // Coarse correction, then post-smoothing (the same sweeps: a symmetric cycle).
         {
             let (lo, hi) = work.x.split_at_mut(k + 1);
             let (x, xc, t) = (&mut lo[k], &hi[0], &mut work.t[k]);
-            for_rows(par, t, |i| x[i] + lv.p.row_dot(i, xc));
+            for_rows_dot(par, t, &lv.p, xc, |i, pxc| x[i] + pxc);
             std::mem::swap(x, t);
         }
         for _ in 0..SWEEPS {
@@ -372,8 +397,8 @@ impl Amg {
         let (b, x, t) = (&work.b[k], &mut work.x[k], &mut work.t[k]);
         {
             let x = &*x;
-            for_rows(self.par, t, |i| {
-                x[i] + lv.omega * lv.inv_diag[i] * (b[i] - lv.a.row_dot(i, x))
+            for_rows_dot(self.par, t, &lv.a, x, |i, ax| {
+                x[i] + lv.omega * lv.inv_diag[i] * (b[i] - ax)
             });
         }
         std::mem::swap(x, t);

@@ -162,6 +162,37 @@ impl Csr {
             .sum()
     }
 
+    /// [`Csr::row_dot`] of rows i and i + 1 in one loop, each summed in its own column
+    /// order (so the bits of two `row_dot` calls). The two sums are independent chains of
+    /// additions that the processor overlaps, and the loop ends once per pair of rows instead
+    /// of once per row: one row alone waits on its own additions and on a mispredicted loop
+    /// exit every dozen entries.
+    #[inline(always)]
+    pub fn row_dot_pair(&self, i: usize, x: &[f64]) -> [f64; 2] {
+        if x.len() < self.cols {
+            short_vector(x.len(), self.cols);
+        }
+        let (c0, v0) = self.row(i);
+        let (c1, v1) = self.row(i + 1);
+        let common = c0.len().min(c1.len());
+        // SAFETY: every column is below `cols` (checked when the matrix was formed) and x has
+        // at least `cols` entries (checked above).
+        let term = |j: u32, a: f64| a * unsafe { *x.get_unchecked(j as usize) };
+        // −0.0: where `Iterator::sum` starts, as in `row_dot`.
+        let (mut s0, mut s1) = (-0.0, -0.0);
+        for k in 0..common {
+            s0 += term(c0[k], v0[k]);
+            s1 += term(c1[k], v1[k]);
+        }
+        for k in common..c0.len() {
+            s0 += term(c0[k], v0[k]);
+        }
+        for k in common..c1.len() {
+            s1 += term(c1[k], v1[k]);
+        }
+        [s0, s1]
+    }
+
     /// The diagonal (0 where a row stores none).
     pub fn diagonal(&self) -> Vec<f64> {
         (0..self.rows)
@@ -344,5 +375,30 @@ mod tests {
     fn a_row_product_with_a_short_vector_panics_instead_of_reading_past_it() {
         let m = Csr::new(1, 2, vec![0, 2], vec![0, 1], vec![1.0, 1.0]).unwrap();
         m.row_dot(0, &[1.0]);
+    }
+
+    #[test]
+    fn a_pair_of_row_products_has_the_bits_of_two_single_ones() {
+        // Rows of 0, 1, 5, 3, 7 and 7 entries, with values and x chosen so that the order of
+        // the additions shows in the last bits.
+        let lens = [0usize, 1, 5, 3, 7, 7];
+        let cols = 9;
+        let mut row_ptr = vec![0];
+        let (mut col, mut val) = (Vec::new(), Vec::new());
+        for (r, &len) in lens.iter().enumerate() {
+            for k in 0..len {
+                col.push(((r * 5 + k * 2) % cols) as u32);
+                val.push(1.0 / (1.0 + (r * 7 + k) as f64) * if k % 2 == 0 { 1.0 } else { -1e3 });
+            }
+            col[row_ptr[r]..].sort_unstable();
+            row_ptr.push(col.len());
+        }
+        let m = Csr::new(lens.len(), cols, row_ptr, col, val).unwrap();
+        let x: Vec<f64> = (0..cols).map(|j| 0.1 * j as f64 + 1.0 / 3.0).collect();
+        for i in 0..lens.len() - 1 {
+            let [a, b] = m.row_dot_pair(i, &x);
+            assert_eq!(a.to_bits(), m.row_dot(i, &x).to_bits(), "row {i}");
+            assert_eq!(b.to_bits(), m.row_dot(i + 1, &x).to_bits(), "row {}", i + 1);
+        }
     }
 }
