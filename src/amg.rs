@@ -25,9 +25,11 @@ const MAX_LEVELS: usize = 25;
 const DENSE_LIMIT: usize = 1500;
 /// Damped-Jacobi sweeps before and after each coarse correction.
 const SWEEPS: usize = 2;
+
 /// y_i = f(i, (A x)_i) for every row i, the products by [`Csr::row_dot_pair`] (the bits of
 /// `row_dot`), in parallel tasks when `par` is (the same bits on any number of threads).
 fn for_rows_dot(par: Par, y: &mut [f64], a: &Csr, x: &[f64], f: impl Fn(usize, f64) -> f64 + Sync) {
+    debug_assert_eq!(y.len(), a.rows(), "one output per row");
     let rows = |lo: usize, ys: &mut [f64]| {
         let end = lo + ys.len();
         let mut pairs = ys.chunks_exact_mut(2);

@@ -42,15 +42,18 @@ where
     (start, data)
 }
 
+/// One chunk of rows of [`fill_row_chunks`]: each row's entry count, and the entries in row
+/// order.
+pub type RowChunk<T> = (Vec<usize>, Vec<T>);
+
 /// The parallel half of [`build_rows`], into buffers kept by the caller: chunk c of
 /// `chunks` gets rows c·CHUNK.. as (each row's entry count, the entries in row order). The
 /// chunks' buffers are cleared, not freed, so a caller that keeps them from call to call
 /// (the PPE assembly) allocates nothing once the sizes have settled.
-pub fn fill_row_chunks<T: Send, F>(rows: usize, fill: F, chunks: &mut Vec<(Vec<usize>, Vec<T>)>)
+pub fn fill_row_chunks<T: Send, F>(rows: usize, fill: F, chunks: &mut Vec<RowChunk<T>>)
 where
     F: Fn(usize, &mut Vec<T>) + Sync,
 {
-    chunks.truncate(rows.div_ceil(CHUNK));
     chunks.resize_with(rows.div_ceil(CHUNK), Default::default);
     chunks
         .par_iter_mut()

@@ -17,6 +17,8 @@ const MIN_ROW_TASK: usize = 256;
 /// Rows per task of a parallel row loop over `rows` rows, or `None` to run the loop on one
 /// thread. Each row's value is formed alone, so the split never changes a result, only how
 /// evenly the threads are loaded: about four tasks per thread, which work stealing evens out.
+/// The size depends on the thread count, so it must never split a reduction (a dot product's
+/// partial sums would then depend on it; the CG's keep their fixed chunks).
 /// (A fixed 2 048-row chunk gave two threads 3 106 and 2 048 of the 5 mm dam break's 5 154
 /// rows; docs/BENCH.md, session 14.)
 pub(crate) fn row_task(rows: usize, par: Par) -> Option<usize> {
@@ -166,7 +168,8 @@ impl Csr {
     /// order (so the bits of two `row_dot` calls). The two sums are independent chains of
     /// additions that the processor overlaps, and the loop ends once per pair of rows instead
     /// of once per row: one row alone waits on its own additions and on a mispredicted loop
-    /// exit every dozen entries.
+    /// exit every dozen entries. Panics unless i + 1 < rows (and, as `row_dot`, when x is
+    /// shorter than a row of the matrix).
     #[inline(always)]
     pub fn row_dot_pair(&self, i: usize, x: &[f64]) -> [f64; 2] {
         if x.len() < self.cols {
@@ -390,6 +393,8 @@ mod tests {
                 col.push(((r * 5 + k * 2) % cols) as u32);
                 val.push(1.0 / (1.0 + (r * 7 + k) as f64) * if k % 2 == 0 { 1.0 } else { -1e3 });
             }
+            // Columns in order, as a matrix's rows keep them; which value sits with which
+            // column does not matter here.
             col[row_ptr[r]..].sort_unstable();
             row_ptr.push(col.len());
         }

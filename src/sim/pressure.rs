@@ -7,7 +7,7 @@ use super::counters::{Stage, StageTimer};
 use super::status::StepFailure;
 use super::Simulation;
 use crate::motion::Kinematics;
-use crate::neighbours::fill_row_chunks;
+use crate::neighbours::{fill_row_chunks, RowChunk};
 use crate::operators;
 use crate::particles::Vec2;
 use crate::ppe::{order_unknowns_spatially, PpeMatrix};
@@ -21,11 +21,12 @@ const NOT_UNKNOWN: u32 = u32::MAX;
 
 /// The PPE matrix's buffers, kept from step to step: the assembly refills last step's
 /// matrix instead of allocating a new one (fresh pages for ~1 MB of entries cost the 5 mm
-/// dam break's assembly about a sixth of its time; docs/BENCH.md, session 14).
+/// dam break's assembly about a sixth of its time; docs/BENCH.md, session 14). A failed
+/// assembly or the rare second one of a step starts from empty buffers: only speed is lost.
 #[derive(Debug, Default)]
 pub(super) struct PpeBuffers {
-    /// Each parallel task's rows: entry counts and (column, value) entries.
-    chunks: Vec<(Vec<usize>, Vec<(u32, f64)>)>,
+    /// The rows of each chunk of `fill_row_chunks`: entry counts and (column, value) entries.
+    chunks: Vec<RowChunk<(u32, f64)>>,
     row_ptr: Vec<usize>,
     col: Vec<u32>,
     val: Vec<f64>,
