@@ -1,13 +1,13 @@
 //! The settled pressure head of the hydrostatic tank, row by row: where the −0.9 % of the
 //! bottom probe at 10 rows comes from (docs/ACCURACY.md, "Where the hydrostatic level's
-//! −0.9 % comes from").
+//! −0.9 % at 10 rows comes from").
 //!
 //! ```sh
 //! cargo run --release --example head_profile -- 0.01 0.15            # l0 [m], Courant number
 //! cargo run --release --example head_profile -- 0.01 0.15 '[physics]\npreset = "paper"'
 //! ```
 //!
-//! Runs `cases/hydrostatic.toml` at that l0 and C with `dt_max` lifted to 2 s and, averaged
+//! Runs `cases/hydrostatic.toml` at that l0 and C with `dt_max` lifted (1 s) and, averaged
 //! over 1–2 s, prints the probes' errors against ρgh, the first wall layer's head and, per
 //! band of height l0 above the floor (band k holds the fluid with k l0 ≤ y < (k + 1) l0, the
 //! initial row k), the head p/(ρg) + y − h in mm, the mean offset of the band's particles from
@@ -53,10 +53,12 @@ fn main() {
         (vec![0.0; bands], vec![0.0; bands], vec![0.0; bands]);
     let mut count = vec![0usize; bands];
     let (mut wall_head, mut wall_count) = (0.0, 0usize);
-    let (bottom, side) = (
-        sim.probe_index("bottom").unwrap(),
-        sim.probe_index("side").unwrap(),
-    );
+    let (Some(bottom), Some(side)) = (sim.probe_index("bottom"), sim.probe_index("side")) else {
+        eprintln!("head_profile: the scene has no `bottom` or no `side` probe");
+        std::process::exit(1);
+    };
+    // The side probe's height above the floor (its position along the left wall).
+    let side_y = sim.scene().probes[side].position;
     let (mut bottom_sum, mut side_sum, mut samples) = (0.0, 0.0, 0usize);
     let length = sim.scene().tank.length;
     for k in 1..=400 {
@@ -95,7 +97,7 @@ fn main() {
         "l0 {l0} m, C {courant}: {} steps; bottom probe {:+.3} %, side probe {:+.3} % of ρg(h − y)",
         sim.stats().steps,
         (bottom_sum / samples as f64 / (RHO * G * h) - 1.0) * 100.0,
-        (side_sum / samples as f64 / (RHO * G * (h - 0.05)) - 1.0) * 100.0
+        (side_sum / samples as f64 / (RHO * G * (h - side_y)) - 1.0) * 100.0
     );
     println!(
         "first wall layer: head {:+.3} mm",
