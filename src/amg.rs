@@ -26,11 +26,24 @@ const DENSE_LIMIT: usize = 1500;
 /// Damped-Jacobi sweeps before and after each coarse correction.
 const SWEEPS: usize = 2;
 
+/// `body(first_row, rows)` over y split into [`row_task`]s, in parallel when `par` is, or
+/// over all of y at once: for loops whose rows are each formed alone (the same bits on any
+/// number of threads).
+fn in_row_tasks(par: Par, y: &mut [f64], body: impl Fn(usize, &mut [f64]) + Sync) {
+    match row_task(y.len(), par) {
+        Some(task) => y
+            .par_chunks_mut(task)
+            .enumerate()
+            .for_each(|(c, ys)| body(c * task, ys)),
+        None => body(0, y),
+    }
+}
+
 /// y_i = f(i, (A x)_i) for every row i, the products by [`Csr::row_dot_pair`] (the bits of
-/// `row_dot`), in parallel tasks when `par` is (the same bits on any number of threads).
+/// `row_dot`).
 fn for_rows_dot(par: Par, y: &mut [f64], a: &Csr, x: &[f64], f: impl Fn(usize, f64) -> f64 + Sync) {
     debug_assert_eq!(y.len(), a.rows(), "one output per row");
-    let rows = |lo: usize, ys: &mut [f64]| {
+    in_row_tasks(par, y, |lo, ys| {
         let end = lo + ys.len();
         let mut pairs = ys.chunks_exact_mut(2);
         for (k, yk) in (&mut pairs).enumerate() {
@@ -42,30 +55,16 @@ fn for_rows_dot(par: Par, y: &mut [f64], a: &Csr, x: &[f64], f: impl Fn(usize, f
         if let [last] = pairs.into_remainder() {
             *last = f(end - 1, a.row_dot(end - 1, x));
         }
-    };
-    if let Some(task) = row_task(y.len(), par) {
-        y.par_chunks_mut(task)
-            .enumerate()
-            .for_each(|(c, ys)| rows(c * task, ys));
-    } else {
-        rows(0, y);
-    }
+    });
 }
 
-/// y = f(i) for every row i, in parallel tasks when `par` is ([`row_task`]: the same bits
-/// on any number of threads).
+/// y = f(i) for every row i.
 fn for_rows(par: Par, y: &mut [f64], f: impl Fn(usize) -> f64 + Sync) {
-    if let Some(task) = row_task(y.len(), par) {
-        y.par_chunks_mut(task).enumerate().for_each(|(c, ys)| {
-            for (k, yk) in ys.iter_mut().enumerate() {
-                *yk = f(c * task + k);
-            }
-        });
-    } else {
-        for (i, yi) in y.iter_mut().enumerate() {
-            *yi = f(i);
+    in_row_tasks(par, y, |lo, ys| {
+        for (k, yk) in ys.iter_mut().enumerate() {
+            *yk = f(lo + k);
         }
-    }
+    });
 }
 
 /// Aggregates of the strong-coupling graph (the three passes of Vaněk et al.): a node whose

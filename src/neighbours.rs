@@ -33,13 +33,22 @@ where
     let mut data = Vec::with_capacity(total);
     start.push(0);
     for (lens, out) in chunks {
-        for l in lens {
-            let last = *start.last().unwrap();
-            start.push(last + l);
-        }
+        push_row_ends(&mut start, &lens);
         data.extend(out);
     }
     (start, data)
+}
+
+/// Appends to `row_ptr` (which holds at least the first row's start) the end of each row
+/// with these entry counts.
+pub fn push_row_ends(row_ptr: &mut Vec<usize>, lens: &[usize]) {
+    let mut end = *row_ptr
+        .last()
+        .expect("row pointers start with the first row's start");
+    row_ptr.extend(lens.iter().map(|&l| {
+        end += l;
+        end
+    }));
 }
 
 /// One chunk of rows of [`fill_row_chunks`]: each row's entry count, and the entries in row
@@ -154,6 +163,31 @@ pub fn build(pos: &[Vec2], rows: usize, radius: f64) -> Option<NeighbourList> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn refilled_row_chunks_hold_only_the_new_rows() {
+        // Row i has i % 5 entries, each i · 10 + k; the chunks are filled for 3 000 rows, then
+        // refilled for 700 and for 1 300: every refill must match a fresh build, with nothing
+        // left from the longer fill before it.
+        let fill = |i: usize, out: &mut Vec<usize>| out.extend((0..i % 5).map(|k| i * 10 + k));
+        let mut chunks = Vec::new();
+        for rows in [3_000, 700, 1_300] {
+            fill_row_chunks(rows, fill, &mut chunks);
+            let mut start = vec![0];
+            let mut data = Vec::new();
+            for (lens, out) in &chunks {
+                push_row_ends(&mut start, lens);
+                data.extend_from_slice(out);
+            }
+            let fresh = build_rows(rows, fill);
+            assert_eq!((&start, &data), (&fresh.0, &fresh.1), "{rows} rows");
+            let want: Vec<usize> = (0..rows)
+                .flat_map(|i| (0..i % 5).map(move |k| i * 10 + k))
+                .collect();
+            assert_eq!(data, want, "{rows} rows");
+            assert_eq!(start.last(), Some(&want.len()), "{rows} rows");
+        }
+    }
 
     #[test]
     fn cell_list_matches_brute_force() {

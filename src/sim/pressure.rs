@@ -7,7 +7,7 @@ use super::counters::{Stage, StageTimer};
 use super::status::StepFailure;
 use super::Simulation;
 use crate::motion::Kinematics;
-use crate::neighbours::{fill_row_chunks, RowChunk};
+use crate::neighbours::{fill_row_chunks, push_row_ends, RowChunk};
 use crate::operators;
 use crate::particles::Vec2;
 use crate::ppe::{order_unknowns_spatially, PpeMatrix};
@@ -207,9 +207,7 @@ impl Simulation {
         val.clear();
         row_ptr.push(0);
         for (lens, entries) in &buffers.chunks {
-            for &l in lens {
-                row_ptr.push(row_ptr[row_ptr.len() - 1] + l);
-            }
+            push_row_ends(&mut row_ptr, lens);
             col.extend(entries.iter().map(|e| e.0));
             val.extend(entries.iter().map(|e| e.1));
         }
