@@ -3,50 +3,49 @@
 //! −0.9 % at 10 rows comes from").
 //!
 //! ```sh
-//! cargo run --release --example head_profile -- 0.01 0.15            # l0 [m], Courant number
-//! cargo run --release --example head_profile -- 0.01 0.15 '[physics]\npreset = "paper"'
+//! cargo run --release --example head_profile -- 0.01 0.15          # l0 [m], Courant number
+//! cargo run --release --example head_profile -- 0.01 0.15 my.toml  # another still-water scene
 //! ```
 //!
-//! Runs `cases/hydrostatic.toml` at that l0 and C with `dt_max` lifted (1 s) and, averaged
-//! over 1–2 s, prints the probes' errors against ρgh, the first wall layer's head and, per
-//! band of height l0 above the floor (band k holds the fluid with k l0 ≤ y < (k + 1) l0, the
-//! initial row k), the head p/(ρg) + y − h in mm, the mean offset of the band's particles from
-//! the row's initial height in l0, and the mean n*/n0. An optional third argument is
-//! appended to the scene (`\n` for a line break).
+//! Runs the scene (`cases/hydrostatic.toml` unless a third argument names another, e.g. the
+//! bundled one with a `[physics]` block added) at that l0 and C, with `dt_max` lifted (1 s), to
+//! 2 s. Averaged over 1–2 s it prints the probes' errors against ρg(h − y) (the scene needs
+//! a `bottom` and a `side` probe), the first wall layer's head and, per band of height l0
+//! above the floor (band k holds the fluid with k l0 ≤ y < (k + 1) l0, the initial row k), the
+//! head p/(ρg) + y − h in mm, the mean offset of the band's particles from the row's initial
+//! height in l0, and the mean n*/n0.
 
 use slosh::recorder::NoRecorder;
-use slosh::Simulation;
+use slosh::{Scene, Simulation};
+use std::path::Path;
 
 const RHO: f64 = 1000.0;
 const G: f64 = 9.81;
+/// The run's end; the averages are over its second half.
+const END: f64 = 2.0;
+
+fn fail(message: &str) -> ! {
+    eprintln!("head_profile: {message}");
+    std::process::exit(1);
+}
 
 fn main() {
     let args: Vec<String> = std::env::args().skip(1).collect();
-    let usage = "usage: head_profile L0 COURANT [SCENE_TEXT]";
     let (Some(l0), Some(courant)) = (
         args.first().and_then(|a| a.parse::<f64>().ok()),
         args.get(1).and_then(|a| a.parse::<f64>().ok()),
     ) else {
-        eprintln!("{usage}");
+        eprintln!("usage: head_profile L0 COURANT [SCENE]");
         std::process::exit(2);
     };
-    let extra = args
-        .get(2)
-        .map_or(String::new(), |a| a.replace("\\n", "\n"));
-    let text = std::fs::read_to_string("cases/hydrostatic.toml")
-        .expect("run from the repository root (cases/hydrostatic.toml)");
-    let text = text.replace("l0 = 0.005", &format!("l0 = {l0}")).replace(
-        "end = 1.0",
-        &format!("end = 2.0\ncourant = {courant}\ndt_max = 1.0"),
-    ) + "\n"
-        + &extra;
-    let mut sim = match Simulation::from_toml_str(&text) {
-        Ok(sim) => sim,
-        Err(e) => {
-            eprintln!("head_profile: {e}");
-            std::process::exit(1);
-        }
-    };
+    let path = args.get(2).map_or("cases/hydrostatic.toml", |a| a.as_str());
+    let mut scene = Scene::from_file(Path::new(path)).unwrap_or_else(|e| fail(&e.to_string()));
+    scene.l0 = l0;
+    scene.time.end = END;
+    scene.time.courant = Some(courant);
+    scene.time.dt_max = 1.0;
+    scene.validate().unwrap_or_else(|e| fail(&e.to_string()));
+    let mut sim = Simulation::new(scene).unwrap_or_else(|e| fail(&e.to_string()));
     let h = sim.fill_depth();
     let bands = (h / l0).round() as usize + 2;
     let (mut head, mut offset, mut density) =
@@ -54,19 +53,18 @@ fn main() {
     let mut count = vec![0usize; bands];
     let (mut wall_head, mut wall_count) = (0.0, 0usize);
     let (Some(bottom), Some(side)) = (sim.probe_index("bottom"), sim.probe_index("side")) else {
-        eprintln!("head_profile: the scene has no `bottom` or no `side` probe");
-        std::process::exit(1);
+        fail("the scene has no `bottom` or no `side` probe");
     };
     // The side probe's height above the floor (its position along the left wall).
     let side_y = sim.scene().probes[side].position;
     let (mut bottom_sum, mut side_sum, mut samples) = (0.0, 0.0, 0usize);
     let length = sim.scene().tank.length;
-    for k in 1..=400 {
-        if let Err(e) = sim.advance_to(k as f64 * 0.005, &mut NoRecorder) {
-            eprintln!("head_profile: {e}");
-            std::process::exit(1);
+    let every = 0.005;
+    for k in 1..=(END / every).round() as usize {
+        if let Err(e) = sim.advance_to(k as f64 * every, &mut NoRecorder) {
+            fail(&e.to_string());
         }
-        if sim.time() < 1.0 {
+        if sim.time() < 0.5 * END {
             continue;
         }
         let p = sim.particles();
