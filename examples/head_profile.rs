@@ -13,11 +13,15 @@
 //! a `bottom` and a `side` probe), the first wall layer's head and, per band of height l0
 //! above the floor (band k holds the fluid with k l0 ≤ y < (k + 1) l0, the initial row k), the
 //! head p/(ρg) + y − h in mm, the mean offset of the band's particles from the row's initial
-//! height in l0, and the mean n*/n0.
+//! height in l0, and the mean n*/n0. For the top band it also prints the vertical pressure
+//! gradient as the converged preset's corrector forms it (GC with Koshizuka's p̂) beside the
+//! same sum with the exact bracket, and the mean gap p_i − p̂_i (see [`TopRow`]).
 
 use slosh::recorder::NoRecorder;
 use slosh::{Scene, Simulation};
 use std::path::Path;
+
+type Vec2 = nalgebra::Vector2<f64>;
 
 const RHO: f64 = 1000.0;
 const G: f64 = 9.81;
@@ -58,6 +62,8 @@ fn main() {
     // The side probe's height above the floor (its position along the left wall).
     let side_y = sim.scene().probes[side].position;
     let (mut bottom_sum, mut side_sum, mut samples) = (0.0, 0.0, 0usize);
+    let top_band = ((h - 0.5 * l0) / l0).floor();
+    let mut top = TopRow::default();
     let length = sim.scene().tank.length;
     let every = 0.005;
     for k in 1..=(END / every).round() as usize {
@@ -86,6 +92,7 @@ fn main() {
                 wall_count += 1;
             }
         }
+        top.add(&sim, top_band);
         let o = sim.outputs();
         bottom_sum += o.probes[bottom];
         side_sum += o.probes[side];
@@ -101,6 +108,7 @@ fn main() {
         "first wall layer: head {:+.3} mm",
         wall_head / wall_count as f64 * 1e3
     );
+    top.print();
     for b in 0..bands {
         if count[b] > 0 {
             let c = count[b] as f64;
@@ -112,5 +120,64 @@ fn main() {
                 c / samples as f64
             );
         }
+    }
+}
+
+/// The top row's pressure gradient as the converged preset's corrector forms it (GC,
+/// Koshizuka's bracket p_j − p̂_i over the pressure-carrying particles within the scene's
+/// gradient r_e; brute force, the tank is small), against the same sum
+/// with the exact bracket p_j − p_i: in equilibrium the first balances gravity, so a
+/// p̂_i below p_i (the spread of pressure along the row) leaves the row's true gradient short
+/// of ρg by the difference, and the bulk's level under it low by that much.
+#[derive(Default)]
+struct TopRow {
+    koshizuka: f64,
+    exact: f64,
+    gap: f64,
+    count: usize,
+}
+
+impl TopRow {
+    fn add(&mut self, sim: &Simulation, top_band: f64) {
+        let p = sim.particles();
+        let l0 = sim.l0();
+        let re = sim.scene().physics.re_gradient * l0;
+        let np = p.n_pressure();
+        for i in 0..p.n_fluid {
+            if (p.pos[i].y / l0).floor() != top_band {
+                continue;
+            }
+            let near: Vec<usize> = (0..np)
+                .filter(|&j| j != i && (p.pos[j] - p.pos[i]).norm() < re)
+                .collect();
+            let p_hat = near
+                .iter()
+                .fold(p.pressure[i], |m, &j| m.min(p.pressure[j]));
+            let (mut gk, mut ge, mut m) =
+                (Vec2::zeros(), Vec2::zeros(), nalgebra::Matrix2::zeros());
+            for &j in &near {
+                let rij = p.pos[j] - p.pos[i];
+                let r2 = rij.norm_squared();
+                let w = re / r2.sqrt() - 1.0;
+                gk += (p.pressure[j] - p_hat) * w / r2 * rij;
+                ge += (p.pressure[j] - p.pressure[i]) * w / r2 * rij;
+                m += w / r2 * rij * rij.transpose();
+            }
+            let Some(inv) = m.try_inverse() else { continue };
+            self.koshizuka += (inv * gk).y;
+            self.exact += (inv * ge).y;
+            self.gap += p.pressure[i] - p_hat;
+            self.count += 1;
+        }
+    }
+
+    fn print(&self) {
+        let c = self.count as f64 * RHO * G;
+        println!(
+            "top row: -dp/dy / (rho g) {:.4} with p-hat (corrector), {:.4} with p_i; mean p_i - p-hat {:.3} mm of head",
+            -self.koshizuka / c,
+            -self.exact / c,
+            self.gap / c * 1e3
+        );
     }
 }
