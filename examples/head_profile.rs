@@ -56,6 +56,10 @@ fn main() {
         (vec![0.0; bands], vec![0.0; bands], vec![0.0; bands]);
     let mut count = vec![0usize; bands];
     let (mut wall_head, mut wall_count) = (0.0, 0usize);
+    // The side walls' first layer and the fluid in front of it (within l0 of the wall face),
+    // from 2 l0 above the floor to 2 l0 under the surface: what the side probe samples, over
+    // the whole submerged wall instead of one spacing of it.
+    let (mut side_wall, mut side_fluid) = ((0.0, 0usize), (0.0, 0usize));
     let (Some(bottom), Some(side)) = (sim.probe_index("bottom"), sim.probe_index("side")) else {
         fail("the scene has no `bottom` or no `side` probe");
     };
@@ -85,11 +89,20 @@ fn main() {
                 count[b] += 1;
             }
         }
-        for i in p.n_fluid..p.n_pressure() {
+        let mid_depth = |y: f64| y > 2.0 * l0 && y < h - 2.0 * l0;
+        for i in 0..p.n_pressure() {
             let q = p.pos[i];
-            if q.y < 0.0 && q.y > -l0 && q.x > 0.0 && q.x < length {
-                wall_head += p.pressure[i] / (RHO * G) + q.y - h;
+            let head = p.pressure[i] / (RHO * G) + q.y - h;
+            let from_side = q.x.min(length - q.x);
+            if i >= p.n_fluid && q.y < 0.0 && q.y > -l0 && q.x > 0.0 && q.x < length {
+                wall_head += head;
                 wall_count += 1;
+            } else if i >= p.n_fluid && from_side < 0.0 && from_side > -l0 && mid_depth(q.y) {
+                side_wall.0 += head;
+                side_wall.1 += 1;
+            } else if i < p.n_fluid && from_side < l0 && mid_depth(q.y) {
+                side_fluid.0 += head;
+                side_fluid.1 += 1;
             }
         }
         top.add(&sim, top_band);
@@ -105,8 +118,10 @@ fn main() {
         (side_sum / samples as f64 / (RHO * G * (h - side_y)) - 1.0) * 100.0
     );
     println!(
-        "first wall layer: head {:+.3} mm",
-        wall_head / wall_count as f64 * 1e3
+        "first wall layer: head {:+.3} mm; side walls, 2 l0 off floor and surface: wall layer {:+.3} mm, fluid within l0 {:+.3} mm",
+        wall_head / wall_count as f64 * 1e3,
+        side_wall.0 / side_wall.1.max(1) as f64 * 1e3,
+        side_fluid.0 / side_fluid.1.max(1) as f64 * 1e3
     );
     top.print();
     for b in 0..bands {
