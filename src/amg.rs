@@ -10,7 +10,7 @@
 //! loop with a fixed summation order, so the result is the same on any number of threads.
 
 use crate::ppe::PpeMatrix;
-use crate::sparse::{row_task, Csr};
+use crate::sparse::{fill_rows, row_task, Csr};
 use faer::Par;
 use rayon::prelude::*;
 
@@ -173,9 +173,10 @@ pub struct Amg {
     /// Lower Cholesky factor of the coarsest matrix, row-major.
     coarse_l: Vec<f64>,
     par: Par,
-    /// The finest grid's prolongator and damping as built: every carry-over starts from
-    /// these, so a particle that left the unknowns for a step gets its row back.
+    /// The finest grid's prolongator, its transpose and damping as built: every carry-over
+    /// starts from these, so a particle that left the unknowns for a step gets its row back.
     built_p: Csr,
+    built_r: Csr,
     built_omega: f64,
 }
 
@@ -259,15 +260,18 @@ impl Amg {
                 l[i * m + j] = 0.0;
             }
         }
-        let (built_p, built_omega) = levels
+        let (built_p, built_r, built_omega) = levels
             .first()
-            .map_or((Csr::default(), 1.0), |l| (l.p.clone(), l.omega));
+            .map_or((Csr::default(), Csr::default(), 1.0), |l| {
+                (l.p.clone(), l.r.clone(), l.omega)
+            });
         Some(Amg {
             levels,
             coarse_n: m,
             coarse_l: l,
             par,
             built_p,
+            built_r,
             built_omega,
         })
     }
@@ -287,17 +291,29 @@ impl Amg {
             return false;
         }
         let fine = a.matrix();
-        let diag = fine.diagonal();
-        if diag.iter().any(|d| !(*d > 0.0)) {
+        let (n, par) = (fine.rows(), self.par);
+        // The passes below are row-parallel (each row alone, so the same bits on any number
+        // of threads): on one thread they were a tenth of the 5 mm dam break's two-thread
+        // time (docs/BENCH.md, session 15).
+        let mut inv_diag = vec![0.0; n];
+        for_rows(par, &mut inv_diag, |i| fine.diagonal_entry(i));
+        if inv_diag.iter().any(|d| !(*d > 0.0)) {
             return false;
         }
-        let inv_diag: Vec<f64> = diag.iter().map(|d| 1.0 / d).collect();
-        // Gershgorin: λ_max(D⁻¹A) ≤ max_i Σ_j |a_ij| / a_ii.
-        let bound = (0..fine.rows())
-            .map(|i| fine.row(i).1.iter().map(|v| v.abs()).sum::<f64>() * inv_diag[i])
-            .fold(0.0, f64::max);
+        in_row_tasks(par, &mut inv_diag, |_, ds| {
+            ds.iter_mut().for_each(|d| *d = 1.0 / *d)
+        });
+        // Gershgorin: λ_max(D⁻¹A) ≤ max_i Σ_j |a_ij| / a_ii (a max: exact in any order).
+        let ratio = |i: usize| fine.row(i).1.iter().map(|v| v.abs()).sum::<f64>() * inv_diag[i];
+        let bound = match row_task(n, par) {
+            Some(task) => (0..n)
+                .into_par_iter()
+                .with_min_len(task)
+                .map(ratio)
+                .reduce(|| 0.0, f64::max),
+            None => (0..n).map(ratio).fold(0.0, f64::max),
+        };
         let omega = self.built_omega.min(1.9 / bound.max(1e-300));
-        let level = &mut self.levels[0];
         let span = built_ids
             .iter()
             .chain(&a.row_ids)
@@ -307,26 +323,88 @@ impl Amg {
         for (r, &id) in built_ids.iter().enumerate() {
             old_row[id as usize] = r as u32;
         }
-        let old_p = &self.built_p;
-        let mut row_ptr = Vec::with_capacity(a.n() + 1);
-        let mut col = Vec::with_capacity(old_p.nnz());
-        let mut val = Vec::with_capacity(old_p.nnz());
+        // P: each row the built prolongator's row of the same particle (none for a new one).
+        let (old_p, old_r) = (&self.built_p, &self.built_r);
+        let source: Vec<u32> = a.row_ids.iter().map(|&id| old_row[id as usize]).collect();
+        let level = &mut self.levels[0];
+        let (mut row_ptr, mut col, mut val) = std::mem::take(&mut level.p).into_parts();
+        row_ptr.clear();
         row_ptr.push(0);
-        for &id in &a.row_ids {
-            let r = old_row[id as usize];
+        let mut end = 0;
+        row_ptr.extend(source.iter().map(|&r| {
             if r != u32::MAX {
-                let (c, v) = old_p.row(r as usize);
-                col.extend_from_slice(c);
-                val.extend_from_slice(v);
+                end += old_p.row_len(r as usize);
             }
-            row_ptr.push(col.len());
+            end
+        }));
+        // Every entry is overwritten: resizing writes only what the buffers grow by.
+        col.resize(end, 0);
+        val.resize(end, 0.0);
+        fill_rows(&row_ptr, &mut col, &mut val, par, |i, c, v| {
+            if let Some(r) = source.get(i).filter(|&&r| r != u32::MAX) {
+                let (oc, ov) = old_p.row(*r as usize);
+                c.copy_from_slice(oc);
+                v.copy_from_slice(ov);
+            }
+        });
+        let p = Csr::trusted(n, old_p.cols(), row_ptr, col, val);
+        // R = Pᵀ from the built transpose: row c keeps the entries whose particle is still an
+        // unknown, at its new row, in increasing column order (Pᵀ's own order, so the
+        // restriction sums in the order a transpose would give).
+        let mut new_row = vec![u32::MAX; old_p.rows()];
+        for (k, &r) in source.iter().enumerate() {
+            if r != u32::MAX {
+                new_row[r as usize] = k as u32;
+            }
         }
-        let Ok(p) = Csr::new(a.n(), old_p.cols(), row_ptr, col, val) else {
-            return false;
+        let kept = |c: usize| {
+            old_r
+                .row(c)
+                .0
+                .iter()
+                .filter(|&&r| new_row[r as usize] != u32::MAX)
+                .count()
         };
-        level.r = p.transpose();
+        let lens: Vec<usize> = match row_task(old_r.rows(), par) {
+            Some(task) => (0..old_r.rows())
+                .into_par_iter()
+                .with_min_len(task)
+                .map(kept)
+                .collect(),
+            None => (0..old_r.rows()).map(kept).collect(),
+        };
+        let (mut r_ptr, mut r_col, mut r_val) = std::mem::take(&mut level.r).into_parts();
+        r_ptr.clear();
+        r_ptr.push(0);
+        let mut end = 0;
+        r_ptr.extend(lens.iter().map(|&l| {
+            end += l;
+            end
+        }));
+        r_col.resize(end, 0);
+        r_val.resize(end, 0.0);
+        fill_rows(&r_ptr, &mut r_col, &mut r_val, par, |c, cols, vals| {
+            let (oc, ov) = old_r.row(c);
+            let mut k = 0;
+            for (&r, &x) in oc.iter().zip(ov) {
+                let row = new_row[r as usize];
+                if row != u32::MAX {
+                    // Insertion into the sorted prefix: rows hold a few dozen entries.
+                    let mut at = k;
+                    while at > 0 && cols[at - 1] > row {
+                        cols[at] = cols[at - 1];
+                        vals[at] = vals[at - 1];
+                        at -= 1;
+                    }
+                    cols[at] = row;
+                    vals[at] = x;
+                    k += 1;
+                }
+            }
+        });
+        level.r = Csr::trusted(old_r.rows(), n, r_ptr, r_col, r_val);
         level.p = p;
-        level.a.clone_from(fine);
+        level.a.copy_from(fine, par);
         level.inv_diag = inv_diag;
         level.omega = omega;
         true
@@ -484,6 +562,58 @@ pub(crate) mod tests {
                 assert!((dense(&c)[r][s] - want).abs() < 1e-12);
             }
         }
+    }
+
+    /// A carry-over to rows that lost their first 300 particles, came in reverse order and
+    /// gained a new particle gives the finest grid the new matrix, the built prolongator's
+    /// rows of the particles that stayed, and their exact transpose as the restriction (the
+    /// reversal makes it re-sort every row); on two threads the same bits.
+    #[test]
+    fn a_carried_over_grid_keeps_its_rows_and_their_exact_transpose() {
+        let built = laplace_2d(48);
+        let m = built.n();
+        // Old row i ≥ 300 becomes new row m − 1 − i.
+        let new_of = |i: usize| m - 1 - i;
+        let carried = |par: Par| {
+            let a0 = PpeMatrix::new(built.matrix().clone(), par, (0..m as u32).collect()).unwrap();
+            let mut amg = Amg::new(&a0).expect("the Laplacian coarsens");
+            let (mut row_ptr, mut col, mut val) = (vec![0], Vec::new(), Vec::new());
+            for k in 0..m - 300 {
+                let (c, v) = built.matrix().row(new_of(k));
+                let mut e: Vec<(u32, f64)> = c
+                    .iter()
+                    .zip(v)
+                    .filter(|(&j, _)| j >= 300)
+                    .map(|(&j, &x)| (new_of(j as usize) as u32, x))
+                    .collect();
+                e.sort_by_key(|x| x.0);
+                col.extend(e.iter().map(|x| x.0));
+                val.extend(e.iter().map(|x| x.1));
+                row_ptr.push(col.len());
+            }
+            let mut ids: Vec<u32> = (0..m - 300).map(|k| new_of(k) as u32).collect();
+            ids[7] = m as u32 + 11;
+            let a1 = Csr::new(m - 300, m - 300, row_ptr, col, val).unwrap();
+            let a1 = PpeMatrix::new(a1, par, ids).unwrap();
+            assert!(amg.carry_over(&a0.row_ids, &a1));
+            let level = &amg.levels[0];
+            assert_eq!(level.a, *a1.matrix());
+            assert_eq!(level.r, level.p.transpose(), "R is not Pᵀ");
+            for k in 0..a1.n() {
+                let want = if k == 7 {
+                    (&[][..], &[][..])
+                } else {
+                    amg.built_p.row(new_of(k))
+                };
+                assert_eq!(level.p.row(k), want, "row {k}");
+            }
+            amg
+        };
+        let (one, two) = (carried(Par::Seq), carried(Par::rayon(2)));
+        let (a, b) = (&one.levels[0], &two.levels[0]);
+        assert_eq!((&a.p, &a.r, &a.a), (&b.p, &b.r, &b.a));
+        assert_eq!(a.inv_diag, b.inv_diag);
+        assert_eq!(a.omega.to_bits(), b.omega.to_bits());
     }
 
     /// The V-cycle is symmetric (⟨M⁻¹u, v⟩ = ⟨u, M⁻¹v⟩) and positive, as CG needs.

@@ -32,6 +32,43 @@ pub(crate) fn row_task(rows: usize, par: Par) -> Option<usize> {
     Some(rows.div_ceil(4 * threads).max(MIN_ROW_TASK))
 }
 
+/// `fill(i, cols, vals)` for every row i that `row_ptr` delimits in `col` and `val`, the slices
+/// being row i's entries; in parallel [`row_task`]s when `par` is. Each row is written alone,
+/// so the result is the same on any number of threads.
+pub(crate) fn fill_rows(
+    row_ptr: &[usize],
+    col: &mut [u32],
+    val: &mut [f64],
+    par: Par,
+    fill: impl Fn(usize, &mut [u32], &mut [f64]) + Sync,
+) {
+    let rows = row_ptr.len() - 1;
+    let run = |lo: usize, hi: usize, c: &mut [u32], v: &mut [f64]| {
+        let base = row_ptr[lo];
+        for i in lo..hi {
+            let r = row_ptr[i] - base..row_ptr[i + 1] - base;
+            fill(i, &mut c[r.clone()], &mut v[r]);
+        }
+    };
+    let Some(task) = row_task(rows, par) else {
+        run(0, rows, col, val);
+        return;
+    };
+    let mut parts = Vec::with_capacity(rows.div_ceil(task));
+    let (mut col_rest, mut val_rest) = (col, val);
+    for lo in (0..rows).step_by(task) {
+        let hi = (lo + task).min(rows);
+        let len = row_ptr[hi] - row_ptr[lo];
+        let (c, c_rest) = std::mem::take(&mut col_rest).split_at_mut(len);
+        let (v, v_rest) = std::mem::take(&mut val_rest).split_at_mut(len);
+        (col_rest, val_rest) = (c_rest, v_rest);
+        parts.push((lo, hi, c, v));
+    }
+    parts
+        .into_par_iter()
+        .for_each(|(lo, hi, c, v)| run(lo, hi, c, v));
+}
+
 /// A `rows × cols` sparse matrix in compressed rows; see the module comment for what holds.
 #[derive(Debug, PartialEq)]
 pub struct Csr {
@@ -93,7 +130,13 @@ impl Csr {
 
     /// A matrix whose structure this module formed itself and knows to be valid (checked
     /// again in debug builds).
-    fn trusted(rows: usize, cols: usize, row_ptr: Vec<usize>, col: Vec<u32>, val: Vec<f64>) -> Csr {
+    pub(crate) fn trusted(
+        rows: usize,
+        cols: usize,
+        row_ptr: Vec<usize>,
+        col: Vec<u32>,
+        val: Vec<f64>,
+    ) -> Csr {
         debug_assert_eq!(validate(rows, cols, &row_ptr, &col, &val), Ok(()));
         Csr {
             rows,
@@ -198,15 +241,45 @@ impl Csr {
 
     /// The diagonal (0 where a row stores none).
     pub fn diagonal(&self) -> Vec<f64> {
-        (0..self.rows)
-            .map(|i| {
-                let (c, v) = self.row(i);
-                c.iter()
-                    .zip(v)
-                    .find(|(j, _)| **j as usize == i)
-                    .map_or(0.0, |(_, a)| *a)
-            })
-            .collect()
+        (0..self.rows).map(|i| self.diagonal_entry(i)).collect()
+    }
+
+    /// a_ii (0 when row i stores none).
+    #[inline]
+    pub fn diagonal_entry(&self, i: usize) -> f64 {
+        let (c, v) = self.row(i);
+        c.iter()
+            .zip(v)
+            .find(|(j, _)| **j as usize == i)
+            .map_or(0.0, |(_, a)| *a)
+    }
+
+    /// Entries stored in row i.
+    #[inline]
+    pub fn row_len(&self, i: usize) -> usize {
+        self.row_ptr[i + 1] - self.row_ptr[i]
+    }
+
+    /// `self` becomes a copy of `source`, its buffers reused and the entries copied in
+    /// parallel row tasks when `par` is (`clone_from` copies them on one thread).
+    pub fn copy_from(&mut self, source: &Csr, par: Par) {
+        self.rows = source.rows;
+        self.cols = source.cols;
+        self.row_ptr.clone_from(&source.row_ptr);
+        // Every entry is overwritten below: resizing writes only what the buffers grow by.
+        self.col.resize(source.nnz(), 0);
+        self.val.resize(source.nnz(), 0.0);
+        fill_rows(
+            &self.row_ptr,
+            &mut self.col,
+            &mut self.val,
+            par,
+            |i, c, v| {
+                let (sc, sv) = source.row(i);
+                c.copy_from_slice(sc);
+                v.copy_from_slice(sv);
+            },
+        );
     }
 
     /// Aᵀ (a counting sort by column).
