@@ -93,10 +93,18 @@ impl PpeMatrix {
             ));
         }
         // IC(0)'s merge and faer's analysis read each row's columns in increasing order.
-        if let Some(i) = (0..matrix.rows()).find(|&i| {
-            let (c, _) = matrix.row(i);
+        let unsorted = |i: &usize| {
+            let (c, _) = matrix.row(*i);
             c.windows(2).any(|w| w[0] >= w[1])
-        }) {
+        };
+        let first_unsorted = match crate::sparse::row_task(matrix.rows(), par) {
+            Some(task) => (0..matrix.rows())
+                .into_par_iter()
+                .with_min_len(task)
+                .find_first(unsorted),
+            None => (0..matrix.rows()).find(unsorted),
+        };
+        if let Some(i) = first_unsorted {
             return Err(format!(
                 "row {i} of the PPE matrix has unsorted or repeated columns"
             ));
@@ -796,6 +804,19 @@ mod tests {
         let e = PpeMatrix::new(csr(1, 1, vec![0]), Par::Seq, vec![3, 4]).unwrap_err();
         assert!(e.contains("2 row identities for 1 rows"), "{e}");
         assert!(PpeMatrix::new(csr(1, 1, vec![0]), Par::Seq, vec![3]).is_ok());
+        // On two threads (row tasks) the first unsorted row is named, as on one.
+        let (row_ptr, mut col, val) = crate::amg::tests::laplace_2d(48)
+            .matrix()
+            .clone()
+            .into_parts();
+        for i in [2000, 1500] {
+            col.swap(row_ptr[i], row_ptr[i] + 1);
+        }
+        let m = Csr::new(2304, 2304, row_ptr, col, val).unwrap();
+        for par in [Par::Seq, Par::rayon(2)] {
+            let e = PpeMatrix::new(m.clone(), par, Vec::new()).unwrap_err();
+            assert!(e.contains("row 1500 of the PPE matrix has unsorted"), "{e}");
+        }
     }
 
     /// 1D Dirichlet Laplacian, SPD.

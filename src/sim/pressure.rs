@@ -203,14 +203,29 @@ impl Simulation {
         let mut val = std::mem::take(&mut buffers.val);
         let mut row_ids = std::mem::take(&mut buffers.row_ids);
         row_ptr.clear();
-        col.clear();
-        val.clear();
         row_ptr.push(0);
-        for (lens, entries) in &buffers.chunks {
+        for (lens, _) in &buffers.chunks {
             push_row_ends(&mut row_ptr, lens);
-            col.extend(entries.iter().map(|e| e.0));
-            val.extend(entries.iter().map(|e| e.1));
         }
+        // Each chunk's entries into its own stretch of the arrays, the chunks in parallel.
+        // Every entry is overwritten: resizing writes only what the buffers grow by.
+        let total = row_ptr[rows.len()];
+        col.resize(total, 0);
+        val.resize(total, 0.0);
+        let mut stretches = Vec::with_capacity(buffers.chunks.len());
+        let (mut col_rest, mut val_rest) = (&mut col[..], &mut val[..]);
+        for (_, entries) in &buffers.chunks {
+            let (c, c_rest) = std::mem::take(&mut col_rest).split_at_mut(entries.len());
+            let (v, v_rest) = std::mem::take(&mut val_rest).split_at_mut(entries.len());
+            (col_rest, val_rest) = (c_rest, v_rest);
+            stretches.push((c, v, entries));
+        }
+        stretches.into_par_iter().for_each(|(c, v, entries)| {
+            for ((cj, vj), &(j, x)) in c.iter_mut().zip(v.iter_mut()).zip(entries.iter()) {
+                *cj = j;
+                *vj = x;
+            }
+        });
         // A boundary row has no source: it is the surface condition, not the PPE (the HS sum
         // over a one-sided neighbourhood measures no divergence). With
         // `wall_condition = "neumann"` a wet wall particle's row is the wall condition:
