@@ -117,11 +117,19 @@ fn main() {
         (bottom_sum / samples as f64 / (RHO * G * h) - 1.0) * 100.0,
         (side_sum / samples as f64 / (RHO * G * (h - side_y)) - 1.0) * 100.0
     );
+    // A mean head in mm, or n/a where nothing was selected (a fill of under 4 l0).
+    let mm = |(sum, count): (f64, usize)| {
+        if count > 0 {
+            format!("{:+.3} mm", sum / count as f64 * 1e3)
+        } else {
+            "n/a".to_string()
+        }
+    };
     println!(
-        "first wall layer: head {:+.3} mm; side walls, 2 l0 off floor and surface: wall layer {:+.3} mm, fluid within l0 {:+.3} mm",
-        wall_head / wall_count as f64 * 1e3,
-        side_wall.0 / side_wall.1.max(1) as f64 * 1e3,
-        side_fluid.0 / side_fluid.1.max(1) as f64 * 1e3
+        "first wall layer: head {}; side walls, 2 l0 off floor and surface: wall layer {}, fluid within l0 {}",
+        mm((wall_head, wall_count)),
+        mm(side_wall),
+        mm(side_fluid)
     );
     top.print();
     for b in 0..bands {
@@ -187,6 +195,10 @@ impl TopRow {
     }
 
     fn print(&self) {
+        if self.count == 0 {
+            println!("top row: n/a (no particle in the top band)");
+            return;
+        }
         let c = self.count as f64 * RHO * G;
         println!(
             "top row: -dp/dy / (rho g) {:.4} with p-hat (corrector), {:.4} with p_i; mean p_i - p-hat {:.3} mm of head",

@@ -6,9 +6,11 @@
 //! cargo run --release --example load_noise -- SCENE [L0] [UNTIL]
 //! ```
 //!
-//! For each window length it prints the share of windows whose mean load is below half the
-//! weight, the same share for the momentum balance, the RMS difference of the two and the
-//! standard deviation of the load, all in units of the weight M g. Where the two agree, the
+//! For each window length it prints, over the run's consecutive windows of that many steps,
+//! the share whose mean load (each step's load weighted by its Δt: the impulse over the
+//! window, divided by its length) is below half the weight, the same share for the momentum
+//! balance, the RMS difference of the two and the standard deviation of the load, all in units
+//! of the weight M g. Where the two agree, the
 //! load is what the particles' momentum says it is: a dropout is then in the particle motion
 //! itself, not in how the load is read off the wall.
 
@@ -32,9 +34,6 @@ struct Steps {
 impl Recorder for Steps {
     fn on_step(&mut self, view: &StepView) -> RecResult {
         let p = view.particles();
-        if view.frame() != slosh::scene::Frame::Inertial {
-            return Err("the momentum balance needs the inertial frame".into());
-        }
         let momentum = self.mass * p.vel[..p.n_fluid].iter().map(|u| u.y).sum::<f64>();
         self.steps.push(StepLoad {
             t: view.time(),
@@ -68,6 +67,9 @@ fn main() {
     }
     let until = number(2).unwrap_or(scene.time.end);
     scene.validate().unwrap_or_else(|e| fail(&e.to_string()));
+    if scene.physics.frame != slosh::scene::Frame::Inertial {
+        fail("the momentum balance needs the inertial frame (physics.frame = \"inertial\")");
+    }
     let mut sim = Simulation::new(scene).unwrap_or_else(|e| fail(&e.to_string()));
     let s = sim.scene();
     let breadth = s.tank.breadth.unwrap_or(1.0);
@@ -104,9 +106,12 @@ fn main() {
         // Window w covers steps start+1 ..= start+k; its momentum change is from `start`.
         let mut start = 0;
         while start + k < steps.len() {
-            let span = &steps[start + 1..=start + k];
-            let load = span.iter().map(|s| s.load).sum::<f64>() / k as f64 / weight;
             let (a, b) = (&steps[start], &steps[start + k]);
+            // Each step's load acts over that step (the pressure of its corrector).
+            let impulse: f64 = (start + 1..=start + k)
+                .map(|j| steps[j].load * (steps[j].t - steps[j - 1].t))
+                .sum();
+            let load = impulse / (b.t - a.t) / weight;
             let balance = (weight + (b.momentum - a.momentum) / (b.t - a.t)) / weight;
             low_load += (load < 0.5) as usize;
             low_balance += (balance < 0.5) as usize;

@@ -285,7 +285,8 @@ impl Amg {
     /// symmetric, and positive as long as the smoother contracts (ω λ_max < 2, kept by the
     /// Gershgorin bound of D⁻¹A), so it is still a valid CG preconditioner; how well it works
     /// as the particles move is for the caller to watch (the iteration count). False, with
-    /// the hierarchy unchanged, when `a` has a non-positive diagonal or no row identities.
+    /// the hierarchy unchanged, when `a` has a non-positive diagonal, no row identities or
+    /// one identity on two rows.
     pub fn carry_over(&mut self, built_ids: &[u32], a: &PpeMatrix) -> bool {
         if self.levels.is_empty() || a.row_ids.len() != a.n() || built_ids.is_empty() {
             return false;
@@ -293,7 +294,7 @@ impl Amg {
         let fine = a.matrix();
         let (n, par) = (fine.rows(), self.par);
         // The passes below are row-parallel (each row alone, so the same bits on any number
-        // of threads): on one thread they were a tenth of the 5 mm dam break's two-thread
+        // of threads): on one thread they were about 4 % of the 5 mm dam break's two-thread
         // time (docs/BENCH.md, session 15).
         let mut inv_diag = vec![0.0; n];
         for_rows(par, &mut inv_diag, |i| fine.diagonal_entry(i));
@@ -326,6 +327,17 @@ impl Amg {
         // P: each row the built prolongator's row of the same particle (none for a new one).
         let (old_p, old_r) = (&self.built_p, &self.built_r);
         let source: Vec<u32> = a.row_ids.iter().map(|&id| old_row[id as usize]).collect();
+        // Each built row's new row, for the restriction; two rows of one particle (row
+        // identities that repeat) have no such map, and are refused.
+        let mut new_row = vec![u32::MAX; old_p.rows()];
+        for (k, &r) in source.iter().enumerate() {
+            if r != u32::MAX {
+                if new_row[r as usize] != u32::MAX {
+                    return false;
+                }
+                new_row[r as usize] = k as u32;
+            }
+        }
         let level = &mut self.levels[0];
         let (mut row_ptr, mut col, mut val) = std::mem::take(&mut level.p).into_parts();
         row_ptr.clear();
@@ -351,12 +363,6 @@ impl Amg {
         // R = Pᵀ from the built transpose: row c keeps the entries whose particle is still an
         // unknown, at its new row, in increasing column order (Pᵀ's own order, so the
         // restriction sums in the order a transpose would give).
-        let mut new_row = vec![u32::MAX; old_p.rows()];
-        for (k, &r) in source.iter().enumerate() {
-            if r != u32::MAX {
-                new_row[r as usize] = k as u32;
-            }
-        }
         let kept = |c: usize| {
             old_r
                 .row(c)
@@ -570,7 +576,7 @@ pub(crate) mod tests {
     /// reversal makes it re-sort every row); on two threads the same bits.
     #[test]
     fn a_carried_over_grid_keeps_its_rows_and_their_exact_transpose() {
-        let built = laplace_2d(48);
+        let built = laplace_2d(64);
         let m = built.n();
         // Old row i ≥ 300 becomes new row m − 1 − i.
         let new_of = |i: usize| m - 1 - i;
@@ -595,8 +601,23 @@ pub(crate) mod tests {
             ids[7] = m as u32 + 11;
             let a1 = Csr::new(m - 300, m - 300, row_ptr, col, val).unwrap();
             let a1 = PpeMatrix::new(a1, par, ids).unwrap();
+            // One identity on two rows has no carry-over, and leaves the hierarchy as it was.
+            let mut twice = a1.row_ids.clone();
+            twice[9] = twice[10];
+            let twice = PpeMatrix::new(a1.matrix().clone(), par, twice).unwrap();
+            let before = (amg.levels[0].p.clone(), amg.levels[0].r.clone());
+            assert!(!amg.carry_over(&a0.row_ids, &twice));
+            assert_eq!((&amg.levels[0].p, &amg.levels[0].r), (&before.0, &before.1));
             assert!(amg.carry_over(&a0.row_ids, &a1));
             let level = &amg.levels[0];
+            if matches!(par, Par::Rayon(_)) {
+                // The restriction's rows (the coarse grid) are many enough for row tasks.
+                assert!(
+                    row_task(level.r.rows(), par).is_some(),
+                    "{} rows",
+                    level.r.rows()
+                );
+            }
             assert_eq!(level.a, *a1.matrix());
             assert_eq!(level.r, level.p.transpose(), "R is not Pᵀ");
             for k in 0..a1.n() {

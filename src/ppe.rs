@@ -17,8 +17,13 @@ use rayon::prelude::*;
 /// coherent ordering, and the row blocks that threads factorise independently become
 /// slabs with one short cut between them instead of interleaved particles.
 pub fn order_unknowns_spatially(rows: &mut [usize], pos: &[crate::particles::Vec2], cell: f64) {
+    order_unknowns(rows, pos, cell);
+}
+
+/// [`order_unknowns_spatially`]; true when it took the counting sort.
+fn order_unknowns(rows: &mut [usize], pos: &[crate::particles::Vec2], cell: f64) -> bool {
     if rows.len() < 2 || !(cell > 0.0) {
-        return;
+        return false;
     }
     let (mut lo, mut hi) = (pos[rows[0]], pos[rows[0]]);
     for &i in rows.iter() {
@@ -41,7 +46,7 @@ pub fn order_unknowns_spatially(rows: &mut [usize], pos: &[crate::particles::Vec
         a * n_fast + b
     };
     let cells = n_slow.saturating_mul(n_fast);
-    if cells <= 4 * rows.len() as u64 + 1024 && rows.is_sorted() {
+    if cells <= 4 * rows.len() as u64 + 1024 && cells <= u32::MAX as u64 && rows.is_sorted() {
         // A counting sort over the cells (a few thousand for a tank): stable, so for rows in
         // increasing index order the ties keep that order, the order of the sort below, at a
         // seventh of its time on the 5 mm dam break.
@@ -59,13 +64,14 @@ pub fn order_unknowns_spatially(rows: &mut [usize], pos: &[crate::particles::Vec
             rows[*slot as usize] = i;
             *slot += 1;
         }
-        return;
+        return true;
     }
     let mut keyed: Vec<(u64, usize)> = rows.iter().map(|&i| (key(i), i)).collect();
     keyed.sort_unstable();
     for (r, (_, i)) in rows.iter_mut().zip(keyed) {
         *r = i;
     }
+    false
 }
 
 /// The PPE's SPD matrix: square compressed rows with sorted columns (symmetric, so it is its
@@ -855,9 +861,15 @@ mod tests {
             .collect();
         let given: Vec<usize> = (0..3000).filter(|i| i % 7 != 3).collect();
         let mut counted = given.clone();
-        order_unknowns_spatially(&mut counted, &pos, 0.0155);
+        assert!(
+            order_unknowns(&mut counted, &pos, 0.0155),
+            "not the counting sort"
+        );
         let mut compared: Vec<usize> = given.iter().rev().copied().collect();
-        order_unknowns_spatially(&mut compared, &pos, 0.0155);
+        assert!(
+            !order_unknowns(&mut compared, &pos, 0.0155),
+            "not the comparison sort"
+        );
         assert_eq!(counted, compared);
         assert_ne!(
             counted, given,
