@@ -9,6 +9,7 @@
 //! down to a few hundred unknowns, which a dense Cholesky solves. Every operation is a row
 //! loop with a fixed summation order, so the result is the same on any number of threads.
 
+use crate::neighbours::push_row_ends;
 use crate::ppe::PpeMatrix;
 use crate::sparse::{fill_rows, row_task, Csr};
 use faer::Par;
@@ -127,6 +128,17 @@ fn aggregate(a: &Csr, diag: &[f64]) -> (Vec<u32>, usize) {
         count += 1;
     }
     (agg, count as usize)
+}
+
+/// Kept buffers made ready for rows of these lengths: the row pointers anew, the entries
+/// resized, not cleared (the caller overwrites every entry, so only growth is written twice).
+fn restart_rows(row_ptr: &mut Vec<usize>, col: &mut Vec<u32>, val: &mut Vec<f64>, lens: &[usize]) {
+    row_ptr.clear();
+    row_ptr.push(0);
+    push_row_ends(row_ptr, lens);
+    let nnz = row_ptr[lens.len()];
+    col.resize(nnz, 0);
+    val.resize(nnz, 0.0);
 }
 
 /// Largest eigenvalue of D⁻¹A by power iteration (a few steps from a fixed start: only the
@@ -304,16 +316,12 @@ impl Amg {
         in_row_tasks(par, &mut inv_diag, |_, ds| {
             ds.iter_mut().for_each(|d| *d = 1.0 / *d)
         });
-        // Gershgorin: λ_max(D⁻¹A) ≤ max_i Σ_j |a_ij| / a_ii (a max: exact in any order).
-        let ratio = |i: usize| fine.row(i).1.iter().map(|v| v.abs()).sum::<f64>() * inv_diag[i];
-        let bound = match row_task(n, par) {
-            Some(task) => (0..n)
-                .into_par_iter()
-                .with_min_len(task)
-                .map(ratio)
-                .reduce(|| 0.0, f64::max),
-            None => (0..n).map(ratio).fold(0.0, f64::max),
-        };
+        // Gershgorin: λ_max(D⁻¹A) ≤ max_i Σ_j |a_ij| / a_ii.
+        let mut ratio = vec![0.0; n];
+        for_rows(par, &mut ratio, |i| {
+            fine.row(i).1.iter().map(|v| v.abs()).sum::<f64>() * inv_diag[i]
+        });
+        let bound = ratio.iter().copied().fold(0.0, f64::max);
         let omega = self.built_omega.min(1.9 / bound.max(1e-300));
         let span = built_ids
             .iter()
@@ -340,21 +348,20 @@ impl Amg {
         }
         let level = &mut self.levels[0];
         let (mut row_ptr, mut col, mut val) = std::mem::take(&mut level.p).into_parts();
-        row_ptr.clear();
-        row_ptr.push(0);
-        let mut end = 0;
-        row_ptr.extend(source.iter().map(|&r| {
-            if r != u32::MAX {
-                end += old_p.row_len(r as usize);
-            }
-            end
-        }));
-        // Every entry is overwritten: resizing writes only what the buffers grow by.
-        col.resize(end, 0);
-        val.resize(end, 0.0);
+        let p_lens: Vec<usize> = source
+            .iter()
+            .map(|&r| {
+                if r == u32::MAX {
+                    0
+                } else {
+                    old_p.row_len(r as usize)
+                }
+            })
+            .collect();
+        restart_rows(&mut row_ptr, &mut col, &mut val, &p_lens);
         fill_rows(&row_ptr, &mut col, &mut val, par, |i, c, v| {
-            if let Some(r) = source.get(i).filter(|&&r| r != u32::MAX) {
-                let (oc, ov) = old_p.row(*r as usize);
+            if source[i] != u32::MAX {
+                let (oc, ov) = old_p.row(source[i] as usize);
                 c.copy_from_slice(oc);
                 v.copy_from_slice(ov);
             }
@@ -371,7 +378,7 @@ impl Amg {
                 .filter(|&&r| new_row[r as usize] != u32::MAX)
                 .count()
         };
-        let lens: Vec<usize> = match row_task(old_r.rows(), par) {
+        let r_lens: Vec<usize> = match row_task(old_r.rows(), par) {
             Some(task) => (0..old_r.rows())
                 .into_par_iter()
                 .with_min_len(task)
@@ -380,15 +387,7 @@ impl Amg {
             None => (0..old_r.rows()).map(kept).collect(),
         };
         let (mut r_ptr, mut r_col, mut r_val) = std::mem::take(&mut level.r).into_parts();
-        r_ptr.clear();
-        r_ptr.push(0);
-        let mut end = 0;
-        r_ptr.extend(lens.iter().map(|&l| {
-            end += l;
-            end
-        }));
-        r_col.resize(end, 0);
-        r_val.resize(end, 0.0);
+        restart_rows(&mut r_ptr, &mut r_col, &mut r_val, &r_lens);
         fill_rows(&r_ptr, &mut r_col, &mut r_val, par, |c, cols, vals| {
             let (oc, ov) = old_r.row(c);
             let mut k = 0;

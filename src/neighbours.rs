@@ -19,7 +19,7 @@ impl NeighbourList {
 }
 
 /// Rows per parallel work item: large enough that the concatenation is cheap.
-const CHUNK: usize = 512;
+pub(crate) const CHUNK: usize = 512;
 
 /// Builds a compressed-row structure in parallel: `fill(i, out)` appends row i's entries.
 pub fn build_rows<T: Send, F>(rows: usize, fill: F) -> (Vec<usize>, Vec<T>)

@@ -7,12 +7,12 @@ use super::counters::{Stage, StageTimer};
 use super::status::StepFailure;
 use super::Simulation;
 use crate::motion::Kinematics;
-use crate::neighbours::{fill_row_chunks, push_row_ends, RowChunk};
+use crate::neighbours::{fill_row_chunks, push_row_ends, RowChunk, CHUNK};
 use crate::operators;
 use crate::particles::Vec2;
 use crate::ppe::{order_unknowns_spatially, PpeMatrix};
 use crate::scene::{Frame, SurfaceCondition, WallCondition};
-use crate::sparse::Csr;
+use crate::sparse::{fill_rows, Csr};
 use faer::Par;
 use rayon::prelude::*;
 
@@ -207,21 +207,23 @@ impl Simulation {
         for (lens, _) in &buffers.chunks {
             push_row_ends(&mut row_ptr, lens);
         }
-        // Each chunk's entries into its own stretch of the arrays, the chunks in parallel.
-        // Every entry is overwritten: resizing writes only what the buffers grow by.
+        // Each row's entries from its chunk, by row tasks in parallel. Every entry is
+        // overwritten: resizing writes only what the buffers grow by.
         let total = row_ptr[rows.len()];
         col.resize(total, 0);
         val.resize(total, 0.0);
-        let mut stretches = Vec::with_capacity(buffers.chunks.len());
-        let (mut col_rest, mut val_rest) = (&mut col[..], &mut val[..]);
-        for (_, entries) in &buffers.chunks {
-            let (c, c_rest) = std::mem::take(&mut col_rest).split_at_mut(entries.len());
-            let (v, v_rest) = std::mem::take(&mut val_rest).split_at_mut(entries.len());
-            (col_rest, val_rest) = (c_rest, v_rest);
-            stretches.push((c, v, entries));
-        }
-        stretches.into_par_iter().for_each(|(c, v, entries)| {
-            for ((cj, vj), &(j, x)) in c.iter_mut().zip(v.iter_mut()).zip(entries.iter()) {
+        let threads = self.workers.threads();
+        let par = if threads > 1 {
+            Par::rayon(threads)
+        } else {
+            Par::Seq
+        };
+        let chunks = &buffers.chunks;
+        fill_rows(&row_ptr, &mut col, &mut val, par, |k, c, v| {
+            let first = k / CHUNK * CHUNK;
+            let at = row_ptr[k] - row_ptr[first];
+            let entries = &chunks[k / CHUNK].1[at..at + c.len()];
+            for ((cj, vj), &(j, x)) in c.iter_mut().zip(v.iter_mut()).zip(entries) {
                 *cj = j;
                 *vj = x;
             }
@@ -267,12 +269,6 @@ impl Simulation {
                 }
             })
             .collect();
-        let threads = self.workers.threads();
-        let par = if threads > 1 {
-            Par::rayon(threads)
-        } else {
-            Par::Seq
-        };
         let n = rows.len();
         row_ids.clear();
         row_ids.extend(rows.iter().map(|&i| i as u32));
