@@ -148,7 +148,8 @@ fn main() {
 
 /// The top row's pressure gradient as the converged preset's corrector forms it (GC,
 /// Koshizuka's bracket p_j − p̂_i over the pressure-carrying particles within the scene's
-/// gradient r_e; brute force, the tank is small), against the same sum
+/// gradient r_e; brute force, the tank is small; without GC's fallback, which a top row's
+/// smallest eigenvalue of 0.5 does not reach), against the same sum
 /// with the exact bracket p_j − p_i: in equilibrium the first balances gravity, so a
 /// p̂_i below p_i (the spread of pressure along the row) leaves the row's true gradient short
 /// of ρg by the difference, and the bulk's level under it low by that much.

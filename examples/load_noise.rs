@@ -70,14 +70,14 @@ fn main() {
     if scene.physics.frame != slosh::scene::Frame::Inertial {
         fail("the momentum balance needs the inertial frame (physics.frame = \"inertial\")");
     }
+    if scene.gravity.amplitude != 0.0 {
+        fail("the scene's gravity varies in time: the weight is not one number");
+    }
     let mut sim = Simulation::new(scene).unwrap_or_else(|e| fail(&e.to_string()));
     let s = sim.scene();
     let breadth = s.tank.breadth.unwrap_or(1.0);
     let mass = s.fluid.density * sim.l0() * sim.l0() * breadth;
     let weight = mass * sim.particles().n_fluid as f64 * s.gravity.g;
-    if !matches!(s.gravity.amplitude, 0.0) {
-        fail("the scene's gravity varies in time: the weight is not one number");
-    }
     let mut rec = Steps {
         mass,
         steps: Vec::new(),
