@@ -151,11 +151,10 @@ pub enum Sweep {
 }
 
 const DEFAULT_TOL: f64 = 1e-8;
-/// The study's reference Courant number: the one docs/ACCURACY.md's tables were measured at.
-/// Scenes of the converged preset default to 0.3 since session 12 (`Preset::default_courant`),
-/// which the sweep's C variations and `tools/courant_sweep.py` cover; the study moves to it
-/// with its next refresh.
-const DEFAULT_C: f64 = 0.15;
+/// The study's reference Courant number: the converged preset's default since session 12
+/// (`Preset::default_courant`), so that the sweep's reference rows are what a user's run of
+/// the same scene gives. The study's tables before session 16 were measured at 0.15.
+const DEFAULT_C: f64 = 0.3;
 const STUDY_DT_MAX: f64 = 1.0;
 
 fn spec(scene: RefScene, l0: f64, variant: Variant, tolerance: f64, courant: f64) -> RunSpec {
@@ -203,8 +202,8 @@ pub fn sweep(kind: Sweep, scenes: &[RefScene]) -> Vec<RunSpec> {
             }
         }
         let (mid, tols, cs, vs): (f64, &[f64], &[f64], &[Variant]) = match kind {
-            Sweep::Quick => (l0s[0], &[1e-4], &[0.3], &[Variant::HlHv]),
-            _ => (l0s[1], &[1e-3, 1e-5], &[0.05, 0.3, 0.5], &variants),
+            Sweep::Quick => (l0s[0], &[1e-4], &[0.15], &[Variant::HlHv]),
+            _ => (l0s[1], &[1e-3, 1e-5], &[0.05, 0.15, 0.5], &variants),
         };
         for &variant in vs {
             for &tol in tols {
