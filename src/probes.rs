@@ -64,9 +64,10 @@ impl Probe {
     }
 
     /// Pressure at the physical wall: the mean of the wall-layer particles under the sensor
-    /// averaged with the mean of the first fluid row in front of them (each sits l0/2 from the
-    /// wall, so the average is the wall value for a linear profile; METHOD.md finding 3).
-    /// `tank_pos(i)` gives particle i's tank coordinates.
+    /// averaged with the first fluid row's pressure in front of them at the probe position
+    /// ([`front_value`]; each row sits l0/2 from the wall, so the average is the wall value for
+    /// a linear profile; METHOD.md finding 3). `tank_pos(i)` gives particle i's tank
+    /// coordinates.
     pub fn sample(
         &self,
         particles: &Particles,
@@ -80,6 +81,7 @@ impl Probe {
             / self.wall_particles.len() as f64;
         // Collect, then sum in index order: the value must not depend on neighbour-list order
         // (a restored state rebuilds its lists).
+        let reach = self.half_size + 0.5 * l0;
         let mut front: Vec<usize> = Vec::new();
         for &w in &self.wall_particles {
             for &j in nl.of(w) {
@@ -88,22 +90,72 @@ impl Probe {
                     continue;
                 }
                 let (s, d) = wall_coords(self.wall, tank_pos(j), size.0, size.1);
-                if d < l0 && d > -0.5 * l0 && (s - self.position).abs() <= self.half_size + 0.5 * l0
-                {
+                if d < l0 && d > -0.5 * l0 && (s - self.position).abs() < reach {
                     front.push(j);
                 }
             }
         }
         front.sort_unstable();
         front.dedup();
-        let count = front.len();
-        let sum: f64 = front.iter().map(|&j| p[j]).sum();
-        if count > 0 {
-            0.5 * (wall_mean + sum / count as f64)
-        } else {
-            wall_mean
+        let samples: Vec<(f64, f64)> = front
+            .iter()
+            .map(|&j| {
+                let (s, _) = wall_coords(self.wall, tank_pos(j), size.0, size.1);
+                (s - self.position, p[j])
+            })
+            .collect();
+        match front_value(&samples, reach, l0) {
+            Some(front) => 0.5 * (wall_mean + front),
+            None => wall_mean,
         }
     }
+}
+
+/// The first fluid row's pressure at the probe position from its particles' (offset along the
+/// wall from the probe, pressure) pairs, all within `reach` of it; None without any.
+///
+/// A plain mean of the particles inside the sensor's reach jumps whenever one crosses its edge:
+/// on a side wall, whose pressure falls by ρg per metre along it, by up to ρg·l0/3 (3 % of ρgh
+/// at 10 rows), which was most of the still-water side probes' scatter. So each particle is
+/// weighted by (1 − (s/reach)²)², which reaches zero at the edge, and the row is read at the
+/// probe by a weighted straight line through the samples: exact for a linear profile, however
+/// the particles sit. The line needs samples spread along the wall (a weighted spread of at
+/// least l0/4); without that the weighted mean is used. The result is kept within the samples'
+/// range, so a line fitted to a few particles in a breaking flow cannot invent a pressure.
+fn front_value(samples: &[(f64, f64)], reach: f64, l0: f64) -> Option<f64> {
+    let weight = |s: f64| {
+        let q = 1.0 - (s / reach).powi(2);
+        q * q
+    };
+    let w_sum: f64 = samples.iter().map(|&(s, _)| weight(s)).sum();
+    if samples.is_empty() {
+        return None;
+    }
+    if !(w_sum > 0.0) {
+        // Every sample on the edge: their plain mean.
+        return Some(samples.iter().map(|&(_, p)| p).sum::<f64>() / samples.len() as f64);
+    }
+    let s_mean = samples.iter().map(|&(s, _)| weight(s) * s).sum::<f64>() / w_sum;
+    let p_mean = samples.iter().map(|&(s, p)| weight(s) * p).sum::<f64>() / w_sum;
+    let s_var = samples
+        .iter()
+        .map(|&(s, _)| weight(s) * (s - s_mean).powi(2))
+        .sum::<f64>()
+        / w_sum;
+    if s_var < (0.25 * l0).powi(2) {
+        return Some(p_mean);
+    }
+    let slope = samples
+        .iter()
+        .map(|&(s, p)| weight(s) * (s - s_mean) * (p - p_mean))
+        .sum::<f64>()
+        / (w_sum * s_var);
+    let (lo, hi) = samples
+        .iter()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), &(_, p)| {
+            (lo.min(p), hi.max(p))
+        });
+    Some((p_mean - slope * s_mean).clamp(lo, hi))
 }
 
 /// What the solver reports each step: probe pressures and the load on the tank.
@@ -177,4 +229,58 @@ pub fn wall_load(
         m += at.x * fk.y - at.y * fk.x;
     }
     (f, m)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::front_value;
+
+    const L0: f64 = 0.01;
+    const REACH: f64 = 0.01;
+
+    #[test]
+    fn the_front_row_is_read_exactly_at_the_probe_for_a_linear_profile() {
+        // Hydrostatic along a side wall: p = 500 − ρg s, samples unevenly placed, none at 0.
+        let p = |s: f64| 500.0 - 9810.0 * s;
+        let samples: Vec<(f64, f64)> = [-0.0071, -0.0012, 0.0043, 0.0089]
+            .iter()
+            .map(|&s| (s, p(s)))
+            .collect();
+        let v = front_value(&samples, REACH, L0).unwrap();
+        assert!((v - 500.0).abs() < 1e-9, "{v}");
+        // The plain mean of the same samples is off by ρg times their mean offset.
+        let mean = samples.iter().map(|x| x.1).sum::<f64>() / 4.0;
+        assert!((mean - 500.0).abs() > 1.0, "{mean}");
+    }
+
+    #[test]
+    fn a_particle_crossing_the_edge_moves_the_reading_continuously() {
+        // Two particles inside, a third entering at the edge: the reading must not jump by
+        // its share of a plain mean (ρg·l0/3 here) as it comes in.
+        let p = |s: f64| 500.0 - 9810.0 * s + 3.0 * (s * 900.0).sin();
+        let inside = [(-0.004, p(-0.004)), (0.002, p(0.002))];
+        let without = front_value(&inside, REACH, L0).unwrap();
+        let s = REACH * (1.0 - 1e-4);
+        let mut with = inside.to_vec();
+        with.push((s, p(s)));
+        let with = front_value(&with, REACH, L0).unwrap();
+        assert!((with - without).abs() < 0.05, "{without} → {with}");
+    }
+
+    #[test]
+    fn few_or_bunched_samples_fall_back_to_a_bounded_mean() {
+        assert_eq!(front_value(&[], REACH, L0), None);
+        // Bunched within l0/4: no line, the weighted mean.
+        let bunched = [(0.001, 100.0), (0.0012, 300.0)];
+        let v = front_value(&bunched, REACH, L0).unwrap();
+        assert!(v > 100.0 && v < 300.0, "{v}");
+        // A steep line through two samples on one side would read 101.7 at the probe: it is
+        // clamped to their range.
+        let one_sided = [(0.0001, 100.0), (0.006, 0.0)];
+        let v = front_value(&one_sided, REACH, L0).unwrap();
+        assert!((v - 100.0).abs() < 1e-12, "{v}");
+        // Only samples on the edge: their mean.
+        let edge = [(REACH, 10.0), (-REACH, 30.0)];
+        assert_eq!(front_value(&edge, REACH, L0), Some(20.0));
+    }
 }
