@@ -1210,6 +1210,17 @@ pub fn write_reports(results: &[RunResult], out: &Path) -> Result<String, String
     Ok(md)
 }
 
+/// A run's status as a panel caption shows it: its first clause ("ok", "unhealthy", ...), the
+/// whole status being too long for a caption (the log line of each figure run has it).
+fn caption_status(status: &str) -> String {
+    status
+        .split(':')
+        .next()
+        .unwrap_or(status)
+        .trim()
+        .to_string()
+}
+
 /// The paper's Figures 2 and 3: case 1 p_A against theory and case 2 p_B, both variants.
 /// `case2_l0` and `case2_end` let a reader trade the 3 mm, 10 s run for a cheaper one.
 pub fn write_figures(out: &Path, case2_l0: f64, case2_end: f64, jobs: usize) -> Result<(), String> {
@@ -1248,7 +1259,7 @@ pub fn write_figures(out: &Path, case2_l0: f64, case2_end: f64, jobs: usize) -> 
                 s.status,
                 s.wall_seconds
             );
-            Ok((c, v, sim, rec, s.status))
+            Ok((c, v, sim, rec, caption_status(&s.status)))
         });
     let runs: Vec<_> = runs.into_iter().collect::<Result<_, _>>()?;
     let black = plotters::style::RGBColor(0, 0, 0);
