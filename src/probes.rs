@@ -112,25 +112,34 @@ impl Probe {
 }
 
 /// The first fluid row's pressure at the probe position from its particles' (offset along the
-/// wall from the probe, pressure) pairs, all within `reach` of it; None without any.
+/// wall from the probe, pressure) pairs, all within `reach` (half the sensor's size plus l0/2)
+/// of it; None without any. A NaN pressure gives NaN (the step's checks stop a run before
+/// that).
 ///
 /// A plain mean of the particles inside the sensor's reach jumps whenever one crosses its edge:
 /// on a side wall, whose pressure falls by ρg per metre along it, by up to ρg·l0/3 (3 % of ρgh
 /// at 10 rows), which was most of the still-water side probes' scatter. So each particle is
 /// weighted by (1 − (s/reach)²)², which reaches zero at the edge, and the row is read at the
-/// probe by a weighted straight line through the samples: exact for a linear profile, however
-/// the particles sit. The line needs samples spread along the wall (a weighted spread of at
-/// least l0/4); without that the weighted mean is used. The result is kept within the samples'
-/// range, so a line fitted to a few particles in a breaking flow cannot invent a pressure.
+/// probe by a weighted straight line through the samples. A line through samples bunched
+/// together is ill-determined, so the line's share ramps from 0 at a weighted spread (sd) of
+/// l0/8 to 1 at l0/4, the weighted mean below: the reading stays continuous as the particles
+/// move, and is exact for a linear profile once the samples spread over l0/4. The result is
+/// kept within the samples' range, so a line through a few particles on one side of the probe
+/// (a breaking flow, a free surface just above it) cannot invent a pressure; only there can a
+/// particle entering the window at its edge still move the reading at once, by widening that
+/// range.
 fn front_value(samples: &[(f64, f64)], reach: f64, l0: f64) -> Option<f64> {
-    let weight = |s: f64| {
-        let q = 1.0 - (s / reach).powi(2);
-        q * q
-    };
-    let w_sum: f64 = samples.iter().map(|&(s, _)| weight(s)).sum();
     if samples.is_empty() {
         return None;
     }
+    if samples.iter().any(|&(_, p)| p.is_nan()) {
+        return Some(f64::NAN);
+    }
+    let weight = |s: f64| {
+        let q = (1.0 - (s / reach).powi(2)).max(0.0);
+        q * q
+    };
+    let w_sum: f64 = samples.iter().map(|&(s, _)| weight(s)).sum();
     if !(w_sum > 0.0) {
         // Every sample on the edge: their plain mean.
         return Some(samples.iter().map(|&(_, p)| p).sum::<f64>() / samples.len() as f64);
@@ -142,7 +151,8 @@ fn front_value(samples: &[(f64, f64)], reach: f64, l0: f64) -> Option<f64> {
         .map(|&(s, _)| weight(s) * (s - s_mean).powi(2))
         .sum::<f64>()
         / w_sum;
-    if s_var < (0.25 * l0).powi(2) {
+    let line_share = ((s_var.sqrt() - 0.125 * l0) / (0.125 * l0)).clamp(0.0, 1.0);
+    if line_share == 0.0 {
         return Some(p_mean);
     }
     let slope = samples
@@ -155,7 +165,7 @@ fn front_value(samples: &[(f64, f64)], reach: f64, l0: f64) -> Option<f64> {
         .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), &(_, p)| {
             (lo.min(p), hi.max(p))
         });
-    Some((p_mean - slope * s_mean).clamp(lo, hi))
+    Some((p_mean - line_share * slope * s_mean).clamp(lo, hi))
 }
 
 /// What the solver reports each step: probe pressures and the load on the tank.
@@ -265,15 +275,58 @@ mod tests {
         with.push((s, p(s)));
         let with = front_value(&with, REACH, L0).unwrap();
         assert!((with - without).abs() < 0.05, "{without} → {with}");
+        // Nor does an outlier entering at the edge.
+        let mut outlier = inside.to_vec();
+        outlier.push((REACH * (1.0 - 1e-6), 1e4));
+        let outlier = front_value(&outlier, REACH, L0).unwrap();
+        assert!((outlier - without).abs() < 1e-3, "{without} → {outlier}");
+    }
+
+    #[test]
+    fn the_reading_is_continuous_as_a_row_slides_past() {
+        // A row of particles l0 apart slides along a side wall by l0 in steps of l0/2000: one
+        // or two of them inside the reach at a time, sometimes bunched by the weights. The
+        // reading may not step by more than a small share of the old window-edge jump
+        // (ρg·l0/3 = 33 Pa here); a hard switch between the mean and the line jumped by
+        // 0.074 ρg·l0 = 7 Pa.
+        let rho_g = 9810.0;
+        let p = |s: f64| 500.0 - rho_g * s;
+        let read = |shift: f64| {
+            let samples: Vec<(f64, f64)> = (-3..=3)
+                .map(|k| k as f64 * L0 + shift)
+                .filter(|s| s.abs() < REACH)
+                .map(|s| (s, p(s)))
+                .collect();
+            front_value(&samples, REACH, L0).unwrap()
+        };
+        let steps = 2000;
+        let mut largest: f64 = 0.0;
+        let mut last = read(0.0);
+        for k in 1..=steps {
+            let now = read(L0 * k as f64 / steps as f64);
+            largest = largest.max((now - last).abs());
+            last = now;
+        }
+        assert!(largest < 0.01 * rho_g * L0, "largest step {largest} Pa");
+    }
+
+    #[test]
+    fn a_nan_pressure_is_not_hidden() {
+        let v = front_value(&[(-0.004, 100.0), (0.003, f64::NAN)], REACH, L0).unwrap();
+        assert!(v.is_nan(), "{v}");
+        let v = front_value(&[(0.003, f64::NAN)], REACH, L0).unwrap();
+        assert!(v.is_nan(), "{v}");
     }
 
     #[test]
     fn few_or_bunched_samples_fall_back_to_a_bounded_mean() {
         assert_eq!(front_value(&[], REACH, L0), None);
-        // Bunched within l0/4: no line, the weighted mean.
+        // Bunched (weighted sd below l0/8): no line, the weighted mean.
         let bunched = [(0.001, 100.0), (0.0012, 300.0)];
+        let w = |s: f64| (1.0 - (s / REACH).powi(2)).powi(2);
+        let mean = (w(0.001) * 100.0 + w(0.0012) * 300.0) / (w(0.001) + w(0.0012));
         let v = front_value(&bunched, REACH, L0).unwrap();
-        assert!(v > 100.0 && v < 300.0, "{v}");
+        assert!((v - mean).abs() < 1e-9, "{v} against {mean}");
         // A steep line through two samples on one side would read 101.7 at the probe: it is
         // clamped to their range.
         let one_sided = [(0.0001, 100.0), (0.006, 0.0)];
