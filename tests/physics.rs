@@ -105,7 +105,9 @@ fn hydrostatic_pressure_settles_to_rho_g_h() {
     // HL-HV +0.63 / +1.35 / +2.2 %, SL-SV +0.90 / +1.65 / +3.3 %. Converged preset (GC, p = 0
     // at the physical surface, shifting, relaxation time): HL-HV −0.46 / +1.41 / −0.96 %,
     // SL-SV −0.44 / +0.92 / −0.78 % (fy from the pressure at the wall face, extrapolated
-    // with the wall's ∂p/∂n; from the wall layer's own pressure it was +1.6 %).
+    // with the wall's ∂p/∂n; from the wall layer's own pressure it was +1.6 %). With the
+    // probe reading the fluid row at its position (session 16): HL-HV −0.52 / −0.16 /
+    // −0.93 %, SL-SV −0.44 / −0.37 / −0.62 %.
     for (variant, tol_bottom, tol_side, tol_force) in [
         (Variant::HlHv, 0.02, 0.025, 0.03),
         (Variant::SlSv, 0.08, 0.06, 0.09),
