@@ -1214,9 +1214,8 @@ pub fn write_reports(results: &[RunResult], out: &Path) -> Result<String, String
 /// whole status being too long for a caption (the log line of each figure run has it).
 fn caption_status(status: &str) -> String {
     status
-        .split(':')
-        .next()
-        .unwrap_or(status)
+        .split_once(':')
+        .map_or(status, |(head, _)| head)
         .trim()
         .to_string()
 }
