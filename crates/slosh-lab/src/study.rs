@@ -126,6 +126,11 @@ pub struct RunResult {
     /// Linear scene: RMS residual of the fit over its amplitude.
     #[serde(default = "nan", deserialize_with = "nan_if_null")]
     pub fit_rms_rel: f64,
+    /// Dam break: the surge front Z/L at each data time T* (Koshizuka's and Martin & Moyce's
+    /// merged, in time order) up to where the run stopped, so that two resolutions can be
+    /// compared with each other ([`self_convergence`]). Empty for the other scenes.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub front_series: Vec<[f64; 2]>,
 }
 
 /// serde_json writes NaN as null; read it back as NaN.
@@ -458,22 +463,32 @@ pub fn laminar_decay_rate(n: usize, length: f64, depth: f64, nu: f64) -> f64 {
 /// second layer (l0 ≤ y < 2.5 l0: centres at 1.5 l0, with room for disorder) in it or in both
 /// neighbouring columns, i.e. fluid over 2 l0 of height from the floor up. A sheet one particle thick is dry however dense, and so
 /// is a droplet, on the floor or above it. Walking from the first wet column towards +x, the
-/// front is the right edge of the last wet column before the first *gap*: two or more dry
-/// columns in a row. One dry column between wet ones is bridged: with the particle spacing
+/// front is the last wet column before the first *gap*: two or more dry columns in a row; the
+/// front is its foremost floor-layer particle's centre plus l0/2 (the right edge of a column
+/// on the lattice). Reading that particle rather than the column's edge makes the front a
+/// continuous figure: the edge moves in steps of l0, 2.5 % of the column's width at L/40, which
+/// is more than the two finest runs' 1 % agreement it must resolve (the convergence issue).
+/// One dry column between wet ones is bridged: with the particle spacing
 /// 5 % above l0 (a stretching flow), one column of l0 in 20 misses its floor particle though
 /// the fluid is continuous; a real break in the fluid leaves 2 l0 without a particle. Fluid
 /// beyond the gap (spray, a detached blob) does not count. 0 when no column is wet.
 pub fn bed_front(positions: impl IntoIterator<Item = (f64, f64)>, l0: f64) -> f64 {
-    // Per column: (has a floor-layer particle, has a second-layer particle). A map, not a
-    // vector: a particle flung far away must not allocate the columns up to it.
-    let mut cols = std::collections::BTreeMap::<i64, (bool, bool)>::new();
+    // Per column: (has a floor-layer particle, has a second-layer particle, the largest x of
+    // its floor-layer particles). A map, not a vector: a particle flung far away must not
+    // allocate the columns up to it.
+    let mut cols = std::collections::BTreeMap::<i64, (bool, bool, f64)>::new();
     for (x, y) in positions {
         if !(x.is_finite() && y < 2.5 * l0) {
             continue;
         }
-        let c = cols.entry((x.max(0.0) / l0).floor() as i64).or_default();
+        let c = cols.entry((x.max(0.0) / l0).floor() as i64).or_insert((
+            false,
+            false,
+            f64::NEG_INFINITY,
+        ));
         if y < l0 {
             c.0 = true;
+            c.2 = c.2.max(x);
         } else {
             c.1 = true;
         }
@@ -498,7 +513,7 @@ pub fn bed_front(positions: impl IntoIterator<Item = (f64, f64)>, l0: f64) -> f6
         }
         j += 1;
     }
-    (last + 1) as f64 * l0
+    cols[&last].2 + 0.5 * l0
 }
 
 /// [`bed_front`] of a simulation's fluid.
@@ -532,6 +547,7 @@ pub fn run_one(s: &RunSpec) -> RunResult {
         decay_over_laminar: f64::NAN,
         fit_periods: f64::NAN,
         fit_rms_rel: f64::NAN,
+        front_series: Vec::new(),
     };
     let out = measure(s);
     r.wall_s = started.elapsed().as_secs_f64();
@@ -550,6 +566,7 @@ pub fn run_one(s: &RunSpec) -> RunResult {
                 r.fit_periods = f.periods;
                 r.fit_rms_rel = f.rms_rel;
             }
+            r.front_series = m.front_series;
         }
         Err(e) => r.status = format!("error: {e}"),
     }
@@ -564,6 +581,7 @@ struct Measured {
     e1: f64,
     e2: f64,
     fit: Option<DecayFit>,
+    front_series: Vec<[f64; 2]>,
 }
 
 /// The linear scene's damped-sine figures.
@@ -587,6 +605,7 @@ fn measure(s: &RunSpec) -> Result<Measured, String> {
     }
     let mut sim = sim?;
     let mut fit = None;
+    let mut front_series = Vec::new();
     let (e1, e2, status) = match s.scene {
         RefScene::Case1 => {
             let mut rec = SeriesRecorder::default();
@@ -677,6 +696,7 @@ fn measure(s: &RunSpec) -> Result<Measured, String> {
                 }
                 let zs = surge_front(&sim) / DAM_L;
                 sq[set].push(((zs - z) / z).powi(2));
+                front_series.push([tt, zs]);
             }
             (mean(&sq[0]).sqrt(), mean(&sq[1]).sqrt(), status)
         }
@@ -715,6 +735,7 @@ fn measure(s: &RunSpec) -> Result<Measured, String> {
         e1,
         e2,
         fit,
+        front_series,
     })
 }
 
@@ -949,6 +970,111 @@ pub fn to_markdown(results: &[RunResult]) -> String {
                 r.status
             );
         }
+    }
+    md.push_str(&self_convergence_markdown(results));
+    md
+}
+
+/// How much a scene's figures move when l0 halves: one refinement step of one variant at the
+/// reference tolerance and Courant number (the convergence issue's self-convergence figure,
+/// reported next to the error against theory or data).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Refinement {
+    pub scene: RefScene,
+    pub variant: Variant,
+    pub coarse_l0: f64,
+    pub fine_l0: f64,
+    /// Primary error figure of the coarse and the fine run (fractions, as `RunResult::error`).
+    pub coarse_error: f64,
+    pub fine_error: f64,
+    /// Dam break: RMS over the data times both runs reached of (Z_fine − Z_coarse) / Z_fine,
+    /// the two runs' fronts compared with each other rather than each with the data. NaN for
+    /// the other scenes, or when the runs share no time.
+    pub front_rms_rel: f64,
+    /// Data times the front comparison covers.
+    pub front_samples: usize,
+}
+
+/// [`Refinement`]s between successive resolutions of every scene and variant in `results`
+/// (rows at the study's reference tolerance and Courant number; the first of duplicates).
+pub fn self_convergence(results: &[RunResult]) -> Vec<Refinement> {
+    let mut out = Vec::new();
+    for scene in RefScene::ALL {
+        for variant in [Variant::SlSv, Variant::HlHv] {
+            let mut rows: Vec<&RunResult> = Vec::new();
+            for r in results.iter().filter(|r| {
+                r.spec.scene == scene
+                    && r.spec.variant == variant
+                    && r.spec.tolerance == DEFAULT_TOL
+                    && (scene.fixed_dt() || r.spec.courant == DEFAULT_C)
+            }) {
+                if !rows.iter().any(|q| q.spec.l0 == r.spec.l0) {
+                    rows.push(r);
+                }
+            }
+            rows.sort_by(|a, b| b.spec.l0.total_cmp(&a.spec.l0));
+            for pair in rows.windows(2) {
+                let (coarse, fine) = (pair[0], pair[1]);
+                // Both series follow the same data times in the same order; a run that
+                // stopped early has a shorter one.
+                let diffs: Vec<f64> = coarse
+                    .front_series
+                    .iter()
+                    .zip(&fine.front_series)
+                    .filter(|(c, f)| c[0] == f[0] && f[1] != 0.0)
+                    .map(|(c, f)| ((f[1] - c[1]) / f[1]).powi(2))
+                    .collect();
+                out.push(Refinement {
+                    scene,
+                    variant,
+                    coarse_l0: coarse.spec.l0,
+                    fine_l0: fine.spec.l0,
+                    coarse_error: coarse.error,
+                    fine_error: fine.error,
+                    front_rms_rel: if diffs.is_empty() {
+                        f64::NAN
+                    } else {
+                        mean(&diffs).sqrt()
+                    },
+                    front_samples: diffs.len(),
+                });
+            }
+        }
+    }
+    out
+}
+
+/// The markdown table of [`self_convergence`]; empty when no scene has two resolutions.
+fn self_convergence_markdown(results: &[RunResult]) -> String {
+    let steps = self_convergence(results);
+    if steps.is_empty() {
+        return String::new();
+    }
+    let mut md = String::from(
+        "\n#### self-convergence\n\nEach row: one halving of l0, one variant, at the reference \
+         tolerance and Courant number. The dam-break column compares the two runs' fronts with \
+         each other at the data times both reached.\n\n\
+         | scene | variant | l0 [m] | primary error | change [points] | dam-break fronts, RMS difference | times compared |\n\
+         |---|---|---|---|---|---|---|\n",
+    );
+    for s in steps {
+        let front = if s.front_rms_rel.is_finite() {
+            format!("{:.2} %", 100.0 * s.front_rms_rel)
+        } else {
+            "–".into()
+        };
+        let _ = writeln!(
+            md,
+            "| {} | {} | {:.5} → {:.5} | {} → {} | {:+.2} | {front} | {} |",
+            s.scene.as_str(),
+            s.variant.as_str(),
+            s.coarse_l0,
+            s.fine_l0,
+            fmt_err(s.scene, s.coarse_error, false),
+            fmt_err(s.scene, s.fine_error, false),
+            100.0 * (s.fine_error - s.coarse_error),
+            s.front_samples
+        );
     }
     md
 }
@@ -1495,7 +1621,7 @@ mod tests {
     fn bed_front_of_a_disordered_stretched_bed_is_within_a_particle_of_its_end() {
         // Three rows spaced 1.08 l0 along x with ±0.15 l0 deterministic jitter in x and y: some
         // columns (6, 19 and 21) miss a particle of a layer, none two in a row; the last
-        // particle sits at 26.56 l0, the front at 27 l0.
+        // particle sits at 26.56 l0, the front half a spacing past the last floor-layer one.
         let l0 = 0.01;
         let mut p = Vec::new();
         for i in 0..25 {
@@ -1510,9 +1636,18 @@ mod tests {
             }
         }
         let end = p.iter().fold(0.0f64, |m, q| m.max(q.0));
+        let floor_end = p
+            .iter()
+            .filter(|q| q.1 < l0)
+            .fold(0.0f64, |m, q| m.max(q.0));
         let f = bed_front(p, l0);
         assert!(f <= end + l0 && f >= end - l0, "{f} vs {end}");
-        assert!((f - 0.27).abs() < 1e-12, "{f}");
+        assert!(
+            (f - (floor_end + 0.5 * l0)).abs() < 1e-12,
+            "{f} vs {floor_end}"
+        );
+        // Not the column's edge: the front is read between lattice lines.
+        assert!((f / l0 - (f / l0).round()).abs() > 0.01, "{f}");
     }
 
     #[test]
@@ -1548,6 +1683,7 @@ mod tests {
             decay_over_laminar: 24.1,
             fit_periods: 8.9,
             fit_rms_rel: 0.05,
+            front_series: Vec::new(),
         };
         let line = serde_json::to_string(&r).unwrap();
         assert_eq!(parse_results(&line).unwrap(), vec![r.clone()]);
@@ -1573,6 +1709,60 @@ mod tests {
             md.contains("σ/σ_laminar") && md.contains("| 0.1234 |"),
             "{md}"
         );
+    }
+
+    #[test]
+    fn self_convergence_compares_successive_resolutions_front_to_front() {
+        let dam = |l0: f64, variant: Variant, courant: f64, scale: f64, n: usize| {
+            let times = [0.5, 1.0, 1.5, 2.0];
+            let mut r = parse_results(
+                &serde_json::json!({
+                    "scene": "dambreak", "l0": l0, "variant": variant.as_str(),
+                    "tolerance": DEFAULT_TOL, "courant": courant, "dt_max": 1.0,
+                    "status": "ok", "wall_s": 1.0, "steps": 1, "particle_steps": 1.0,
+                    "fluid": 1, "total": 1, "metric": "front_rms_rel_koshizuka",
+                    "error": 0.1 * scale, "metric2": "front_rms_rel_martin_moyce", "error2": 0.1
+                })
+                .to_string(),
+            )
+            .unwrap()
+            .remove(0);
+            r.front_series = times[..n].iter().map(|&t| [t, scale * (1.0 + t)]).collect();
+            r
+        };
+        let results = vec![
+            dam(DAM_L / 10.0, Variant::HlHv, DEFAULT_C, 1.0, 4),
+            dam(DAM_L / 20.0, Variant::HlHv, DEFAULT_C, 1.02, 4),
+            // Off the reference Courant number: not a refinement step.
+            dam(DAM_L / 20.0, Variant::HlHv, 0.05, 3.0, 4),
+            // Stopped after two data times: compared over those two.
+            dam(DAM_L / 40.0, Variant::HlHv, DEFAULT_C, 1.02, 2),
+        ];
+        let steps = self_convergence(&results);
+        assert_eq!(steps.len(), 2, "{steps:?}");
+        let (a, b) = (&steps[0], &steps[1]);
+        assert_eq!((a.coarse_l0, a.fine_l0), (DAM_L / 10.0, DAM_L / 20.0));
+        // (1.02 z − z) / (1.02 z) at every time.
+        assert!((a.front_rms_rel - 0.02 / 1.02).abs() < 1e-12, "{a:?}");
+        assert_eq!(a.front_samples, 4);
+        assert!((a.fine_error - 0.102).abs() < 1e-12);
+        assert_eq!((b.front_rms_rel, b.front_samples), (0.0, 2));
+        let md = to_markdown(&results);
+        assert!(
+            md.contains("#### self-convergence") && md.contains("| 1.96 % | 4 |"),
+            "{md}"
+        );
+        // A scene without a front series: the error's change only.
+        let mut lin = results[0].clone();
+        lin.spec.scene = RefScene::Linear;
+        lin.front_series.clear();
+        let mut lin2 = lin.clone();
+        lin2.spec.l0 /= 2.0;
+        lin2.error = -0.01;
+        let s = self_convergence(&[lin, lin2]);
+        assert_eq!(s.len(), 1);
+        assert!(s[0].front_rms_rel.is_nan() && s[0].front_samples == 0);
+        assert!(to_markdown(&[]).is_empty());
     }
 
     #[test]
