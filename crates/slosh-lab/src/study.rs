@@ -1058,14 +1058,17 @@ fn self_convergence_markdown(results: &[RunResult]) -> String {
          |---|---|---|---|---|---|---|\n",
     );
     for s in steps {
-        let front = if s.front_rms_rel.is_finite() {
-            format!("{:.2} %", 100.0 * s.front_rms_rel)
+        let (front, times) = if s.front_rms_rel.is_finite() {
+            (
+                format!("{:.2} %", 100.0 * s.front_rms_rel),
+                s.front_samples.to_string(),
+            )
         } else {
-            "–".into()
+            ("–".into(), "–".into())
         };
         let _ = writeln!(
             md,
-            "| {} | {} | {:.5} → {:.5} | {} → {} | {:+.2} | {front} | {} |",
+            "| {} | {} | {:.5} → {:.5} | {} → {} | {:+.2} | {front} | {times} |",
             s.scene.as_str(),
             s.variant.as_str(),
             s.coarse_l0,
@@ -1073,7 +1076,6 @@ fn self_convergence_markdown(results: &[RunResult]) -> String {
             fmt_err(s.scene, s.coarse_error, false),
             fmt_err(s.scene, s.fine_error, false),
             100.0 * (s.fine_error - s.coarse_error),
-            s.front_samples
         );
     }
     md
