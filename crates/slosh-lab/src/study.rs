@@ -228,6 +228,8 @@ pub fn sweep(kind: Sweep, scenes: &[RefScene]) -> Vec<RunSpec> {
 
 /// Dam-break column width L [m] (Koshizuka & Oka 1996): column L × 2L, tank 4L.
 pub const DAM_L: f64 = 0.146;
+/// Dam-break tank length in units of L: the front stops at Z/L = 4.
+const DAM_TANK_LENGTHS: f64 = 4.0;
 const KOSHIZUKA: &str = include_str!("../../../cases/data/dambreak_front_koshizuka_1995.csv");
 const MARTIN_MOYCE: &str = include_str!("../../../cases/data/dambreak_front_martin_moyce_1952.csv");
 
@@ -327,7 +329,7 @@ end = 0.3
 output_interval = 0.005
 "#,
             DAM_L / 10.0,
-            4.0 * DAM_L,
+            DAM_TANK_LENGTHS * DAM_L,
             3.0 * DAM_L,
             2.0 * DAM_L
         )),
@@ -463,11 +465,12 @@ pub fn laminar_decay_rate(n: usize, length: f64, depth: f64, nu: f64) -> f64 {
 /// second layer (l0 ≤ y < 2.5 l0: centres at 1.5 l0, with room for disorder) in it or in both
 /// neighbouring columns, i.e. fluid over 2 l0 of height from the floor up. A sheet one particle thick is dry however dense, and so
 /// is a droplet, on the floor or above it. Walking from the first wet column towards +x, the
-/// front is the last wet column before the first *gap*: two or more dry columns in a row; the
-/// front is its foremost floor-layer particle's centre plus l0/2 (the right edge of a column
-/// on the lattice). Reading that particle rather than the column's edge makes the front a
-/// continuous figure: the edge moves in steps of l0, 2.5 % of the column's width at L/40, which
-/// is more than the two finest runs' 1 % agreement it must resolve (the convergence issue).
+/// bed ends at the last wet column before the first *gap*: two or more dry columns in a row.
+/// The front is that column's foremost floor-layer particle's centre plus l0/2 (the column's
+/// right edge on the lattice). Reading the particle rather than the column's edge frees the
+/// figure from the lattice: the edge moves in steps of l0, 2.5 % of the column's width at
+/// L/40, more than the two finest runs' 1 % agreement it must resolve (the convergence issue).
+/// It still jumps when the last wet column changes.
 /// One dry column between wet ones is bridged: with the particle spacing
 /// 5 % above l0 (a stretching flow), one column of l0 in 20 misses its floor particle though
 /// the fluid is continuous; a real break in the fluid leaves 2 l0 without a particle. Fluid
@@ -987,16 +990,21 @@ pub struct Refinement {
     /// Primary error figure of the coarse and the fine run (fractions, as `RunResult::error`).
     pub coarse_error: f64,
     pub fine_error: f64,
-    /// Dam break: RMS over the data times both runs reached of (Z_fine − Z_coarse) / Z_fine,
-    /// the two runs' fronts compared with each other rather than each with the data. NaN for
-    /// the other scenes, or when the runs share no time.
+    /// The two runs' statuses ("ok", "unhealthy: …", "error: …").
+    pub coarse_status: String,
+    pub fine_status: String,
+    /// Dam break: RMS of (Z_fine − Z_coarse) / Z_fine over the data times both runs reached
+    /// with both fronts short of the far wall by more than the coarse l0 (two fronts stopped
+    /// at the wall agree whatever the resolution): the two runs compared with each other
+    /// rather than each with the data. NaN for the other scenes, or when no time qualifies.
     pub front_rms_rel: f64,
     /// Data times the front comparison covers.
     pub front_samples: usize,
 }
 
 /// [`Refinement`]s between successive resolutions of every scene and variant in `results`
-/// (rows at the study's reference tolerance and Courant number; the first of duplicates).
+/// (rows at the study's reference tolerance and Courant number; of duplicates the last, so a
+/// re-run appended to a results file replaces the earlier row).
 pub fn self_convergence(results: &[RunResult]) -> Vec<Refinement> {
     let mut out = Vec::new();
     for scene in RefScene::ALL {
@@ -1008,8 +1016,9 @@ pub fn self_convergence(results: &[RunResult]) -> Vec<Refinement> {
                     && r.spec.tolerance == DEFAULT_TOL
                     && (scene.fixed_dt() || r.spec.courant == DEFAULT_C)
             }) {
-                if !rows.iter().any(|q| q.spec.l0 == r.spec.l0) {
-                    rows.push(r);
+                match rows.iter_mut().find(|q| q.spec.l0 == r.spec.l0) {
+                    Some(q) => *q = r,
+                    None => rows.push(r),
                 }
             }
             rows.sort_by(|a, b| b.spec.l0.total_cmp(&a.spec.l0));
@@ -1017,11 +1026,12 @@ pub fn self_convergence(results: &[RunResult]) -> Vec<Refinement> {
                 let (coarse, fine) = (pair[0], pair[1]);
                 // Both series follow the same data times in the same order; a run that
                 // stopped early has a shorter one.
+                let at_wall = DAM_TANK_LENGTHS - coarse.spec.l0 / DAM_L;
                 let diffs: Vec<f64> = coarse
                     .front_series
                     .iter()
                     .zip(&fine.front_series)
-                    .filter(|(c, f)| c[0] == f[0] && f[1] != 0.0)
+                    .filter(|(c, f)| c[0] == f[0] && f[1] > 0.0 && c[1].max(f[1]) < at_wall)
                     .map(|(c, f)| ((f[1] - c[1]) / f[1]).powi(2))
                     .collect();
                 out.push(Refinement {
@@ -1031,6 +1041,8 @@ pub fn self_convergence(results: &[RunResult]) -> Vec<Refinement> {
                     fine_l0: fine.spec.l0,
                     coarse_error: coarse.error,
                     fine_error: fine.error,
+                    coarse_status: coarse.status.clone(),
+                    fine_status: fine.status.clone(),
                     front_rms_rel: if diffs.is_empty() {
                         f64::NAN
                     } else {
@@ -1051,31 +1063,47 @@ fn self_convergence_markdown(results: &[RunResult]) -> String {
         return String::new();
     }
     let mut md = String::from(
-        "\n#### self-convergence\n\nEach row: one halving of l0, one variant, at the reference \
-         tolerance and Courant number. The dam-break column compares the two runs' fronts with \
-         each other at the data times both reached.\n\n\
-         | scene | variant | l0 [m] | primary error | change [points] | dam-break fronts, RMS difference | times compared |\n\
-         |---|---|---|---|---|---|---|\n",
+        "\n#### self-convergence\n\nEach row: two successive resolutions of one variant at the \
+         reference tolerance and Courant number. The dam-break columns compare the two runs' \
+         fronts with each other at the data times both reached, leaving out times when either \
+         front is within the coarse l0 of the far wall.\n\n\
+         | scene | variant | l0 [m] | primary error | change [points] | dam-break fronts, RMS difference | times compared | status |\n\
+         |---|---|---|---|---|---|---|---|\n",
     );
     for s in steps {
-        let (front, times) = if s.front_rms_rel.is_finite() {
-            (
-                format!("{:.2} %", 100.0 * s.front_rms_rel),
-                s.front_samples.to_string(),
-            )
+        let dam = s.scene == RefScene::Dambreak;
+        let front = if s.front_rms_rel.is_finite() {
+            format!("{:.2} %", 100.0 * s.front_rms_rel)
         } else {
-            ("–".into(), "–".into())
+            "–".into()
+        };
+        let times = if dam {
+            s.front_samples.to_string()
+        } else {
+            "–".into()
+        };
+        let change = s.fine_error - s.coarse_error;
+        let change = if change.is_finite() {
+            format!("{:+.2}", 100.0 * change)
+        } else {
+            "–".into()
+        };
+        let status = match (
+            caption_status(&s.coarse_status),
+            caption_status(&s.fine_status),
+        ) {
+            (c, f) if c == "ok" && f == "ok" => "ok".to_string(),
+            (c, f) => format!("{c} → {f}"),
         };
         let _ = writeln!(
             md,
-            "| {} | {} | {:.5} → {:.5} | {} → {} | {:+.2} | {front} | {times} |",
+            "| {} | {} | {:.5} → {:.5} | {} → {} | {change} | {front} | {times} | {status} |",
             s.scene.as_str(),
             s.variant.as_str(),
             s.coarse_l0,
             s.fine_l0,
             fmt_err(s.scene, s.coarse_error, false),
             fmt_err(s.scene, s.fine_error, false),
-            100.0 * (s.fine_error - s.coarse_error),
         );
     }
     md
@@ -1715,35 +1743,47 @@ mod tests {
 
     #[test]
     fn self_convergence_compares_successive_resolutions_front_to_front() {
-        let dam = |l0: f64, variant: Variant, courant: f64, scale: f64, n: usize| {
+        // A dam-break result with the front at scale (1 + T*) for its first n data times; its
+        // series goes through JSON with the rest, as a results file keeps it.
+        let dam = |l0: f64, variant: Variant, tol: f64, courant: f64, scale: f64, n: usize| {
             let times = [0.5, 1.0, 1.5, 2.0];
-            let mut r = parse_results(
-                &serde_json::json!({
-                    "scene": "dambreak", "l0": l0, "variant": variant.as_str(),
-                    "tolerance": DEFAULT_TOL, "courant": courant, "dt_max": 1.0,
-                    "status": "ok", "wall_s": 1.0, "steps": 1, "particle_steps": 1.0,
-                    "fluid": 1, "total": 1, "metric": "front_rms_rel_koshizuka",
-                    "error": 0.1 * scale, "metric2": "front_rms_rel_martin_moyce", "error2": 0.1
-                })
-                .to_string(),
-            )
-            .unwrap()
-            .remove(0);
-            r.front_series = times[..n].iter().map(|&t| [t, scale * (1.0 + t)]).collect();
+            let series: Vec<[f64; 2]> =
+                times[..n].iter().map(|&t| [t, scale * (1.0 + t)]).collect();
+            let line = serde_json::json!({
+                "scene": "dambreak", "l0": l0, "variant": variant.as_str(),
+                "tolerance": tol, "courant": courant, "dt_max": 1.0,
+                "status": "ok", "wall_s": 1.0, "steps": 1, "particle_steps": 1.0,
+                "fluid": 1, "total": 1, "metric": "front_rms_rel_koshizuka",
+                "error": 0.1 * scale, "metric2": "front_rms_rel_martin_moyce", "error2": 0.1,
+                "front_series": series,
+            });
+            let r = parse_results(&line.to_string()).unwrap().remove(0);
+            assert_eq!(r.front_series, series);
+            // And back: the series is written with the row.
+            let text = serde_json::to_string(&r).unwrap();
+            let back = serde_json::to_string(&parse_results(&text).unwrap()[0]).unwrap();
+            assert!(
+                text.contains("\"front_series\":[[0.5,") && back == text,
+                "{text}"
+            );
             r
         };
-        let results = vec![
-            dam(DAM_L / 10.0, Variant::HlHv, DEFAULT_C, 1.0, 4),
-            dam(DAM_L / 20.0, Variant::HlHv, DEFAULT_C, 1.02, 4),
-            // Off the reference Courant number: not a refinement step.
-            dam(DAM_L / 20.0, Variant::HlHv, 0.05, 3.0, 4),
+        let hl = Variant::HlHv;
+        let mut results = vec![
             // Stopped after two data times: compared over those two.
-            dam(DAM_L / 40.0, Variant::HlHv, DEFAULT_C, 1.02, 2),
+            dam(DAM_L / 40.0, hl, DEFAULT_TOL, DEFAULT_C, 1.02, 2),
+            dam(DAM_L / 20.0, hl, DEFAULT_TOL, DEFAULT_C, 1.02, 4),
+            dam(DAM_L / 10.0, hl, DEFAULT_TOL, DEFAULT_C, 1.0, 4),
+            // Off the reference Courant number or tolerance, and listed after the reference
+            // rows (a later duplicate would replace them): not refinement steps.
+            dam(DAM_L / 20.0, hl, DEFAULT_TOL, 0.05, 3.0, 4),
+            dam(DAM_L / 20.0, hl, 1e-3, DEFAULT_C, 3.0, 4),
         ];
         let steps = self_convergence(&results);
         assert_eq!(steps.len(), 2, "{steps:?}");
         let (a, b) = (&steps[0], &steps[1]);
         assert_eq!((a.coarse_l0, a.fine_l0), (DAM_L / 10.0, DAM_L / 20.0));
+        assert_eq!((b.coarse_l0, b.fine_l0), (DAM_L / 20.0, DAM_L / 40.0));
         // (1.02 z − z) / (1.02 z) at every time.
         assert!((a.front_rms_rel - 0.02 / 1.02).abs() < 1e-12, "{a:?}");
         assert_eq!(a.front_samples, 4);
@@ -1751,19 +1791,33 @@ mod tests {
         assert_eq!((b.front_rms_rel, b.front_samples), (0.0, 2));
         let md = to_markdown(&results);
         assert!(
-            md.contains("#### self-convergence") && md.contains("| 1.96 % | 4 |"),
+            md.contains("#### self-convergence") && md.contains("| 1.96 % | 4 | ok |"),
             "{md}"
         );
-        // A scene without a front series: the error's change only.
-        let mut lin = results[0].clone();
+        // A duplicate appended later replaces the earlier row.
+        results.push(dam(DAM_L / 40.0, hl, DEFAULT_TOL, DEFAULT_C, 1.04, 4));
+        let b = &self_convergence(&results)[1];
+        assert!((b.front_rms_rel - 0.02 / 1.04).abs() < 1e-12, "{b:?}");
+        // Times that differ, a front at zero and fronts at the far wall are left out.
+        let mut fine = results[2].clone();
+        fine.spec.l0 = DAM_L / 20.0;
+        fine.front_series = vec![[0.5, 1.5], [1.1, 2.0], [1.5, 0.0], [2.0, 3.95]];
+        let s = &self_convergence(&[results[2].clone(), fine])[0];
+        assert_eq!(s.front_samples, 1, "{s:?}");
+        assert!((s.front_rms_rel - 0.0).abs() < 1e-12, "{s:?}");
+        // A scene without a front series: the error's change only; an unhealthy run shows.
+        let mut lin = results[2].clone();
         lin.spec.scene = RefScene::Linear;
         lin.front_series.clear();
         let mut lin2 = lin.clone();
         lin2.spec.l0 /= 2.0;
-        lin2.error = -0.01;
-        let s = self_convergence(&[lin, lin2]);
+        lin2.error = f64::NAN;
+        lin2.status = "unhealthy: 3 load dropouts".into();
+        let s = self_convergence(&[lin.clone(), lin2.clone()]);
         assert_eq!(s.len(), 1);
         assert!(s[0].front_rms_rel.is_nan() && s[0].front_samples == 0);
+        let md = to_markdown(&[lin, lin2]);
+        assert!(md.contains("| – | – | – | ok → unhealthy |"), "{md}");
         assert!(to_markdown(&[]).is_empty());
     }
 
