@@ -126,11 +126,12 @@ pub struct RunResult {
     /// Linear scene: RMS residual of the fit over its amplitude.
     #[serde(default = "nan", deserialize_with = "nan_if_null")]
     pub fit_rms_rel: f64,
-    /// Dam break: the surge front Z/L at each data time T* (Koshizuka's and Martin & Moyce's
-    /// merged, in time order) up to where the run stopped, so that two resolutions can be
-    /// compared with each other ([`self_convergence`]). Empty for the other scenes.
+    /// Dam break: [T*, Z/L, Z/L read at twice the run's l0] at each data time T* (Koshizuka's
+    /// and Martin & Moyce's merged, in time order) up to where the run stopped, so that two
+    /// resolutions can be compared with each other ([`self_convergence`], which compares a run's
+    /// third column with the next coarser run's second). Empty for the other scenes.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
-    pub front_series: Vec<[f64; 2]>,
+    pub front_series: Vec<[f64; 3]>,
 }
 
 /// serde_json writes NaN as null; read it back as NaN.
@@ -476,6 +477,20 @@ pub fn laminar_decay_rate(n: usize, length: f64, depth: f64, nu: f64) -> f64 {
 /// the fluid is continuous; a real break in the fluid leaves 2 l0 without a particle. Fluid
 /// beyond the gap (spray, a detached blob) does not count. 0 when no column is wet.
 pub fn bed_front(positions: impl IntoIterator<Item = (f64, f64)>, l0: f64) -> f64 {
+    bed_front_at_scale(positions, l0, l0)
+}
+
+/// [`bed_front`] with the columns and layers `scale` wide and high, for particles of spacing
+/// `l0` (the front is the foremost floor-layer particle plus l0/2). With `scale` = 2 l0 a run
+/// is read as a run of twice its l0 would be: "fluid at least 2 l0 thick" is a thickness
+/// that halves with l0, so two resolutions read each at its own l0 do not measure the same
+/// front, and a self-convergence figure needs the finer run read at the coarser one's scale.
+pub fn bed_front_at_scale(
+    positions: impl IntoIterator<Item = (f64, f64)>,
+    scale: f64,
+    l0: f64,
+) -> f64 {
+    let (l0, particle_l0) = (scale, l0);
     // Per column: (has a floor-layer particle, has a second-layer particle, the largest x of
     // its floor-layer particles). A map, not a vector: a particle flung far away must not
     // allocate the columns up to it.
@@ -516,16 +531,22 @@ pub fn bed_front(positions: impl IntoIterator<Item = (f64, f64)>, l0: f64) -> f6
         }
         j += 1;
     }
-    cols[&last].2 + 0.5 * l0
+    cols[&last].2 + 0.5 * particle_l0
 }
 
 /// [`bed_front`] of a simulation's fluid.
 fn surge_front(sim: &Simulation) -> f64 {
-    bed_front(
+    surge_front_at_scale(sim, sim.l0())
+}
+
+/// [`bed_front_at_scale`] of a simulation's fluid.
+fn surge_front_at_scale(sim: &Simulation, scale: f64) -> f64 {
+    bed_front_at_scale(
         (0..sim.particles().n_fluid).map(|i| {
             let p = sim.tank_position(i);
             (p.x, p.y)
         }),
+        scale,
         sim.l0(),
     )
 }
@@ -584,7 +605,7 @@ struct Measured {
     e1: f64,
     e2: f64,
     fit: Option<DecayFit>,
-    front_series: Vec<[f64; 2]>,
+    front_series: Vec<[f64; 3]>,
 }
 
 /// The linear scene's damped-sine figures.
@@ -699,7 +720,8 @@ fn measure(s: &RunSpec) -> Result<Measured, String> {
                 }
                 let zs = surge_front(&sim) / DAM_L;
                 sq[set].push(((zs - z) / z).powi(2));
-                front_series.push([tt, zs]);
+                let coarser = surge_front_at_scale(&sim, 2.0 * sim.l0()) / DAM_L;
+                front_series.push([tt, zs, coarser]);
             }
             (mean(&sq[0]).sqrt(), mean(&sq[1]).sqrt(), status)
         }
@@ -995,9 +1017,13 @@ pub struct Refinement {
     pub fine_status: String,
     /// Dam break: RMS of (Z_fine − Z_coarse) / Z_fine over the data times both runs reached
     /// with both fronts short of the far wall by more than the coarse l0 (two fronts stopped
-    /// at the wall agree whatever the resolution): the two runs compared with each other
-    /// rather than each with the data. NaN for the other scenes, or when no time qualifies.
+    /// at the wall agree whatever the resolution), the fine run read at the coarse run's
+    /// scale ([`bed_front_at_scale`]; the fine l0 must be half the coarse): the two runs
+    /// compared with each other on one definition of the front. NaN for the other scenes, or
+    /// when no time qualifies.
     pub front_rms_rel: f64,
+    /// The same with each run read at its own l0 (the figure the error against the data uses).
+    pub front_rms_rel_own: f64,
     /// Data times the front comparison covers.
     pub front_samples: usize,
 }
@@ -1027,13 +1053,25 @@ pub fn self_convergence(results: &[RunResult]) -> Vec<Refinement> {
                 // Both series follow the same data times in the same order; a run that
                 // stopped early has a shorter one.
                 let at_wall = DAM_TANK_LENGTHS - coarse.spec.l0 / DAM_L;
-                let diffs: Vec<f64> = coarse
-                    .front_series
-                    .iter()
-                    .zip(&fine.front_series)
-                    .filter(|(c, f)| c[0] == f[0] && f[1] > 0.0 && c[1].max(f[1]) < at_wall)
-                    .map(|(c, f)| ((f[1] - c[1]) / f[1]).powi(2))
-                    .collect();
+                let halved = (coarse.spec.l0 - 2.0 * fine.spec.l0).abs() <= 1e-9 * coarse.spec.l0;
+                // RMS of (Z_fine − Z_coarse) / Z_fine with the fine run's column `k`.
+                let rms = |k: usize| {
+                    let d: Vec<f64> = coarse
+                        .front_series
+                        .iter()
+                        .zip(&fine.front_series)
+                        .filter(|(c, f)| c[0] == f[0] && f[k] > 0.0 && c[1].max(f[k]) < at_wall)
+                        .map(|(c, f)| ((f[k] - c[1]) / f[k]).powi(2))
+                        .collect();
+                    let rms = if d.is_empty() {
+                        f64::NAN
+                    } else {
+                        mean(&d).sqrt()
+                    };
+                    (rms, d.len())
+                };
+                let (own, _) = rms(1);
+                let (same, samples) = if halved { rms(2) } else { (f64::NAN, 0) };
                 out.push(Refinement {
                     scene,
                     variant,
@@ -1043,12 +1081,9 @@ pub fn self_convergence(results: &[RunResult]) -> Vec<Refinement> {
                     fine_error: fine.error,
                     coarse_status: coarse.status.clone(),
                     fine_status: fine.status.clone(),
-                    front_rms_rel: if diffs.is_empty() {
-                        f64::NAN
-                    } else {
-                        mean(&diffs).sqrt()
-                    },
-                    front_samples: diffs.len(),
+                    front_rms_rel: same,
+                    front_rms_rel_own: own,
+                    front_samples: samples,
                 });
             }
         }
@@ -1066,17 +1101,22 @@ fn self_convergence_markdown(results: &[RunResult]) -> String {
         "\n#### self-convergence\n\nEach row: two successive resolutions of one variant at the \
          reference tolerance and Courant number. The dam-break columns compare the two runs' \
          fronts with each other at the data times both reached, leaving out times when either \
-         front is within the coarse l0 of the far wall.\n\n\
-         | scene | variant | l0 [m] | primary error | change [points] | dam-break fronts, RMS difference | times compared | status |\n\
-         |---|---|---|---|---|---|---|---|\n",
+         front is within the coarse l0 of the far wall: first with the fine run read at the \
+         coarse run's scale (one definition of the front, fluid at least 2 coarse l0 thick), \
+         then each at its own l0.\n\n\
+         | scene | variant | l0 [m] | primary error | change [points] | fronts, RMS difference | each at its own l0 | times compared | status |\n\
+         |---|---|---|---|---|---|---|---|---|\n",
     );
     for s in steps {
         let dam = s.scene == RefScene::Dambreak;
-        let front = if s.front_rms_rel.is_finite() {
-            format!("{:.2} %", 100.0 * s.front_rms_rel)
-        } else {
-            "–".into()
+        let pct = |v: f64| {
+            if v.is_finite() {
+                format!("{:.2} %", 100.0 * v)
+            } else {
+                "–".to_string()
+            }
         };
+        let (front, own) = (pct(s.front_rms_rel), pct(s.front_rms_rel_own));
         let times = if dam {
             s.front_samples.to_string()
         } else {
@@ -1097,7 +1137,7 @@ fn self_convergence_markdown(results: &[RunResult]) -> String {
         };
         let _ = writeln!(
             md,
-            "| {} | {} | {:.5} → {:.5} | {} → {} | {change} | {front} | {times} | {status} |",
+            "| {} | {} | {:.5} → {:.5} | {} → {} | {change} | {front} | {own} | {times} | {status} |",
             s.scene.as_str(),
             s.variant.as_str(),
             s.coarse_l0,
@@ -1648,6 +1688,25 @@ mod tests {
     }
 
     #[test]
+    fn bed_front_at_twice_the_scale_reads_the_fine_run_as_the_coarse_one_would() {
+        // A bed 4 rows thick to 0.30 m with a tongue 2 rows thick on to 0.40 m, l0 = 5 mm: at
+        // its own l0 the tongue is bed (2 l0 thick); at 2 l0 it is not, as a 10 mm run's
+        // second layer would not be there.
+        let l0 = 0.005;
+        let row = |x0: usize, x1: usize, j: usize| {
+            (x0..x1).map(move |i| ((i as f64 + 0.5) * l0, (j as f64 + 0.5) * l0))
+        };
+        let mut p: Vec<(f64, f64)> = (0..4).flat_map(|j| row(0, 60, j)).collect();
+        p.extend((0..2).flat_map(|j| row(60, 80, j)));
+        assert!((bed_front(p.iter().copied(), l0) - 0.40).abs() < 1e-12);
+        assert!((bed_front_at_scale(p.iter().copied(), 2.0 * l0, l0) - 0.30).abs() < 1e-12);
+        // The front is the foremost floor particle plus the run's own l0/2, not the scale's.
+        p.push((0.2988, 0.5 * l0));
+        let f = bed_front_at_scale(p.iter().copied(), 2.0 * l0, l0);
+        assert!((f - (0.2988 + 0.5 * l0)).abs() < 1e-12, "{f}");
+    }
+
+    #[test]
     fn bed_front_of_a_disordered_stretched_bed_is_within_a_particle_of_its_end() {
         // Three rows spaced 1.08 l0 along x with ±0.15 l0 deterministic jitter in x and y: some
         // columns (6, 19 and 21) miss a particle of a layer, none two in a row; the last
@@ -1743,12 +1802,15 @@ mod tests {
 
     #[test]
     fn self_convergence_compares_successive_resolutions_front_to_front() {
-        // A dam-break result with the front at scale (1 + T*) for its first n data times; its
-        // series goes through JSON with the rest, as a results file keeps it.
+        // A dam-break result with the front at scale (1 + T*) for its first n data times, 1 %
+        // behind that when read at twice its l0; its series goes through JSON with the rest,
+        // as a results file keeps it.
         let dam = |l0: f64, variant: Variant, tol: f64, courant: f64, scale: f64, n: usize| {
             let times = [0.5, 1.0, 1.5, 2.0];
-            let series: Vec<[f64; 2]> =
-                times[..n].iter().map(|&t| [t, scale * (1.0 + t)]).collect();
+            let series: Vec<[f64; 3]> = times[..n]
+                .iter()
+                .map(|&t| [t, scale * (1.0 + t), 0.99 * scale * (1.0 + t)])
+                .collect();
             let line = serde_json::json!({
                 "scene": "dambreak", "l0": l0, "variant": variant.as_str(),
                 "tolerance": tol, "courant": courant, "dt_max": 1.0,
@@ -1784,27 +1846,43 @@ mod tests {
         let (a, b) = (&steps[0], &steps[1]);
         assert_eq!((a.coarse_l0, a.fine_l0), (DAM_L / 10.0, DAM_L / 20.0));
         assert_eq!((b.coarse_l0, b.fine_l0), (DAM_L / 20.0, DAM_L / 40.0));
-        // (1.02 z − z) / (1.02 z) at every time.
-        assert!((a.front_rms_rel - 0.02 / 1.02).abs() < 1e-12, "{a:?}");
+        // The fine run read at the coarse one's scale: (1.02 · 0.99 z − z) / (1.02 · 0.99 z) at
+        // every time; each at its own l0: (1.02 z − z) / (1.02 z).
+        let f = 1.02 * 0.99;
+        assert!((a.front_rms_rel - (f - 1.0) / f).abs() < 1e-12, "{a:?}");
+        assert!((a.front_rms_rel_own - 0.02 / 1.02).abs() < 1e-12, "{a:?}");
         assert_eq!(a.front_samples, 4);
         assert!((a.fine_error - 0.102).abs() < 1e-12);
-        assert_eq!((b.front_rms_rel, b.front_samples), (0.0, 2));
+        assert!((b.front_rms_rel - 0.01 / 0.99).abs() < 1e-12, "{b:?}");
+        assert_eq!((b.front_rms_rel_own, b.front_samples), (0.0, 2));
         let md = to_markdown(&results);
         assert!(
-            md.contains("#### self-convergence") && md.contains("| 1.96 % | 4 | ok |"),
+            md.contains("#### self-convergence") && md.contains("| 0.97 % | 1.96 % | 4 | ok |"),
             "{md}"
         );
         // A duplicate appended later replaces the earlier row.
         results.push(dam(DAM_L / 40.0, hl, DEFAULT_TOL, DEFAULT_C, 1.04, 4));
         let b = &self_convergence(&results)[1];
-        assert!((b.front_rms_rel - 0.02 / 1.04).abs() < 1e-12, "{b:?}");
+        assert!((b.front_rms_rel_own - 0.02 / 1.04).abs() < 1e-12, "{b:?}");
         // Times that differ, a front at zero and fronts at the far wall are left out.
         let mut fine = results[2].clone();
         fine.spec.l0 = DAM_L / 20.0;
-        fine.front_series = vec![[0.5, 1.5], [1.1, 2.0], [1.5, 0.0], [2.0, 3.95]];
-        let s = &self_convergence(&[results[2].clone(), fine])[0];
+        fine.front_series = vec![
+            [0.5, 1.5, 1.5],
+            [1.1, 2.0, 2.0],
+            [1.5, 0.0, 0.0],
+            [2.0, 3.95, 3.95],
+        ];
+        let s = &self_convergence(&[results[2].clone(), fine.clone()])[0];
         assert_eq!(s.front_samples, 1, "{s:?}");
         assert!((s.front_rms_rel - 0.0).abs() < 1e-12, "{s:?}");
+        // Not a halving: no common scale to read the fine run at.
+        fine.spec.l0 = DAM_L / 30.0;
+        let s = &self_convergence(&[results[2].clone(), fine])[0];
+        assert!(
+            s.front_rms_rel.is_nan() && s.front_rms_rel_own == 0.0,
+            "{s:?}"
+        );
         // A scene without a front series: the error's change only; an unhealthy run shows.
         let mut lin = results[2].clone();
         lin.spec.scene = RefScene::Linear;
@@ -1817,7 +1895,7 @@ mod tests {
         assert_eq!(s.len(), 1);
         assert!(s[0].front_rms_rel.is_nan() && s[0].front_samples == 0);
         let md = to_markdown(&[lin, lin2]);
-        assert!(md.contains("| – | – | – | ok → unhealthy |"), "{md}");
+        assert!(md.contains("| – | – | – | – | ok → unhealthy |"), "{md}");
         assert!(to_markdown(&[]).is_empty());
     }
 
