@@ -130,7 +130,11 @@ pub struct RunResult {
     /// and Martin & Moyce's merged, in time order) up to where the run stopped, so that two
     /// resolutions can be compared with each other ([`self_convergence`], which compares a run's
     /// third column with the next coarser run's second). Empty for the other scenes.
-    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    #[serde(
+        default,
+        skip_serializing_if = "Vec::is_empty",
+        deserialize_with = "front_rows"
+    )]
     pub front_series: Vec<[f64; 3]>,
 }
 
@@ -141,6 +145,24 @@ fn nan_if_null<'de, D: serde::Deserializer<'de>>(d: D) -> Result<f64, D::Error> 
 
 fn nan() -> f64 {
     f64::NAN
+}
+
+/// `front_series` rows; a row of two (written before the at-scale column existed) reads its
+/// third as NaN, which no comparison uses.
+fn front_rows<'de, D: serde::Deserializer<'de>>(d: D) -> Result<Vec<[f64; 3]>, D::Error> {
+    use serde::de::Error;
+    let rows = Vec::<Vec<Option<f64>>>::deserialize(d)?;
+    rows.into_iter()
+        .map(|r| {
+            let v = |k: usize| r.get(k).copied().flatten().unwrap_or(f64::NAN);
+            match r.len() {
+                2 | 3 => Ok([v(0), v(1), v(2)]),
+                n => Err(D::Error::custom(format!(
+                    "front_series: a row of {n} numbers (expected [T*, Z/L, Z/L at 2 l0])"
+                ))),
+            }
+        })
+        .collect()
 }
 
 /// Size of a sweep.
@@ -490,7 +512,9 @@ pub fn bed_front_at_scale(
     scale: f64,
     l0: f64,
 ) -> f64 {
-    let (l0, particle_l0) = (scale, l0);
+    // Columns and layers are `scale` wide and high below; only the front's offset is the
+    // particles' own l0/2.
+    let (particle_l0, l0) = (l0, scale);
     // Per column: (has a floor-layer particle, has a second-layer particle, the largest x of
     // its floor-layer particles). A map, not a vector: a particle flung far away must not
     // allocate the columns up to it.
@@ -1024,8 +1048,9 @@ pub struct Refinement {
     pub front_rms_rel: f64,
     /// The same with each run read at its own l0 (the figure the error against the data uses).
     pub front_rms_rel_own: f64,
-    /// Data times the front comparison covers.
+    /// Data times the one-scale and the own-scale comparisons cover.
     pub front_samples: usize,
+    pub front_samples_own: usize,
 }
 
 /// [`Refinement`]s between successive resolutions of every scene and variant in `results`
@@ -1070,7 +1095,7 @@ pub fn self_convergence(results: &[RunResult]) -> Vec<Refinement> {
                     };
                     (rms, d.len())
                 };
-                let (own, _) = rms(1);
+                let (own, samples_own) = rms(1);
                 let (same, samples) = if halved { rms(2) } else { (f64::NAN, 0) };
                 out.push(Refinement {
                     scene,
@@ -1084,6 +1109,7 @@ pub fn self_convergence(results: &[RunResult]) -> Vec<Refinement> {
                     front_rms_rel: same,
                     front_rms_rel_own: own,
                     front_samples: samples,
+                    front_samples_own: samples_own,
                 });
             }
         }
@@ -1102,9 +1128,9 @@ fn self_convergence_markdown(results: &[RunResult]) -> String {
          reference tolerance and Courant number. The dam-break columns compare the two runs' \
          fronts with each other at the data times both reached, leaving out times when either \
          front is within the coarse l0 of the far wall: first with the fine run read at the \
-         coarse run's scale (one definition of the front, fluid at least 2 coarse l0 thick), \
-         then each at its own l0.\n\n\
-         | scene | variant | l0 [m] | primary error | change [points] | fronts, RMS difference | each at its own l0 | times compared | status |\n\
+         coarse run's scale (columns and layers 2 fine l0 wide, the cut-offs a run of twice its \
+         l0 uses), then each at its own l0.\n\n\
+         | scene | variant | l0 [m] | primary error | change [points] | fronts, RMS difference (one scale) | each at its own l0 | times compared (one scale / own) | status |\n\
          |---|---|---|---|---|---|---|---|---|\n",
     );
     for s in steps {
@@ -1118,7 +1144,7 @@ fn self_convergence_markdown(results: &[RunResult]) -> String {
         };
         let (front, own) = (pct(s.front_rms_rel), pct(s.front_rms_rel_own));
         let times = if dam {
-            s.front_samples.to_string()
+            format!("{} / {}", s.front_samples, s.front_samples_own)
         } else {
             "–".into()
         };
@@ -1700,6 +1726,13 @@ mod tests {
         p.extend((0..2).flat_map(|j| row(60, 80, j)));
         assert!((bed_front(p.iter().copied(), l0) - 0.40).abs() < 1e-12);
         assert!((bed_front_at_scale(p.iter().copied(), 2.0 * l0, l0) - 0.30).abs() < 1e-12);
+        // Two dry 5 mm columns (a gap of 10 mm) inside a 4-row bed end it at its own scale;
+        // at 10 mm they are one dry column, which is bridged, as a 10 mm run would see it.
+        let gap: Vec<(f64, f64)> = (0..4)
+            .flat_map(|j| row(0, 30, j).chain(row(32, 60, j)))
+            .collect();
+        assert!((bed_front(gap.iter().copied(), l0) - 0.15).abs() < 1e-12);
+        assert!((bed_front_at_scale(gap.iter().copied(), 2.0 * l0, l0) - 0.30).abs() < 1e-12);
         // The front is the foremost floor particle plus the run's own l0/2, not the scale's.
         p.push((0.2988, 0.5 * l0));
         let f = bed_front_at_scale(p.iter().copied(), 2.0 * l0, l0);
@@ -1857,7 +1890,7 @@ mod tests {
         assert_eq!((b.front_rms_rel_own, b.front_samples), (0.0, 2));
         let md = to_markdown(&results);
         assert!(
-            md.contains("#### self-convergence") && md.contains("| 0.97 % | 1.96 % | 4 | ok |"),
+            md.contains("#### self-convergence") && md.contains("| 0.97 % | 1.96 % | 4 / 4 | ok |"),
             "{md}"
         );
         // A duplicate appended later replaces the earlier row.
@@ -1867,15 +1900,30 @@ mod tests {
         // Times that differ, a front at zero and fronts at the far wall are left out.
         let mut fine = results[2].clone();
         fine.spec.l0 = DAM_L / 20.0;
+        // Columns two and three differ, so each comparison must filter on its own column:
+        // the own-scale one keeps T* = 0.5 and 1.5, the one-scale one 0.5 and 2.0.
         fine.front_series = vec![
             [0.5, 1.5, 1.5],
             [1.1, 2.0, 2.0],
-            [1.5, 0.0, 0.0],
-            [2.0, 3.95, 3.95],
+            [1.5, 2.5, 0.0],
+            [2.0, 3.95, 3.0],
         ];
         let s = &self_convergence(&[results[2].clone(), fine.clone()])[0];
-        assert_eq!(s.front_samples, 1, "{s:?}");
+        assert_eq!((s.front_samples, s.front_samples_own), (2, 2), "{s:?}");
         assert!((s.front_rms_rel - 0.0).abs() < 1e-12, "{s:?}");
+        assert!((s.front_rms_rel_own - 0.0).abs() < 1e-12, "{s:?}");
+        fine.front_series[3] = [2.0, 3.95, 3.95];
+        let s = &self_convergence(&[results[2].clone(), fine.clone()])[0];
+        assert_eq!((s.front_samples, s.front_samples_own), (1, 2), "{s:?}");
+        // A row of two (an older results file) reads, without the at-scale column.
+        let mut old = serde_json::to_value(&results[2]).unwrap();
+        old["front_series"] = serde_json::json!([[0.5, 1.5], [1.0, 2.0]]);
+        let back = parse_results(&old.to_string()).unwrap().remove(0);
+        assert_eq!(back.front_series.len(), 2);
+        assert!(back.front_series[1][1] == 2.0 && back.front_series[1][2].is_nan());
+        old["front_series"] = serde_json::json!([[0.5]]);
+        let e = parse_results(&old.to_string()).unwrap_err();
+        assert!(e.contains("a row of 1 numbers"), "{e}");
         // Not a halving: no common scale to read the fine run at.
         fine.spec.l0 = DAM_L / 30.0;
         let s = &self_convergence(&[results[2].clone(), fine])[0];
