@@ -512,23 +512,22 @@ pub fn bed_front_at_scale(
     scale: f64,
     l0: f64,
 ) -> f64 {
-    // Columns and layers are `scale` wide and high below; only the front's offset is the
+    // Columns and layers are `scale` wide and high; only the front's offset is the
     // particles' own l0/2.
-    let (particle_l0, l0) = (l0, scale);
     // Per column: (has a floor-layer particle, has a second-layer particle, the largest x of
     // its floor-layer particles). A map, not a vector: a particle flung far away must not
     // allocate the columns up to it.
     let mut cols = std::collections::BTreeMap::<i64, (bool, bool, f64)>::new();
     for (x, y) in positions {
-        if !(x.is_finite() && y < 2.5 * l0) {
+        if !(x.is_finite() && y < 2.5 * scale) {
             continue;
         }
-        let c = cols.entry((x.max(0.0) / l0).floor() as i64).or_insert((
+        let c = cols.entry((x.max(0.0) / scale).floor() as i64).or_insert((
             false,
             false,
             f64::NEG_INFINITY,
         ));
-        if y < l0 {
+        if y < scale {
             c.0 = true;
             c.2 = c.2.max(x);
         } else {
@@ -555,7 +554,7 @@ pub fn bed_front_at_scale(
         }
         j += 1;
     }
-    cols[&last].2 + 0.5 * particle_l0
+    cols[&last].2 + 0.5 * l0
 }
 
 /// [`bed_front`] of a simulation's fluid.
