@@ -1134,13 +1134,8 @@ fn self_convergence_markdown(results: &[RunResult]) -> String {
     );
     for s in steps {
         let dam = s.scene == RefScene::Dambreak;
-        let pct = |v: f64| {
-            if v.is_finite() {
-                format!("{:.2} %", 100.0 * v)
-            } else {
-                "–".to_string()
-            }
-        };
+        // A front difference reads as the dam break's error does ("x.xx %", "–" if none).
+        let pct = |v: f64| fmt_err(RefScene::Dambreak, v, false);
         let (front, own) = (pct(s.front_rms_rel), pct(s.front_rms_rel_own));
         let times = if dam {
             format!("{} / {}", s.front_samples, s.front_samples_own)
