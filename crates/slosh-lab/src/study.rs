@@ -126,16 +126,34 @@ pub struct RunResult {
     /// Linear scene: RMS residual of the fit over its amplitude.
     #[serde(default = "nan", deserialize_with = "nan_if_null")]
     pub fit_rms_rel: f64,
-    /// Dam break: [T*, Z/L, Z/L read at twice the run's l0] at each data time T* (Koshizuka's
-    /// and Martin & Moyce's merged, in time order) up to where the run stopped, so that two
-    /// resolutions can be compared with each other ([`self_convergence`], which compares a run's
-    /// third column with the next coarser run's second). Empty for the other scenes.
+    /// Dam break: [T*, Z/L, Z/L read at twice the run's l0, Z/L read at
+    /// [`FRONT_DEPTH_SCALE`]] at each data time T* (Koshizuka's and Martin & Moyce's merged, in
+    /// time order) up to where the run stopped, so that two resolutions can be compared with
+    /// each other ([`self_convergence`], which compares a run's third column with the next
+    /// coarser run's second, and the fourth columns with each other). Empty for the other
+    /// scenes; the fourth column is NaN for a run coarser than the depth scale.
     #[serde(
         default,
         skip_serializing_if = "Vec::is_empty",
         deserialize_with = "front_rows"
     )]
-    pub front_series: Vec<[f64; 3]>,
+    pub front_series: Vec<FrontRow>,
+}
+
+/// One row of [`RunResult::front_series`]: T* and the front Z/L read three ways
+/// ([`front_col`]).
+pub type FrontRow = [f64; 4];
+
+/// Columns of a [`FrontRow`].
+pub mod front_col {
+    /// The data time T*.
+    pub const TIME: usize = 0;
+    /// The front at the run's own l0 ([`super::bed_front`]).
+    pub const OWN: usize = 1;
+    /// The front read at twice the run's l0, as a run of twice the spacing reads its own.
+    pub const TWICE: usize = 2;
+    /// The front read at [`super::FRONT_DEPTH_SCALE`], the same for every run.
+    pub const DEPTH: usize = 3;
 }
 
 /// serde_json writes NaN as null; read it back as NaN.
@@ -147,18 +165,19 @@ fn nan() -> f64 {
     f64::NAN
 }
 
-/// `front_series` rows; a row of two (written before the at-scale column existed) reads its
-/// third as NaN, which no comparison uses.
-fn front_rows<'de, D: serde::Deserializer<'de>>(d: D) -> Result<Vec<[f64; 3]>, D::Error> {
+/// `front_series` rows; a row of two or three (written before the at-scale or the depth-scale
+/// column existed) reads the missing columns as NaN, which no comparison uses.
+fn front_rows<'de, D: serde::Deserializer<'de>>(d: D) -> Result<Vec<FrontRow>, D::Error> {
     use serde::de::Error;
     let rows = Vec::<Vec<Option<f64>>>::deserialize(d)?;
     rows.into_iter()
         .map(|r| {
             let v = |k: usize| r.get(k).copied().flatten().unwrap_or(f64::NAN);
             match r.len() {
-                2 | 3 => Ok([v(0), v(1), v(2)]),
+                2..=4 => Ok([v(0), v(1), v(2), v(3)]),
                 n => Err(D::Error::custom(format!(
-                    "front_series: a row of {n} numbers (expected [T*, Z/L, Z/L at 2 l0])"
+                    "front_series: a row of {n} numbers (expected [T*, Z/L, Z/L at 2 l0, \
+                     Z/L at the depth scale])"
                 ))),
             }
         })
@@ -233,6 +252,20 @@ pub fn sweep(kind: Sweep, scenes: &[RefScene]) -> Vec<RunSpec> {
             Sweep::Quick => (l0s[0], &[1e-4], &[0.15], &[Variant::HlHv]),
             _ => (l0s[1], &[1e-3, 1e-5], &[0.05, 0.15, 0.5], &variants),
         };
+        if kind == Sweep::Full && s == RefScene::Dambreak {
+            // One more halving, to see where the self-convergence goes (7 min a run here).
+            for variant in variants {
+                v.push(spec(s, DAM_FINEST, variant, DEFAULT_TOL, DEFAULT_C));
+            }
+            // The ensembles of the two finest resolutions of the l0 ladder (front_ensembles).
+            for &l0 in &l0s[2..] {
+                for variant in variants {
+                    for tol in ENSEMBLE_TOLS {
+                        v.push(spec(s, l0, variant, tol, DEFAULT_C));
+                    }
+                }
+            }
+        }
         for &variant in vs {
             for &tol in tols {
                 v.push(spec(s, mid, variant, tol, DEFAULT_C));
@@ -253,6 +286,16 @@ pub fn sweep(kind: Sweep, scenes: &[RefScene]) -> Vec<RunSpec> {
 pub const DAM_L: f64 = 0.146;
 /// Dam-break tank length in units of L: the front stops at Z/L = 4.
 const DAM_TANK_LENGTHS: f64 = 4.0;
+/// One scale [m] at which every dam-break run at least as fine also reads its front
+/// ([`bed_front_at_scale`]): the leading edge of a bed about this deep, the same fluid at every
+/// resolution. The thinnest bed that a run's own reading counts halves with l0, so the
+/// tongue ahead of it is read further out the finer the run (docs/ACCURACY.md: at L/160 the
+/// own-scale front leads L/80's by about 3 %); at a fixed depth the figure is one quantity of
+/// the flow. L/20, the second-coarsest resolution swept (7.3 mm).
+pub const FRONT_DEPTH_SCALE: f64 = DAM_L / 20.0;
+/// The dam break's finest resolution in the full sweep, one halving past the l0 ladder
+/// ([`RefScene::l0s`]): L/160, 0.91 mm, 56 000 particles.
+const DAM_FINEST: f64 = DAM_L / 160.0;
 const KOSHIZUKA: &str = include_str!("../../../cases/data/dambreak_front_koshizuka_1995.csv");
 const MARTIN_MOYCE: &str = include_str!("../../../cases/data/dambreak_front_martin_moyce_1952.csv");
 
@@ -628,7 +671,7 @@ struct Measured {
     e1: f64,
     e2: f64,
     fit: Option<DecayFit>,
-    front_series: Vec<[f64; 3]>,
+    front_series: Vec<FrontRow>,
 }
 
 /// The linear scene's damped-sine figures.
@@ -744,7 +787,12 @@ fn measure(s: &RunSpec) -> Result<Measured, String> {
                 let zs = surge_front(&sim) / DAM_L;
                 sq[set].push(((zs - z) / z).powi(2));
                 let coarser = surge_front_at_scale(&sim, 2.0 * sim.l0()) / DAM_L;
-                front_series.push([tt, zs, coarser]);
+                let depth = if sim.l0() <= FRONT_DEPTH_SCALE * (1.0 + 1e-9) {
+                    surge_front_at_scale(&sim, FRONT_DEPTH_SCALE) / DAM_L
+                } else {
+                    f64::NAN
+                };
+                front_series.push([tt, zs, coarser, depth]);
             }
             (mean(&sq[0]).sqrt(), mean(&sq[1]).sqrt(), status)
         }
@@ -1020,6 +1068,7 @@ pub fn to_markdown(results: &[RunResult]) -> String {
         }
     }
     md.push_str(&self_convergence_markdown(results));
+    md.push_str(&front_ensembles_markdown(results));
     md
 }
 
@@ -1038,18 +1087,51 @@ pub struct Refinement {
     /// The two runs' statuses ("ok", "unhealthy: …", "error: …").
     pub coarse_status: String,
     pub fine_status: String,
-    /// Dam break: RMS of (Z_fine − Z_coarse) / Z_fine over the data times both runs reached
-    /// with both fronts short of the far wall by more than the coarse l0 (two fronts stopped
-    /// at the wall agree whatever the resolution), the fine run read at the coarse run's
-    /// scale ([`bed_front_at_scale`]; the fine l0 must be half the coarse): the two runs
-    /// compared with each other on one definition of the front. NaN for the other scenes, or
-    /// when no time qualifies.
-    pub front_rms_rel: f64,
-    /// The same with each run read at its own l0 (the figure the error against the data uses).
-    pub front_rms_rel_own: f64,
-    /// Data times the one-scale and the own-scale comparisons cover.
-    pub front_samples: usize,
-    pub front_samples_own: usize,
+    /// Dam break: the two runs' fronts compared with each other; NaN and no times for the
+    /// other scenes.
+    pub fronts: FrontComparison,
+}
+
+/// Two dam-break front series compared ([`front_rms`]: RMS of (Z_fine − Z_coarse) / Z_fine
+/// over the data times both reached with both fronts short of the far wall by more than the
+/// coarse l0, since two fronts stopped at the wall agree whatever the resolution), three ways;
+/// each figure NaN when no time qualifies.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FrontComparison {
+    /// The fine run read at the coarse run's scale ([`bed_front_at_scale`]; NaN unless the fine
+    /// l0 is half the coarse): one definition of the front for both.
+    pub one_scale: f64,
+    /// Each run read at its own l0 (the figure the error against the data uses).
+    pub own: f64,
+    /// Both read at [`FRONT_DEPTH_SCALE`] (NaN for a run coarser than it).
+    pub depth: f64,
+    /// Data times each comparison covers.
+    pub samples_one_scale: usize,
+    pub samples_own: usize,
+    pub samples_depth: usize,
+}
+
+impl FrontComparison {
+    fn of(coarse: &[FrontRow], fine: &[FrontRow], coarse_l0: f64, fine_l0: f64) -> Self {
+        use front_col::{DEPTH, OWN, TWICE};
+        let at_wall = DAM_TANK_LENGTHS - coarse_l0 / DAM_L;
+        let rms = |cols| front_rms(coarse, fine, cols, at_wall);
+        let (own, samples_own) = rms((OWN, OWN));
+        let (one_scale, samples_one_scale) = if halved(coarse_l0, fine_l0) {
+            rms((OWN, TWICE))
+        } else {
+            (f64::NAN, 0)
+        };
+        let (depth, samples_depth) = rms((DEPTH, DEPTH));
+        FrontComparison {
+            one_scale,
+            own,
+            depth,
+            samples_one_scale,
+            samples_own,
+            samples_depth,
+        }
+    }
 }
 
 /// [`Refinement`]s between successive resolutions of every scene and variant in `results`
@@ -1074,28 +1156,12 @@ pub fn self_convergence(results: &[RunResult]) -> Vec<Refinement> {
             rows.sort_by(|a, b| b.spec.l0.total_cmp(&a.spec.l0));
             for pair in rows.windows(2) {
                 let (coarse, fine) = (pair[0], pair[1]);
-                // Both series follow the same data times in the same order; a run that
-                // stopped early has a shorter one.
-                let at_wall = DAM_TANK_LENGTHS - coarse.spec.l0 / DAM_L;
-                let halved = (coarse.spec.l0 - 2.0 * fine.spec.l0).abs() <= 1e-9 * coarse.spec.l0;
-                // RMS of (Z_fine − Z_coarse) / Z_fine with the fine run's column `k`.
-                let rms = |k: usize| {
-                    let d: Vec<f64> = coarse
-                        .front_series
-                        .iter()
-                        .zip(&fine.front_series)
-                        .filter(|(c, f)| c[0] == f[0] && f[k] > 0.0 && c[1].max(f[k]) < at_wall)
-                        .map(|(c, f)| ((f[k] - c[1]) / f[k]).powi(2))
-                        .collect();
-                    let rms = if d.is_empty() {
-                        f64::NAN
-                    } else {
-                        mean(&d).sqrt()
-                    };
-                    (rms, d.len())
-                };
-                let (own, samples_own) = rms(1);
-                let (same, samples) = if halved { rms(2) } else { (f64::NAN, 0) };
+                let fronts = FrontComparison::of(
+                    &coarse.front_series,
+                    &fine.front_series,
+                    coarse.spec.l0,
+                    fine.spec.l0,
+                );
                 out.push(Refinement {
                     scene,
                     variant,
@@ -1105,15 +1171,232 @@ pub fn self_convergence(results: &[RunResult]) -> Vec<Refinement> {
                     fine_error: fine.error,
                     coarse_status: coarse.status.clone(),
                     fine_status: fine.status.clone(),
-                    front_rms_rel: same,
-                    front_rms_rel_own: own,
-                    front_samples: samples,
-                    front_samples_own: samples_own,
+                    fronts,
                 });
             }
         }
     }
     out
+}
+
+/// Whether `fine` is half of `coarse` (so the fine run's front read at twice its l0 is read at
+/// the coarse run's scale).
+fn halved(coarse: f64, fine: f64) -> bool {
+    (coarse - 2.0 * fine).abs() <= 1e-9 * coarse
+}
+
+/// RMS of (Z_fine − Z_coarse) / Z_fine of two front series ([`RunResult::front_series`]), the
+/// coarse one's column `kc` against the fine one's `kf` ([`front_col`]), over the data times
+/// both reached with a positive fine front, a finite coarse one and both short of `at_wall`
+/// [Z/L]; with the count of those times (NaN and 0 when there are none). Both series follow
+/// the same data times in the same order; a run that stopped early has a shorter one.
+fn front_rms(
+    coarse: &[FrontRow],
+    fine: &[FrontRow],
+    (kc, kf): (usize, usize),
+    at_wall: f64,
+) -> (f64, usize) {
+    let t = front_col::TIME;
+    let d: Vec<f64> = coarse
+        .iter()
+        .zip(fine)
+        .filter(|(c, f)| {
+            c[t] == f[t] && f[kf] > 0.0 && c[kc].is_finite() && c[kc].max(f[kf]) < at_wall
+        })
+        .map(|(c, f)| ((f[kf] - c[kc]) / f[kf]).powi(2))
+        .collect();
+    if d.is_empty() {
+        (f64::NAN, 0)
+    } else {
+        (mean(&d).sqrt(), d.len())
+    }
+}
+
+/// PPE tolerances tighter than the study's reference at which the two finest dam-break
+/// resolutions run again ([`front_ensembles`]). The pressure moves by less than the reference
+/// tolerance, so each run is the same discretisation; but a breaking flow grows round-off into
+/// another realisation of the particles (docs/ACCURACY.md: 0.7–1.0 % RMS between the fronts of
+/// one resolution), about what two resolutions differ by.
+pub const ENSEMBLE_TOLS: [f64; 2] = [1e-9, 1e-10];
+
+/// One refinement step of the dam break compared through ensembles: each resolution's runs at
+/// the reference tolerance and at [`ENSEMBLE_TOLS`], their fronts averaged at each data time.
+#[derive(Debug, Clone, PartialEq)]
+pub struct FrontEnsemble {
+    pub variant: Variant,
+    pub coarse_l0: f64,
+    pub fine_l0: f64,
+    pub coarse_members: usize,
+    pub fine_members: usize,
+    /// The members' mean fronts compared.
+    pub means: FrontComparison,
+    /// Run-to-run scatter of one resolution: [`front_rms`] between two of its members at their
+    /// own l0, the mean over all pairs. A single pair of runs compares two realisations, so
+    /// its difference carries about √2 × this on top of the resolutions' own difference.
+    pub coarse_spread: f64,
+    pub fine_spread: f64,
+}
+
+/// [`FrontEnsemble`]s between successive dam-break resolutions that both have at least two
+/// members (runs at the reference Courant number and at the reference tolerance or one of
+/// [`ENSEMBLE_TOLS`]; of duplicates the last).
+pub fn front_ensembles(results: &[RunResult]) -> Vec<FrontEnsemble> {
+    let mut out = Vec::new();
+    for variant in [Variant::SlSv, Variant::HlHv] {
+        // Members by resolution, coarse first; one per tolerance.
+        let mut groups: Vec<(f64, Vec<&RunResult>)> = Vec::new();
+        for r in results.iter().filter(|r| {
+            r.spec.scene == RefScene::Dambreak
+                && r.spec.variant == variant
+                && r.spec.courant == DEFAULT_C
+                && (r.spec.tolerance == DEFAULT_TOL || ENSEMBLE_TOLS.contains(&r.spec.tolerance))
+        }) {
+            let group = match groups.iter_mut().find(|(l0, _)| *l0 == r.spec.l0) {
+                Some((_, g)) => g,
+                None => {
+                    groups.push((r.spec.l0, Vec::new()));
+                    &mut groups.last_mut().expect("just pushed").1
+                }
+            };
+            match group
+                .iter_mut()
+                .find(|q| q.spec.tolerance == r.spec.tolerance)
+            {
+                Some(q) => *q = r,
+                None => group.push(r),
+            }
+        }
+        groups.retain(|(_, g)| g.len() >= 2);
+        groups.sort_by(|a, b| b.0.total_cmp(&a.0));
+        for pair in groups.windows(2) {
+            let ((coarse_l0, coarse), (fine_l0, fine)) = (&pair[0], &pair[1]);
+            let means = FrontComparison::of(
+                &mean_fronts(coarse),
+                &mean_fronts(fine),
+                *coarse_l0,
+                *fine_l0,
+            );
+            out.push(FrontEnsemble {
+                variant,
+                coarse_l0: *coarse_l0,
+                fine_l0: *fine_l0,
+                coarse_members: coarse.len(),
+                fine_members: fine.len(),
+                means,
+                coarse_spread: member_spread(coarse),
+                fine_spread: member_spread(fine),
+            });
+        }
+    }
+    out
+}
+
+/// The members' front series averaged at each data time, up to where the shortest stopped; a
+/// column is NaN at a time where a member's front is not positive.
+fn mean_fronts(members: &[&RunResult]) -> Vec<FrontRow> {
+    let len = members
+        .iter()
+        .map(|r| r.front_series.len())
+        .min()
+        .unwrap_or(0);
+    (0..len)
+        .map(|i| {
+            let t = members[0].front_series[i][front_col::TIME];
+            let mut row = [t, 0.0, 0.0, 0.0];
+            let same_time = members
+                .iter()
+                .all(|r| r.front_series[i][front_col::TIME] == t);
+            for (k, cell) in row.iter_mut().enumerate().skip(1) {
+                let values: Vec<f64> = members.iter().map(|r| r.front_series[i][k]).collect();
+                *cell = if same_time && values.iter().all(|v| *v > 0.0) {
+                    mean(&values)
+                } else {
+                    f64::NAN
+                };
+            }
+            row
+        })
+        .collect()
+}
+
+/// Mean over all pairs of members of the [`front_rms`] between their fronts at their own l0.
+fn member_spread(members: &[&RunResult]) -> f64 {
+    let mut spreads = Vec::new();
+    for (i, a) in members.iter().enumerate() {
+        for b in &members[i + 1..] {
+            let at_wall = DAM_TANK_LENGTHS - a.spec.l0 / DAM_L;
+            let own = (front_col::OWN, front_col::OWN);
+            let (rms, n) = front_rms(&a.front_series, &b.front_series, own, at_wall);
+            if n > 0 {
+                spreads.push(rms);
+            }
+        }
+    }
+    if spreads.is_empty() {
+        f64::NAN
+    } else {
+        mean(&spreads)
+    }
+}
+
+/// The markdown table of [`front_ensembles`]; empty when there are none.
+fn front_ensembles_markdown(results: &[RunResult]) -> String {
+    let ensembles = front_ensembles(results);
+    if ensembles.is_empty() {
+        return String::new();
+    }
+    let tols: Vec<String> = ENSEMBLE_TOLS.iter().map(|t| format!("{t:.0e}")).collect();
+    let mut md = format!(
+        "\n#### dam-break ensembles\n\nEach row: one refinement step of the dam break, each \
+         resolution run at the reference tolerance and again at {}. The pressure moves by less \
+         than the reference tolerance, so the runs are one discretisation in different \
+         realisations of the round-off, which a breaking flow grows. Their fronts are averaged \
+         at each data time and the means compared as in the self-convergence table. The spread \
+         is the RMS difference between two members of one resolution (each at its own l0, the \
+         mean over the pairs): a single pair of runs carries about √2 × it on top of what the \
+         resolutions differ by.\n\n\
+         | variant | l0 [m] | members | {FRONT_COLUMNS} | spread, coarse / fine |\n\
+         |---|---|---|---|---|---|---|---|\n",
+        tols.join(" and ")
+    );
+    let pct = |v: f64| fmt_err(RefScene::Dambreak, v, false);
+    for e in ensembles {
+        let _ = writeln!(
+            md,
+            "| {} | {:.5} → {:.5} | {} / {} | {} | {} / {} |",
+            e.variant.as_str(),
+            e.coarse_l0,
+            e.fine_l0,
+            e.coarse_members,
+            e.fine_members,
+            front_cells(&e.means),
+            pct(e.coarse_spread),
+            pct(e.fine_spread),
+        );
+    }
+    md
+}
+
+/// Headers of the three [`FrontComparison`] columns and their data times.
+const FRONT_COLUMNS: &str = "fronts, RMS difference (one scale) | each at its own l0 | both at \
+     the depth scale L/20 | times compared (one scale / own / depth)";
+
+/// The cells under [`FRONT_COLUMNS`]; "–" where a figure is missing, and for a scene without
+/// fronts.
+fn front_cells(f: &FrontComparison) -> String {
+    let pct = |v: f64| fmt_err(RefScene::Dambreak, v, false);
+    if f.samples_own == 0 && f.samples_one_scale == 0 && f.samples_depth == 0 {
+        return "– | – | – | –".into();
+    }
+    format!(
+        "{} | {} | {} | {} / {} / {}",
+        pct(f.one_scale),
+        pct(f.own),
+        pct(f.depth),
+        f.samples_one_scale,
+        f.samples_own,
+        f.samples_depth
+    )
 }
 
 /// The markdown table of [`self_convergence`]; empty when no scene has two resolutions.
@@ -1122,26 +1405,19 @@ fn self_convergence_markdown(results: &[RunResult]) -> String {
     if steps.is_empty() {
         return String::new();
     }
-    let mut md = String::from(
+    let mut md = format!(
         "\n#### self-convergence\n\nEach row: two successive resolutions of one variant at the \
          reference tolerance and Courant number. The dam-break columns compare the two runs' \
          fronts with each other at the data times both reached, leaving out times when either \
          front is within the coarse l0 of the far wall: first with the fine run read at the \
          coarse run's scale (columns and layers 2 fine l0 wide, the cut-offs a run of twice its \
-         l0 uses), then each at its own l0.\n\n\
-         | scene | variant | l0 [m] | primary error | change [points] | fronts, RMS difference (one scale) | each at its own l0 | times compared (one scale / own) | status |\n\
-         |---|---|---|---|---|---|---|---|---|\n",
+         l0 uses), then each at its own l0, then both at one depth scale for all resolutions \
+         (L/20: the front of a bed about 7.3 mm deep, the same fluid at every l0).\n\n\
+         | scene | variant | l0 [m] | primary error | change [points] | {FRONT_COLUMNS} | status |\n\
+         |---|---|---|---|---|---|---|---|---|---|\n",
     );
     for s in steps {
-        let dam = s.scene == RefScene::Dambreak;
-        // A front difference reads as the dam break's error does ("x.xx %", "–" if none).
-        let pct = |v: f64| fmt_err(RefScene::Dambreak, v, false);
-        let (front, own) = (pct(s.front_rms_rel), pct(s.front_rms_rel_own));
-        let times = if dam {
-            format!("{} / {}", s.front_samples, s.front_samples_own)
-        } else {
-            "–".into()
-        };
+        let fronts = front_cells(&s.fronts);
         let change = s.fine_error - s.coarse_error;
         let change = if change.is_finite() {
             format!("{:+.2}", 100.0 * change)
@@ -1157,7 +1433,7 @@ fn self_convergence_markdown(results: &[RunResult]) -> String {
         };
         let _ = writeln!(
             md,
-            "| {} | {} | {:.5} → {:.5} | {} → {} | {change} | {front} | {own} | {times} | {status} |",
+            "| {} | {} | {:.5} → {:.5} | {} → {} | {change} | {fronts} | {status} |",
             s.scene.as_str(),
             s.variant.as_str(),
             s.coarse_l0,
@@ -1772,6 +2048,11 @@ mod tests {
             let sim = Simulation::new(build_scene(s, &std::env::temp_dir()).unwrap()).unwrap();
             let f = surge_front(&sim);
             assert!((f / DAM_L - 1.0).abs() < 1e-9, "l0 {}: {f}", s.l0);
+            // And read at the depth scale, by every run at least as fine.
+            if s.l0 <= FRONT_DEPTH_SCALE * (1.0 + 1e-9) {
+                let f = surge_front_at_scale(&sim, FRONT_DEPTH_SCALE);
+                assert!((f / DAM_L - 1.0).abs() < 1e-9, "l0 {}: {f}", s.l0);
+            }
         }
     }
 
@@ -1827,36 +2108,40 @@ mod tests {
         );
     }
 
+    /// A dam-break result with the front at scale (1 + T*) for its first n data times, 1 %
+    /// behind that when read at twice its l0, and at (scale + 0.01) (1 + T*) at the depth
+    /// scale; its series goes through JSON with the rest, as a results file keeps it.
+    fn dam(l0: f64, variant: Variant, tol: f64, courant: f64, scale: f64, n: usize) -> RunResult {
+        let times = [0.5, 1.0, 1.5, 2.0];
+        let series: Vec<FrontRow> = times[..n]
+            .iter()
+            .map(|&t| {
+                let z = 1.0 + t;
+                [t, scale * z, 0.99 * scale * z, (scale + 0.01) * z]
+            })
+            .collect();
+        let line = serde_json::json!({
+            "scene": "dambreak", "l0": l0, "variant": variant.as_str(),
+            "tolerance": tol, "courant": courant, "dt_max": 1.0,
+            "status": "ok", "wall_s": 1.0, "steps": 1, "particle_steps": 1.0,
+            "fluid": 1, "total": 1, "metric": "front_rms_rel_koshizuka",
+            "error": 0.1 * scale, "metric2": "front_rms_rel_martin_moyce", "error2": 0.1,
+            "front_series": series,
+        });
+        let r = parse_results(&line.to_string()).unwrap().remove(0);
+        assert_eq!(r.front_series, series);
+        // And back: the series is written with the row.
+        let text = serde_json::to_string(&r).unwrap();
+        let back = serde_json::to_string(&parse_results(&text).unwrap()[0]).unwrap();
+        assert!(
+            text.contains("\"front_series\":[[0.5,") && back == text,
+            "{text}"
+        );
+        r
+    }
+
     #[test]
     fn self_convergence_compares_successive_resolutions_front_to_front() {
-        // A dam-break result with the front at scale (1 + T*) for its first n data times, 1 %
-        // behind that when read at twice its l0; its series goes through JSON with the rest,
-        // as a results file keeps it.
-        let dam = |l0: f64, variant: Variant, tol: f64, courant: f64, scale: f64, n: usize| {
-            let times = [0.5, 1.0, 1.5, 2.0];
-            let series: Vec<[f64; 3]> = times[..n]
-                .iter()
-                .map(|&t| [t, scale * (1.0 + t), 0.99 * scale * (1.0 + t)])
-                .collect();
-            let line = serde_json::json!({
-                "scene": "dambreak", "l0": l0, "variant": variant.as_str(),
-                "tolerance": tol, "courant": courant, "dt_max": 1.0,
-                "status": "ok", "wall_s": 1.0, "steps": 1, "particle_steps": 1.0,
-                "fluid": 1, "total": 1, "metric": "front_rms_rel_koshizuka",
-                "error": 0.1 * scale, "metric2": "front_rms_rel_martin_moyce", "error2": 0.1,
-                "front_series": series,
-            });
-            let r = parse_results(&line.to_string()).unwrap().remove(0);
-            assert_eq!(r.front_series, series);
-            // And back: the series is written with the row.
-            let text = serde_json::to_string(&r).unwrap();
-            let back = serde_json::to_string(&parse_results(&text).unwrap()[0]).unwrap();
-            assert!(
-                text.contains("\"front_series\":[[0.5,") && back == text,
-                "{text}"
-            );
-            r
-        };
         let hl = Variant::HlHv;
         let mut results = vec![
             // Stopped after two data times: compared over those two.
@@ -1870,61 +2155,91 @@ mod tests {
         ];
         let steps = self_convergence(&results);
         assert_eq!(steps.len(), 2, "{steps:?}");
-        let (a, b) = (&steps[0], &steps[1]);
-        assert_eq!((a.coarse_l0, a.fine_l0), (DAM_L / 10.0, DAM_L / 20.0));
-        assert_eq!((b.coarse_l0, b.fine_l0), (DAM_L / 20.0, DAM_L / 40.0));
+        let (a, b) = (&steps[0].fronts, &steps[1].fronts);
+        assert_eq!(
+            (steps[0].coarse_l0, steps[0].fine_l0),
+            (DAM_L / 10.0, DAM_L / 20.0)
+        );
+        assert_eq!(
+            (steps[1].coarse_l0, steps[1].fine_l0),
+            (DAM_L / 20.0, DAM_L / 40.0)
+        );
         // The fine run read at the coarse one's scale: (1.02 · 0.99 z − z) / (1.02 · 0.99 z) at
-        // every time; each at its own l0: (1.02 z − z) / (1.02 z).
+        // every time; each at its own l0: (1.02 z − z) / (1.02 z); both at the depth scale:
+        // (1.03 z − 1.01 z) / (1.03 z).
         let f = 1.02 * 0.99;
-        assert!((a.front_rms_rel - (f - 1.0) / f).abs() < 1e-12, "{a:?}");
-        assert!((a.front_rms_rel_own - 0.02 / 1.02).abs() < 1e-12, "{a:?}");
-        assert_eq!(a.front_samples, 4);
-        assert!((a.fine_error - 0.102).abs() < 1e-12);
-        assert!((b.front_rms_rel - 0.01 / 0.99).abs() < 1e-12, "{b:?}");
-        assert_eq!((b.front_rms_rel_own, b.front_samples), (0.0, 2));
+        assert!((a.one_scale - (f - 1.0) / f).abs() < 1e-12, "{a:?}");
+        assert!((a.own - 0.02 / 1.02).abs() < 1e-12, "{a:?}");
+        assert!((a.depth - 0.02 / 1.03).abs() < 1e-12, "{a:?}");
+        assert_eq!((a.samples_one_scale, a.samples_depth), (4, 4));
+        assert!((steps[0].fine_error - 0.102).abs() < 1e-12);
+        assert!((b.one_scale - 0.01 / 0.99).abs() < 1e-12, "{b:?}");
+        assert_eq!((b.own, b.depth, b.samples_own), (0.0, 0.0, 2));
         let md = to_markdown(&results);
         assert!(
-            md.contains("#### self-convergence") && md.contains("| 0.97 % | 1.96 % | 4 / 4 | ok |"),
+            md.contains("#### self-convergence")
+                && md.contains("| 0.97 % | 1.96 % | 1.94 % | 4 / 4 / 4 | ok |"),
             "{md}"
         );
         // A duplicate appended later replaces the earlier row.
         results.push(dam(DAM_L / 40.0, hl, DEFAULT_TOL, DEFAULT_C, 1.04, 4));
-        let b = &self_convergence(&results)[1];
-        assert!((b.front_rms_rel_own - 0.02 / 1.04).abs() < 1e-12, "{b:?}");
+        let b = &self_convergence(&results)[1].fronts;
+        assert!((b.own - 0.02 / 1.04).abs() < 1e-12, "{b:?}");
         // Times that differ, a front at zero and fronts at the far wall are left out.
         let mut fine = results[2].clone();
         fine.spec.l0 = DAM_L / 20.0;
-        // Columns two and three differ, so each comparison must filter on its own column:
-        // the own-scale one keeps T* = 0.5 and 1.5, the one-scale one 0.5 and 2.0.
+        // The columns differ, so each comparison must filter on its own column: the
+        // own-scale one keeps T* = 0.5 and 1.5, the one-scale one 0.5 and 2.0, the depth one
+        // 0.5 only.
         fine.front_series = vec![
-            [0.5, 1.5, 1.5],
-            [1.1, 2.0, 2.0],
-            [1.5, 2.5, 0.0],
-            [2.0, 3.95, 3.0],
+            [0.5, 1.5, 1.5, 1.515],
+            [1.1, 2.0, 2.0, 2.01],
+            [1.5, 2.5, 0.0, 0.0],
+            [2.0, 3.95, 3.0, 3.95],
         ];
-        let s = &self_convergence(&[results[2].clone(), fine.clone()])[0];
-        assert_eq!((s.front_samples, s.front_samples_own), (2, 2), "{s:?}");
-        assert!((s.front_rms_rel - 0.0).abs() < 1e-12, "{s:?}");
-        assert!((s.front_rms_rel_own - 0.0).abs() < 1e-12, "{s:?}");
-        fine.front_series[3] = [2.0, 3.95, 3.95];
-        let s = &self_convergence(&[results[2].clone(), fine.clone()])[0];
-        assert_eq!((s.front_samples, s.front_samples_own), (1, 2), "{s:?}");
-        // A row of two (an older results file) reads, without the at-scale column.
-        let mut old = serde_json::to_value(&results[2]).unwrap();
-        old["front_series"] = serde_json::json!([[0.5, 1.5], [1.0, 2.0]]);
-        let back = parse_results(&old.to_string()).unwrap().remove(0);
-        assert_eq!(back.front_series.len(), 2);
-        assert!(back.front_series[1][1] == 2.0 && back.front_series[1][2].is_nan());
-        old["front_series"] = serde_json::json!([[0.5]]);
-        let e = parse_results(&old.to_string()).unwrap_err();
-        assert!(e.contains("a row of 1 numbers"), "{e}");
-        // Not a halving: no common scale to read the fine run at.
-        fine.spec.l0 = DAM_L / 30.0;
-        let s = &self_convergence(&[results[2].clone(), fine])[0];
-        assert!(
-            s.front_rms_rel.is_nan() && s.front_rms_rel_own == 0.0,
+        let s = &self_convergence(&[results[2].clone(), fine.clone()])[0].fronts;
+        assert_eq!(
+            (s.samples_one_scale, s.samples_own, s.samples_depth),
+            (2, 2, 1),
             "{s:?}"
         );
+        assert!((s.one_scale - 0.0).abs() < 1e-12, "{s:?}");
+        assert!((s.own - 0.0).abs() < 1e-12, "{s:?}");
+        assert!((s.depth - 0.0).abs() < 1e-12, "{s:?}");
+        fine.front_series[3] = [2.0, 3.95, 3.95, 3.0];
+        let s = &self_convergence(&[results[2].clone(), fine.clone()])[0].fronts;
+        assert_eq!(
+            (s.samples_one_scale, s.samples_own, s.samples_depth),
+            (1, 2, 2),
+            "{s:?}"
+        );
+        // A coarse run coarser than the depth scale has no depth column (NaN): no times.
+        let mut coarse = results[2].clone();
+        coarse.front_series.iter_mut().for_each(|r| r[3] = f64::NAN);
+        let s = &self_convergence(&[coarse, fine.clone()])[0].fronts;
+        assert!(
+            s.depth.is_nan() && s.samples_depth == 0 && s.samples_own == 2,
+            "{s:?}"
+        );
+        // Rows of two and three (older results files) read, without the later columns.
+        let mut old = serde_json::to_value(&results[2]).unwrap();
+        old["front_series"] = serde_json::json!([[0.5, 1.5], [1.0, 2.0, 1.9]]);
+        let back = parse_results(&old.to_string()).unwrap().remove(0);
+        assert_eq!(back.front_series.len(), 2);
+        assert!(back.front_series[0][1] == 1.5 && back.front_series[0][2].is_nan());
+        assert!(back.front_series[1][2] == 1.9 && back.front_series[1][3].is_nan());
+        for bad in [
+            serde_json::json!([[0.5]]),
+            serde_json::json!([[0.5, 1.0, 1.0, 1.0, 1.0]]),
+        ] {
+            old["front_series"] = serde_json::json!([bad[0].clone()]);
+            let e = parse_results(&old.to_string()).unwrap_err();
+            assert!(e.contains("a row of"), "{e}");
+        }
+        // Not a halving: no common scale to read the fine run at.
+        fine.spec.l0 = DAM_L / 30.0;
+        let s = &self_convergence(&[results[2].clone(), fine])[0].fronts;
+        assert!(s.one_scale.is_nan() && s.own == 0.0, "{s:?}");
         // A scene without a front series: the error's change only; an unhealthy run shows.
         let mut lin = results[2].clone();
         lin.spec.scene = RefScene::Linear;
@@ -1935,10 +2250,63 @@ mod tests {
         lin2.status = "unhealthy: 3 load dropouts".into();
         let s = self_convergence(&[lin.clone(), lin2.clone()]);
         assert_eq!(s.len(), 1);
-        assert!(s[0].front_rms_rel.is_nan() && s[0].front_samples == 0);
+        assert!(s[0].fronts.one_scale.is_nan() && s[0].fronts.samples_one_scale == 0);
         let md = to_markdown(&[lin, lin2]);
-        assert!(md.contains("| – | – | – | – | ok → unhealthy |"), "{md}");
+        assert!(
+            md.contains("| – | – | – | – | – | ok → unhealthy |"),
+            "{md}"
+        );
         assert!(to_markdown(&[]).is_empty());
+    }
+
+    #[test]
+    fn front_ensembles_average_the_members_of_each_resolution() {
+        let (hl, sl) = (Variant::HlHv, Variant::SlSv);
+        let (coarse, fine) = (DAM_L / 40.0, DAM_L / 80.0);
+        // Members scattered ±1 % about 1.0 (coarse) and 1.02 (fine): the means are 1.0 and
+        // 1.02 at every time, though no single pair differs by 2 %.
+        let mut results = vec![
+            dam(coarse, hl, DEFAULT_TOL, DEFAULT_C, 1.01, 4),
+            dam(coarse, hl, ENSEMBLE_TOLS[0], DEFAULT_C, 0.99, 4),
+            dam(fine, hl, DEFAULT_TOL, DEFAULT_C, 1.03, 4),
+            dam(fine, hl, ENSEMBLE_TOLS[0], DEFAULT_C, 1.01, 4),
+            // Not members: off the reference Courant number, a looser tolerance, another
+            // variant with one member per resolution (no ensemble).
+            dam(fine, hl, ENSEMBLE_TOLS[1], 0.15, 3.0, 4),
+            dam(fine, hl, 1e-5, DEFAULT_C, 3.0, 4),
+            dam(coarse, sl, DEFAULT_TOL, DEFAULT_C, 1.0, 4),
+            dam(fine, sl, DEFAULT_TOL, DEFAULT_C, 1.0, 4),
+        ];
+        let e = front_ensembles(&results);
+        assert_eq!(e.len(), 1, "{e:?}");
+        let e = &e[0];
+        assert_eq!((e.variant, e.coarse_members, e.fine_members), (hl, 2, 2));
+        assert!((e.means.own - 0.02 / 1.02).abs() < 1e-12, "{e:?}");
+        let f = 1.02 * 0.99;
+        assert!((e.means.one_scale - (f - 1.0) / f).abs() < 1e-12, "{e:?}");
+        assert!((e.means.depth - 0.02 / 1.03).abs() < 1e-12, "{e:?}");
+        assert_eq!(e.means.samples_own, 4);
+        // Spread: (1.01 z − 0.99 z) / (0.99 z) between the two coarse members.
+        assert!((e.coarse_spread - 0.02 / 0.99).abs() < 1e-12, "{e:?}");
+        assert!((e.fine_spread - 0.02 / 1.01).abs() < 1e-12, "{e:?}");
+        let md = to_markdown(&results);
+        assert!(
+            md.contains("#### dam-break ensembles")
+                && md.contains("| hl-hv | 0.00365 → 0.00182 | 2 / 2 | 0.97 % | 1.96 % | 1.94 % | 4 / 4 / 4 | 2.02 % / 1.98 % |"),
+            "{md}"
+        );
+        // A duplicate of a member replaces it; a third member that stopped early shortens the
+        // means to the times all reached.
+        results.push(dam(coarse, hl, ENSEMBLE_TOLS[0], DEFAULT_C, 1.01, 4));
+        let e = &front_ensembles(&results)[0];
+        assert_eq!(e.coarse_members, 2);
+        assert!((e.means.own - 0.01 / 1.02).abs() < 1e-12, "{e:?}");
+        assert_eq!(e.coarse_spread, 0.0);
+        results.push(dam(fine, hl, ENSEMBLE_TOLS[1], DEFAULT_C, 1.02, 3));
+        let e = &front_ensembles(&results)[0];
+        assert_eq!((e.fine_members, e.means.samples_own), (3, 3));
+        // One member per resolution is no ensemble.
+        assert!(front_ensembles(&results[..3]).is_empty());
     }
 
     #[test]
