@@ -126,12 +126,11 @@ pub struct RunResult {
     /// Linear scene: RMS residual of the fit over its amplitude.
     #[serde(default = "nan", deserialize_with = "nan_if_null")]
     pub fit_rms_rel: f64,
-    /// Dam break: [T*, Z/L, Z/L read at twice the run's l0, Z/L read at
-    /// [`FRONT_DEPTH_SCALE`]] at each data time T* (Koshizuka's and Martin & Moyce's merged, in
-    /// time order) up to where the run stopped, so that two resolutions can be compared with
-    /// each other ([`self_convergence`], which compares a run's third column with the next
-    /// coarser run's second, and the fourth columns with each other). Empty for the other
-    /// scenes; the fourth column is NaN for a run coarser than the depth scale.
+    /// Dam break: [T*, Z/L, Z/L read at twice the run's l0, the volume front Z_q/L] at each
+    /// data time T* (Koshizuka's and Martin & Moyce's merged, in time order) up to where the
+    /// run stopped, so that two resolutions can be compared with each other
+    /// ([`self_convergence`], which compares a run's third column with the next coarser run's
+    /// second, and the fourth columns with each other). Empty for the other scenes.
     #[serde(
         default,
         skip_serializing_if = "Vec::is_empty",
@@ -152,8 +151,9 @@ pub mod front_col {
     pub const OWN: usize = 1;
     /// The front read at twice the run's l0, as a run of twice the spacing reads its own.
     pub const TWICE: usize = 2;
-    /// The front read at [`super::FRONT_DEPTH_SCALE`], the same for every run.
-    pub const DEPTH: usize = 3;
+    /// The volume front ([`super::volume_front`] of [`super::LEAD_FRACTION`]), one quantity
+    /// of the flow at every resolution.
+    pub const VOLUME: usize = 3;
 }
 
 /// serde_json writes NaN as null; read it back as NaN.
@@ -165,7 +165,7 @@ fn nan() -> f64 {
     f64::NAN
 }
 
-/// `front_series` rows; a row of two or three (written before the at-scale or the depth-scale
+/// `front_series` rows; a row of two or three (written before the at-scale or the volume-front
 /// column existed) reads the missing columns as NaN, which no comparison uses.
 fn front_rows<'de, D: serde::Deserializer<'de>>(d: D) -> Result<Vec<FrontRow>, D::Error> {
     use serde::de::Error;
@@ -177,7 +177,7 @@ fn front_rows<'de, D: serde::Deserializer<'de>>(d: D) -> Result<Vec<FrontRow>, D
                 2..=4 => Ok([v(0), v(1), v(2), v(3)]),
                 n => Err(D::Error::custom(format!(
                     "front_series: a row of {n} numbers (expected [T*, Z/L, Z/L at 2 l0, \
-                     Z/L at the depth scale])"
+                     Z_q/L])"
                 ))),
             }
         })
@@ -286,13 +286,8 @@ pub fn sweep(kind: Sweep, scenes: &[RefScene]) -> Vec<RunSpec> {
 pub const DAM_L: f64 = 0.146;
 /// Dam-break tank length in units of L: the front stops at Z/L = 4.
 const DAM_TANK_LENGTHS: f64 = 4.0;
-/// One scale [m] at which every dam-break run at least as fine also reads its front
-/// ([`bed_front_at_scale`]): the leading edge of a bed about this deep, the same fluid at every
-/// resolution. The thinnest bed that a run's own reading counts halves with l0, so the
-/// tongue ahead of it is read further out the finer the run (docs/ACCURACY.md: at L/160 the
-/// own-scale front leads L/80's by about 3 %); at a fixed depth the figure is one quantity of
-/// the flow. L/20, the second-coarsest resolution swept (7.3 mm).
-pub const FRONT_DEPTH_SCALE: f64 = DAM_L / 20.0;
+/// Share of the fluid's volume ahead of the dam break's volume front ([`volume_front`]).
+pub const LEAD_FRACTION: f64 = 0.01;
 /// The dam break's finest resolution in the full sweep, one halving past the l0 ladder
 /// ([`RefScene::l0s`]): L/160, 0.91 mm, 56 000 particles.
 const DAM_FINEST: f64 = DAM_L / 160.0;
@@ -600,6 +595,50 @@ pub fn bed_front_at_scale(
     cols[&last].2 + 0.5 * l0
 }
 
+/// Volume front x_q [m] of a fluid whose particles sit at `xs` with spacing `l0`: the x beyond
+/// which the share `fraction` of the fluid's volume lies, each particle spread evenly over
+/// [x − l0/2, x + l0/2] (so a column at rest from 0 to L gives (1 − fraction) L at any l0).
+///
+/// The surge front of a dam break is the tip of a tongue that thins as it runs, and every
+/// reading of a tip counts the thinnest fluid a run resolves: a tongue of one or two particle
+/// layers, whose thickness halves with l0. A share of the volume is the same fluid at every
+/// resolution and moves continuously with the particles, so the fronts of two resolutions read
+/// this way differ only by what their flows differ by (the convergence issue's
+/// self-convergence, docs/ACCURACY.md). Particles whose x is not finite are left out; NaN
+/// without particles.
+pub fn volume_front(xs: impl IntoIterator<Item = f64>, l0: f64, fraction: f64) -> f64 {
+    let xs: Vec<f64> = xs.into_iter().filter(|x| x.is_finite()).collect();
+    if xs.is_empty() || !(l0 > 0.0) || !(fraction > 0.0 && fraction < 1.0) {
+        return f64::NAN;
+    }
+    // Volume (in particles) beyond x: each particle contributes the share of its interval
+    // right of x. Decreasing in x, from n at the leftmost edge to 0 at the rightmost.
+    let beyond = |x: f64| -> f64 {
+        xs.iter()
+            .map(|&xi| ((xi + 0.5 * l0 - x) / l0).clamp(0.0, 1.0))
+            .sum()
+    };
+    let target = fraction * xs.len() as f64;
+    let (mut lo, mut hi) = xs
+        .iter()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &x| {
+            (a.min(x - 0.5 * l0), b.max(x + 0.5 * l0))
+        });
+    // Bisection: 200 halvings reach the last bit of any span.
+    for _ in 0..200 {
+        let mid = 0.5 * (lo + hi);
+        if mid <= lo || mid >= hi {
+            break;
+        }
+        if beyond(mid) > target {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    0.5 * (lo + hi)
+}
+
 /// [`bed_front`] of a simulation's fluid.
 fn surge_front(sim: &Simulation) -> f64 {
     surge_front_at_scale(sim, sim.l0())
@@ -787,12 +826,9 @@ fn measure(s: &RunSpec) -> Result<Measured, String> {
                 let zs = surge_front(&sim) / DAM_L;
                 sq[set].push(((zs - z) / z).powi(2));
                 let coarser = surge_front_at_scale(&sim, 2.0 * sim.l0()) / DAM_L;
-                let depth = if sim.l0() <= FRONT_DEPTH_SCALE * (1.0 + 1e-9) {
-                    surge_front_at_scale(&sim, FRONT_DEPTH_SCALE) / DAM_L
-                } else {
-                    f64::NAN
-                };
-                front_series.push([tt, zs, coarser, depth]);
+                let xs = (0..sim.particles().n_fluid).map(|i| sim.tank_position(i).x);
+                let volume = volume_front(xs, sim.l0(), LEAD_FRACTION) / DAM_L;
+                front_series.push([tt, zs, coarser, volume]);
             }
             (mean(&sq[0]).sqrt(), mean(&sq[1]).sqrt(), status)
         }
@@ -1103,17 +1139,17 @@ pub struct FrontComparison {
     pub one_scale: f64,
     /// Each run read at its own l0 (the figure the error against the data uses).
     pub own: f64,
-    /// Both read at [`FRONT_DEPTH_SCALE`] (NaN for a run coarser than it).
-    pub depth: f64,
+    /// The volume fronts ([`volume_front`]) compared.
+    pub volume: f64,
     /// Data times each comparison covers.
     pub samples_one_scale: usize,
     pub samples_own: usize,
-    pub samples_depth: usize,
+    pub samples_volume: usize,
 }
 
 impl FrontComparison {
     fn of(coarse: &[FrontRow], fine: &[FrontRow], coarse_l0: f64, fine_l0: f64) -> Self {
-        use front_col::{DEPTH, OWN, TWICE};
+        use front_col::{OWN, TWICE, VOLUME};
         let at_wall = DAM_TANK_LENGTHS - coarse_l0 / DAM_L;
         let rms = |cols| front_rms(coarse, fine, cols, at_wall);
         let (own, samples_own) = rms((OWN, OWN));
@@ -1122,14 +1158,14 @@ impl FrontComparison {
         } else {
             (f64::NAN, 0)
         };
-        let (depth, samples_depth) = rms((DEPTH, DEPTH));
+        let (volume, samples_volume) = rms((VOLUME, VOLUME));
         FrontComparison {
             one_scale,
             own,
-            depth,
+            volume,
             samples_one_scale,
             samples_own,
-            samples_depth,
+            samples_volume,
         }
     }
 }
@@ -1379,23 +1415,23 @@ fn front_ensembles_markdown(results: &[RunResult]) -> String {
 
 /// Headers of the three [`FrontComparison`] columns and their data times.
 const FRONT_COLUMNS: &str = "fronts, RMS difference (one scale) | each at its own l0 | both at \
-     the depth scale L/20 | times compared (one scale / own / depth)";
+     volume fronts (leading 1 %) | times compared (one scale / own / volume)";
 
 /// The cells under [`FRONT_COLUMNS`]; "–" where a figure is missing, and for a scene without
 /// fronts.
 fn front_cells(f: &FrontComparison) -> String {
     let pct = |v: f64| fmt_err(RefScene::Dambreak, v, false);
-    if f.samples_own == 0 && f.samples_one_scale == 0 && f.samples_depth == 0 {
+    if f.samples_own == 0 && f.samples_one_scale == 0 && f.samples_volume == 0 {
         return "– | – | – | –".into();
     }
     format!(
         "{} | {} | {} | {} / {} / {}",
         pct(f.one_scale),
         pct(f.own),
-        pct(f.depth),
+        pct(f.volume),
         f.samples_one_scale,
         f.samples_own,
-        f.samples_depth
+        f.samples_volume
     )
 }
 
@@ -1411,8 +1447,8 @@ fn self_convergence_markdown(results: &[RunResult]) -> String {
          fronts with each other at the data times both reached, leaving out times when either \
          front is within the coarse l0 of the far wall: first with the fine run read at the \
          coarse run's scale (columns and layers 2 fine l0 wide, the cut-offs a run of twice its \
-         l0 uses), then each at its own l0, then both at one depth scale for all resolutions \
-         (L/20: the front of a bed about 7.3 mm deep, the same fluid at every l0).\n\n\
+         l0 uses), then each at its own l0, then the volume fronts: where the leading 1 % of \
+         the water begins, the same fluid at every l0 (`volume_front`).\n\n\
          | scene | variant | l0 [m] | primary error | change [points] | {FRONT_COLUMNS} | status |\n\
          |---|---|---|---|---|---|---|---|---|---|\n",
     );
@@ -2043,16 +2079,56 @@ mod tests {
     }
 
     #[test]
+    fn volume_front_is_a_share_of_the_volume_at_any_spacing() {
+        // A block of fluid from x = 0 to 1 on lattices of two spacings: the leading share q of
+        // its volume starts at 1 − q on both.
+        let block = |l0: f64| -> Vec<f64> {
+            let n = (1.0 / l0).round() as usize;
+            (0..n)
+                .flat_map(|i| (0..5).map(move |_| (i as f64 + 0.5) * l0))
+                .collect()
+        };
+        for l0 in [0.1, 0.05] {
+            for q in [0.01, 0.1, 0.5] {
+                let x = volume_front(block(l0), l0, q);
+                assert!((x - (1.0 - q)).abs() < 1e-12, "l0 {l0}, q {q}: {x}");
+            }
+        }
+        // It moves continuously with the particles: the leading column 0.01 further out moves
+        // the front out, by less than that.
+        let mut b = block(0.1);
+        let x0 = volume_front(b.iter().copied(), 0.1, 0.01);
+        b.iter_mut().filter(|x| **x > 0.9).for_each(|x| *x += 0.01);
+        let x1 = volume_front(b.iter().copied(), 0.1, 0.01);
+        assert!(x1 > x0 && x1 - x0 <= 0.01 + 1e-12, "{x0} → {x1}");
+        // A lone particle far out is one of 51, more than a 1 % share (0.51 particles): that
+        // share ends 0.51 of the way into its interval [2.95, 3.05]. A 5 % share reaches
+        // back into the block.
+        let mut spray = block(0.1);
+        spray.push(3.0);
+        let x = volume_front(spray.iter().copied(), 0.1, 0.01);
+        assert!((x - (3.05 - 0.051)).abs() < 1e-12, "{x}");
+        assert!(volume_front(spray.iter().copied(), 0.1, 0.05) < 1.0);
+        // Not finite positions are left out; no particles, no front.
+        let mut bad = block(0.1);
+        bad.push(f64::NAN);
+        assert_eq!(
+            volume_front(bad, 0.1, 0.01),
+            volume_front(block(0.1), 0.1, 0.01)
+        );
+        assert!(volume_front(Vec::new(), 0.1, 0.01).is_nan());
+    }
+
+    #[test]
     fn surge_front_of_the_dam_break_column_at_rest_is_its_width() {
         for s in sweep(Sweep::Full, &[RefScene::Dambreak]).iter().take(4) {
             let sim = Simulation::new(build_scene(s, &std::env::temp_dir()).unwrap()).unwrap();
             let f = surge_front(&sim);
             assert!((f / DAM_L - 1.0).abs() < 1e-9, "l0 {}: {f}", s.l0);
-            // And read at the depth scale, by every run at least as fine.
-            if s.l0 <= FRONT_DEPTH_SCALE * (1.0 + 1e-9) {
-                let f = surge_front_at_scale(&sim, FRONT_DEPTH_SCALE);
-                assert!((f / DAM_L - 1.0).abs() < 1e-9, "l0 {}: {f}", s.l0);
-            }
+            // The volume front: the leading 1 % of a column of width L starts at 0.99 L.
+            let xs = (0..sim.particles().n_fluid).map(|i| sim.tank_position(i).x);
+            let q = volume_front(xs, sim.l0(), LEAD_FRACTION);
+            assert!((q / DAM_L - 0.99).abs() < 1e-9, "l0 {}: {q}", s.l0);
         }
     }
 
@@ -2109,8 +2185,8 @@ mod tests {
     }
 
     /// A dam-break result with the front at scale (1 + T*) for its first n data times, 1 %
-    /// behind that when read at twice its l0, and at (scale + 0.01) (1 + T*) at the depth
-    /// scale; its series goes through JSON with the rest, as a results file keeps it.
+    /// behind that when read at twice its l0, and at (scale + 0.01) (1 + T*) as a volume
+    /// front; its series goes through JSON with the rest, as a results file keeps it.
     fn dam(l0: f64, variant: Variant, tol: f64, courant: f64, scale: f64, n: usize) -> RunResult {
         let times = [0.5, 1.0, 1.5, 2.0];
         let series: Vec<FrontRow> = times[..n]
@@ -2165,16 +2241,16 @@ mod tests {
             (DAM_L / 20.0, DAM_L / 40.0)
         );
         // The fine run read at the coarse one's scale: (1.02 · 0.99 z − z) / (1.02 · 0.99 z) at
-        // every time; each at its own l0: (1.02 z − z) / (1.02 z); both at the depth scale:
+        // every time; each at its own l0: (1.02 z − z) / (1.02 z); the volume fronts:
         // (1.03 z − 1.01 z) / (1.03 z).
         let f = 1.02 * 0.99;
         assert!((a.one_scale - (f - 1.0) / f).abs() < 1e-12, "{a:?}");
         assert!((a.own - 0.02 / 1.02).abs() < 1e-12, "{a:?}");
-        assert!((a.depth - 0.02 / 1.03).abs() < 1e-12, "{a:?}");
-        assert_eq!((a.samples_one_scale, a.samples_depth), (4, 4));
+        assert!((a.volume - 0.02 / 1.03).abs() < 1e-12, "{a:?}");
+        assert_eq!((a.samples_one_scale, a.samples_volume), (4, 4));
         assert!((steps[0].fine_error - 0.102).abs() < 1e-12);
         assert!((b.one_scale - 0.01 / 0.99).abs() < 1e-12, "{b:?}");
-        assert_eq!((b.own, b.depth, b.samples_own), (0.0, 0.0, 2));
+        assert_eq!((b.own, b.volume, b.samples_own), (0.0, 0.0, 2));
         let md = to_markdown(&results);
         assert!(
             md.contains("#### self-convergence")
@@ -2189,7 +2265,7 @@ mod tests {
         let mut fine = results[2].clone();
         fine.spec.l0 = DAM_L / 20.0;
         // The columns differ, so each comparison must filter on its own column: the
-        // own-scale one keeps T* = 0.5 and 1.5, the one-scale one 0.5 and 2.0, the depth one
+        // own-scale one keeps T* = 0.5 and 1.5, the one-scale one 0.5 and 2.0, the volume one
         // 0.5 only.
         fine.front_series = vec![
             [0.5, 1.5, 1.5, 1.515],
@@ -2199,26 +2275,26 @@ mod tests {
         ];
         let s = &self_convergence(&[results[2].clone(), fine.clone()])[0].fronts;
         assert_eq!(
-            (s.samples_one_scale, s.samples_own, s.samples_depth),
+            (s.samples_one_scale, s.samples_own, s.samples_volume),
             (2, 2, 1),
             "{s:?}"
         );
         assert!((s.one_scale - 0.0).abs() < 1e-12, "{s:?}");
         assert!((s.own - 0.0).abs() < 1e-12, "{s:?}");
-        assert!((s.depth - 0.0).abs() < 1e-12, "{s:?}");
+        assert!((s.volume - 0.0).abs() < 1e-12, "{s:?}");
         fine.front_series[3] = [2.0, 3.95, 3.95, 3.0];
         let s = &self_convergence(&[results[2].clone(), fine.clone()])[0].fronts;
         assert_eq!(
-            (s.samples_one_scale, s.samples_own, s.samples_depth),
+            (s.samples_one_scale, s.samples_own, s.samples_volume),
             (1, 2, 2),
             "{s:?}"
         );
-        // A coarse run coarser than the depth scale has no depth column (NaN): no times.
+        // A run without the volume column (an older results file: NaN) compares none.
         let mut coarse = results[2].clone();
         coarse.front_series.iter_mut().for_each(|r| r[3] = f64::NAN);
         let s = &self_convergence(&[coarse, fine.clone()])[0].fronts;
         assert!(
-            s.depth.is_nan() && s.samples_depth == 0 && s.samples_own == 2,
+            s.volume.is_nan() && s.samples_volume == 0 && s.samples_own == 2,
             "{s:?}"
         );
         // Rows of two and three (older results files) read, without the later columns.
@@ -2284,7 +2360,7 @@ mod tests {
         assert!((e.means.own - 0.02 / 1.02).abs() < 1e-12, "{e:?}");
         let f = 1.02 * 0.99;
         assert!((e.means.one_scale - (f - 1.0) / f).abs() < 1e-12, "{e:?}");
-        assert!((e.means.depth - 0.02 / 1.03).abs() < 1e-12, "{e:?}");
+        assert!((e.means.volume - 0.02 / 1.03).abs() < 1e-12, "{e:?}");
         assert_eq!(e.means.samples_own, 4);
         // Spread: (1.01 z − 0.99 z) / (0.99 z) between the two coarse members.
         assert!((e.coarse_spread - 0.02 / 0.99).abs() < 1e-12, "{e:?}");
