@@ -1414,8 +1414,8 @@ fn front_ensembles_markdown(results: &[RunResult]) -> String {
 }
 
 /// Headers of the three [`FrontComparison`] columns and their data times.
-const FRONT_COLUMNS: &str = "fronts, RMS difference (one scale) | each at its own l0 | both at \
-     volume fronts (leading 1 %) | times compared (one scale / own / volume)";
+const FRONT_COLUMNS: &str = "fronts, RMS difference (one scale) | each at its own l0 | \
+     volume fronts (the leading 1 %) | times compared (one scale / own / volume)";
 
 /// The cells under [`FRONT_COLUMNS`]; "–" where a figure is missing, and for a scene without
 /// fronts.
