@@ -193,7 +193,8 @@ pub enum Sweep {
     /// minutes on one core in release.
     Quick,
     /// Four l0 × both variants, and tolerance and Courant varied about the default at the
-    /// second-coarsest l0 (one factor at a time).
+    /// second-coarsest l0 (one factor at a time); for the dam break also L/160 and the
+    /// ensembles of L/40 and L/80 ([`ENSEMBLE_TOLS`]).
     Full,
 }
 
@@ -1131,7 +1132,9 @@ pub struct Refinement {
 /// Two dam-break front series compared ([`front_rms`]: RMS of (Z_fine − Z_coarse) / Z_fine
 /// over the data times both reached with both fronts short of the far wall by more than the
 /// coarse l0, since two fronts stopped at the wall agree whatever the resolution), three ways;
-/// each figure NaN when no time qualifies.
+/// each figure NaN when no time qualifies. A volume front stays short of the wall after the
+/// impact too (its leading 1 % then piles up against it), so its comparison covers every data
+/// time, the impact's included.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct FrontComparison {
     /// The fine run read at the coarse run's scale ([`bed_front_at_scale`]; NaN unless the fine
@@ -1251,8 +1254,8 @@ fn front_rms(
 /// PPE tolerances tighter than the study's reference at which the two finest dam-break
 /// resolutions run again ([`front_ensembles`]). The pressure moves by less than the reference
 /// tolerance, so each run is the same discretisation; but a breaking flow grows round-off into
-/// another realisation of the particles (docs/ACCURACY.md: 0.7–1.0 % RMS between the fronts of
-/// one resolution), about what two resolutions differ by.
+/// another realisation of the particles (docs/ACCURACY.md, "Ensembles": 0.81–0.85 % RMS between
+/// the HL-HV fronts of one resolution), about what two resolutions differ by.
 pub const ENSEMBLE_TOLS: [f64; 2] = [1e-9, 1e-10];
 
 /// One refinement step of the dam break compared through ensembles: each resolution's runs at
@@ -1267,15 +1270,16 @@ pub struct FrontEnsemble {
     /// The members' mean fronts compared.
     pub means: FrontComparison,
     /// Run-to-run scatter of one resolution: [`front_rms`] between two of its members at their
-    /// own l0, the mean over all pairs. A single pair of runs compares two realisations, so
-    /// its difference carries about √2 × this on top of the resolutions' own difference.
+    /// own l0, the mean over all pairs. A single pair of runs, one at each resolution, carries
+    /// about this much realisation noise, added in quadrature to the resolutions' own
+    /// difference.
     pub coarse_spread: f64,
     pub fine_spread: f64,
 }
 
 /// [`FrontEnsemble`]s between successive dam-break resolutions that both have at least two
-/// members (runs at the reference Courant number and at the reference tolerance or one of
-/// [`ENSEMBLE_TOLS`]; of duplicates the last).
+/// members (runs with status ok at the reference Courant number and at the reference tolerance
+/// or one of [`ENSEMBLE_TOLS`]; of duplicates the last).
 pub fn front_ensembles(results: &[RunResult]) -> Vec<FrontEnsemble> {
     let mut out = Vec::new();
     for variant in [Variant::SlSv, Variant::HlHv] {
@@ -1283,6 +1287,7 @@ pub fn front_ensembles(results: &[RunResult]) -> Vec<FrontEnsemble> {
         let mut groups: Vec<(f64, Vec<&RunResult>)> = Vec::new();
         for r in results.iter().filter(|r| {
             r.spec.scene == RefScene::Dambreak
+                && r.status == "ok"
                 && r.spec.variant == variant
                 && r.spec.courant == DEFAULT_C
                 && (r.spec.tolerance == DEFAULT_TOL || ENSEMBLE_TOLS.contains(&r.spec.tolerance))
@@ -1389,13 +1394,13 @@ fn front_ensembles_markdown(results: &[RunResult]) -> String {
          realisations of the round-off, which a breaking flow grows. Their fronts are averaged \
          at each data time and the means compared as in the self-convergence table. The spread \
          is the RMS difference between two members of one resolution (each at its own l0, the \
-         mean over the pairs): a single pair of runs carries about √2 × it on top of what the \
-         resolutions differ by.\n\n\
+         mean over the pairs): a single pair of runs, one at each resolution, carries about that \
+         much realisation noise, added in quadrature to what the resolutions differ by. Only \
+         members with status ok count.\n\n\
          | variant | l0 [m] | members | {FRONT_COLUMNS} | spread, coarse / fine |\n\
          |---|---|---|---|---|---|---|---|\n",
         tols.join(" and ")
     );
-    let pct = |v: f64| fmt_err(RefScene::Dambreak, v, false);
     for e in ensembles {
         let _ = writeln!(
             md,
@@ -1406,11 +1411,16 @@ fn front_ensembles_markdown(results: &[RunResult]) -> String {
             e.coarse_members,
             e.fine_members,
             front_cells(&e.means),
-            pct(e.coarse_spread),
-            pct(e.fine_spread),
+            front_pct(e.coarse_spread),
+            front_pct(e.fine_spread),
         );
     }
     md
+}
+
+/// A front difference as the dam break's error reads ("x.xx %", "–" when there is none).
+fn front_pct(v: f64) -> String {
+    fmt_err(RefScene::Dambreak, v, false)
 }
 
 /// Headers of the three [`FrontComparison`] columns and their data times.
@@ -1420,7 +1430,7 @@ const FRONT_COLUMNS: &str = "fronts, RMS difference (one scale) | each at its ow
 /// The cells under [`FRONT_COLUMNS`]; "–" where a figure is missing, and for a scene without
 /// fronts.
 fn front_cells(f: &FrontComparison) -> String {
-    let pct = |v: f64| fmt_err(RefScene::Dambreak, v, false);
+    let pct = front_pct;
     if f.samples_own == 0 && f.samples_one_scale == 0 && f.samples_volume == 0 {
         return "– | – | – | –".into();
     }
@@ -2079,6 +2089,23 @@ mod tests {
     }
 
     #[test]
+    fn the_dam_break_case_file_is_the_study_scene() {
+        let file =
+            Scene::from_toml_str(include_str!("../../../cases/dambreak_koshizuka.toml")).unwrap();
+        let s = spec(
+            RefScene::Dambreak,
+            DAM_L / 10.0,
+            Variant::HlHv,
+            DEFAULT_TOL,
+            DEFAULT_C,
+        );
+        let mut built = build_scene(&s, &std::env::temp_dir()).unwrap();
+        (built.name, built.description) = (file.name.clone(), file.description.clone());
+        built.solver.threads = file.solver.threads;
+        assert_eq!(built, file);
+    }
+
+    #[test]
     fn volume_front_is_a_share_of_the_volume_at_any_spacing() {
         // A block of fluid from x = 0 to 1 on lattices of two spacings: the leading share q of
         // its volume starts at 1 − q on both.
@@ -2095,14 +2122,14 @@ mod tests {
             }
         }
         // It moves continuously with the particles: the leading column 0.01 further out moves
-        // the front out, by less than that.
+        // the front out, by at most that.
         let mut b = block(0.1);
         let x0 = volume_front(b.iter().copied(), 0.1, 0.01);
         b.iter_mut().filter(|x| **x > 0.9).for_each(|x| *x += 0.01);
         let x1 = volume_front(b.iter().copied(), 0.1, 0.01);
         assert!(x1 > x0 && x1 - x0 <= 0.01 + 1e-12, "{x0} → {x1}");
         // A lone particle far out is one of 51, more than a 1 % share (0.51 particles): that
-        // share ends 0.51 of the way into its interval [2.95, 3.05]. A 5 % share reaches
+        // share starts 0.51 l0 left of its interval's right end (3.05). A 5 % share reaches
         // back into the block.
         let mut spray = block(0.1);
         spray.push(3.0);
@@ -2117,6 +2144,16 @@ mod tests {
             volume_front(block(0.1), 0.1, 0.01)
         );
         assert!(volume_front(Vec::new(), 0.1, 0.01).is_nan());
+        // No spacing, or a share outside (0, 1): no front.
+        for (l0, q) in [
+            (0.0, 0.01),
+            (-0.1, 0.01),
+            (f64::NAN, 0.01),
+            (0.1, 0.0),
+            (0.1, 1.0),
+        ] {
+            assert!(volume_front(block(0.1), l0, q).is_nan(), "l0 {l0}, q {q}");
+        }
     }
 
     #[test]
@@ -2383,6 +2420,12 @@ mod tests {
         assert_eq!((e.fine_members, e.means.samples_own), (3, 3));
         // One member per resolution is no ensemble.
         assert!(front_ensembles(&results[..3]).is_empty());
+        // A member that did not finish ok is left out.
+        let mut stopped = dam(fine, hl, ENSEMBLE_TOLS[1], DEFAULT_C, 1.5, 2);
+        stopped.status = "diverged at t = 0.1 s: PPE failed".into();
+        results.push(stopped);
+        let e = &front_ensembles(&results)[0];
+        assert_eq!((e.fine_members, e.means.samples_own), (3, 3), "{e:?}");
     }
 
     #[test]
