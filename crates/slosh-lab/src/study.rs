@@ -657,6 +657,12 @@ fn surge_front_at_scale(sim: &Simulation, scale: f64) -> f64 {
     )
 }
 
+/// [`volume_front`] of [`LEAD_FRACTION`] of a simulation's fluid (tank x).
+fn surge_volume_front(sim: &Simulation) -> f64 {
+    let xs = (0..sim.particles().n_fluid).map(|i| sim.tank_position(i).x);
+    volume_front(xs, sim.l0(), LEAD_FRACTION)
+}
+
 /// Runs one spec and measures its errors.
 pub fn run_one(s: &RunSpec) -> RunResult {
     let started = Instant::now();
@@ -827,8 +833,7 @@ fn measure(s: &RunSpec) -> Result<Measured, String> {
                 let zs = surge_front(&sim) / DAM_L;
                 sq[set].push(((zs - z) / z).powi(2));
                 let coarser = surge_front_at_scale(&sim, 2.0 * sim.l0()) / DAM_L;
-                let xs = (0..sim.particles().n_fluid).map(|i| sim.tank_position(i).x);
-                let volume = volume_front(xs, sim.l0(), LEAD_FRACTION) / DAM_L;
+                let volume = surge_volume_front(&sim) / DAM_L;
                 front_series.push([tt, zs, coarser, volume]);
             }
             (mean(&sq[0]).sqrt(), mean(&sq[1]).sqrt(), status)
@@ -1360,13 +1365,17 @@ fn mean_fronts(members: &[&RunResult]) -> Vec<FrontRow> {
         .collect()
 }
 
-/// Mean over all pairs of members of the [`front_rms`] between their fronts at their own l0.
+/// Mean over all pairs of members (runs of one l0) of the [`front_rms`] between their fronts
+/// at their own l0.
 fn member_spread(members: &[&RunResult]) -> f64 {
+    let Some(first) = members.first() else {
+        return f64::NAN;
+    };
+    let at_wall = DAM_TANK_LENGTHS - first.spec.l0 / DAM_L;
+    let own = (front_col::OWN, front_col::OWN);
     let mut spreads = Vec::new();
     for (i, a) in members.iter().enumerate() {
         for b in &members[i + 1..] {
-            let at_wall = DAM_TANK_LENGTHS - a.spec.l0 / DAM_L;
-            let own = (front_col::OWN, front_col::OWN);
             let (rms, n) = front_rms(&a.front_series, &b.front_series, own, at_wall);
             if n > 0 {
                 spreads.push(rms);
@@ -1430,15 +1439,14 @@ const FRONT_COLUMNS: &str = "fronts, RMS difference (one scale) | each at its ow
 /// The cells under [`FRONT_COLUMNS`]; "–" where a figure is missing, and for a scene without
 /// fronts.
 fn front_cells(f: &FrontComparison) -> String {
-    let pct = front_pct;
     if f.samples_own == 0 && f.samples_one_scale == 0 && f.samples_volume == 0 {
         return "– | – | – | –".into();
     }
     format!(
         "{} | {} | {} | {} / {} / {}",
-        pct(f.one_scale),
-        pct(f.own),
-        pct(f.volume),
+        front_pct(f.one_scale),
+        front_pct(f.own),
+        front_pct(f.volume),
         f.samples_one_scale,
         f.samples_own,
         f.samples_volume
@@ -2163,8 +2171,7 @@ mod tests {
             let f = surge_front(&sim);
             assert!((f / DAM_L - 1.0).abs() < 1e-9, "l0 {}: {f}", s.l0);
             // The volume front: the leading 1 % of a column of width L starts at 0.99 L.
-            let xs = (0..sim.particles().n_fluid).map(|i| sim.tank_position(i).x);
-            let q = volume_front(xs, sim.l0(), LEAD_FRACTION);
+            let q = surge_volume_front(&sim);
             assert!((q / DAM_L - 0.99).abs() < 1e-9, "l0 {}: {q}", s.l0);
         }
     }
