@@ -1,5 +1,8 @@
 //! The MPS weight function and the lattice constants n0 and λ (METHOD.md "Operators").
 
+use crate::particles::Vec2;
+use nalgebra::Matrix2;
+
 /// Weight w(r) = r_e/r − 1 for r < r_e, else 0.
 #[inline(always)]
 pub fn weight(r: f64, re: f64) -> f64 {
@@ -25,6 +28,49 @@ pub struct LatticeConstants {
     pub r_floor: f64,
     /// Number of neighbours of a full interior lattice particle.
     pub count: usize,
+    /// Stiffness of the shifting gradient ∇C = (2/n0) Σ w r_ij/r² [1/m²]: the largest
+    /// eigenvalue, over the lattice's displacement waves, of its linearisation in the
+    /// displacements. One shift δr = −D ∇C multiplies that wave by 1 − D × this, so any
+    /// D above its inverse makes the stiffest wave overshoot (see [`shift_stiffness`]).
+    pub shift_stiffness: f64,
+}
+
+/// The largest eigenvalue of the linearised shifting gradient on a square lattice of spacing
+/// l0 (n0 its number density). A displacement wave u_j = û cos(k·x_j) changes ∇C_i by
+/// M(k) û, M(k) = (2/n0) Σ_j J(r_j) (cos(k·r_j) − 1), where J(r) is the Jacobian of
+/// w(|r|) r/|r|²; M is real and symmetric since J is even in r. Scanned over the quarter of
+/// the Brillouin zone (the others repeat it by symmetry). At r_e = 2.1 l0 the largest is
+/// 4.82/l0², in the wave whose columns alternate along x (k = (π/l0, 0)).
+pub fn shift_stiffness(l0: f64, re: f64, n0: f64) -> f64 {
+    const WAVES: usize = 32;
+    let m = (re / l0).ceil() as i64 + 1;
+    let mut pairs = Vec::new();
+    for i in -m..=m {
+        for j in -m..=m {
+            let r = Vec2::new(i as f64, j as f64) * l0;
+            let x = r.norm();
+            if x > 0.0 && x < re {
+                // f(r) = g(x) r with g = w/x²: J = g I + x g' e eᵀ, and g + x g' = −(2 r_e/x − 1)/x².
+                let g = weight(x, re) / (x * x);
+                let along = -(2.0 * re / x - 1.0) / (x * x);
+                let e = r / x;
+                pairs.push((r, Matrix2::identity() * g + e * e.transpose() * (along - g)));
+            }
+        }
+    }
+    let step = std::f64::consts::PI / (WAVES as f64 * l0);
+    let mut largest = 0.0_f64;
+    for a in 0..=WAVES {
+        for b in 0..=WAVES {
+            let k = Vec2::new(a as f64, b as f64) * step;
+            let mat: Matrix2<f64> = pairs
+                .iter()
+                .map(|(r, jac)| jac * (2.0 / n0 * (k.dot(r).cos() - 1.0)))
+                .sum();
+            largest = largest.max(mat.symmetric_eigenvalues().max());
+        }
+    }
+    largest
 }
 
 /// Distance floor of the 1/r³ kernels, in l0. Regular configurations (spacing ≈ l0) never reach it.
@@ -55,6 +101,7 @@ impl LatticeConstants {
             hl_factor: 3.0,
             r_floor: R_FLOOR * l0,
             count,
+            shift_stiffness: shift_stiffness(l0, re, n0),
         }
     }
 
@@ -75,5 +122,49 @@ impl LatticeConstants {
         } else {
             0.0
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// ∇C_i = (2/n0) Σ w r_ij/r² at the origin of a lattice whose columns are displaced
+    /// alternately by ±eps along x (the origin's column by +eps).
+    fn grad_c_x_of_alternating_columns(l0: f64, re: f64, n0: f64, eps: f64) -> f64 {
+        let shift = |i: i64| if i.rem_euclid(2) == 0 { eps } else { -eps };
+        let origin = Vec2::new(shift(0), 0.0);
+        let mut grad = Vec2::zeros();
+        for i in -4..=4_i64 {
+            for j in -4..=4_i64 {
+                if i == 0 && j == 0 {
+                    continue;
+                }
+                let rij = Vec2::new(i as f64 * l0 + shift(i), j as f64 * l0) - origin;
+                let r = rij.norm();
+                grad += weight(r, re) / (r * r) * rij;
+            }
+        }
+        grad.x * 2.0 / n0
+    }
+
+    #[test]
+    fn the_shift_stiffness_is_the_alternating_columns_wave_measured_by_finite_differences() {
+        let l0 = 0.01;
+        let c = LatticeConstants::new(l0, 2.1 * l0);
+        // The wave displaces the origin by +eps and its x-neighbours by −eps; ∇C then points
+        // toward +x by μ eps (central difference: the linearisation, round-off aside).
+        let eps = 1e-6 * l0;
+        let g = |e: f64| grad_c_x_of_alternating_columns(l0, c.re, c.n0, e);
+        let measured = (g(eps) - g(-eps)) / (2.0 * eps);
+        assert!(
+            (c.shift_stiffness - measured).abs() < 1e-6 * measured,
+            "scan {} against finite differences {measured}",
+            c.shift_stiffness
+        );
+        assert!((c.shift_stiffness * l0 * l0 - 4.8228).abs() < 1e-4, "{c:?}");
+        // It scales as 1/l0² at a fixed r_e/l0.
+        let fine = LatticeConstants::new(l0 / 4.0, 2.1 * l0 / 4.0);
+        assert!((fine.shift_stiffness / c.shift_stiffness - 16.0).abs() < 1e-9);
     }
 }

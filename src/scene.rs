@@ -327,7 +327,10 @@ pub struct Physics {
     /// δr = −A l0 |u_rel| Δt ∇C (Skillen et al. 2013, with the MPS concentration gradient
     /// ∇C = (2/n0) Σ w r_ij / r² and u_rel the velocity relative to the tank), at most 0.1 l0,
     /// with the component along the surface normal removed at and next to the free surface
-    /// (Lind et al. 2012) so the surface is not smeared.
+    /// (Lind et al. 2012) so the surface is not smeared. The coefficient A l0 |u_rel| Δt is
+    /// capped at 1.5 / (∇C's lattice stiffness), 0.31 l0² at r_e = 2.1 l0: above 2 / stiffness
+    /// one shift amplifies the stiffest particle wave. The cap binds where |u_rel| Δt >
+    /// 0.052 l0 at A = 6, i.e. in fast flow, not in sloshing (`src/sim/shifting.rs`).
     pub shifting: f64,
     /// Viscous term on/off (off: no viscous sweep at all).
     pub viscosity: bool,

@@ -221,11 +221,16 @@ fn the_forced_sway_force_does_not_depend_on_the_time_step() {
     // carried) are different realisations of the particle noise: thirteen such runs scattered
     // with a standard deviation of 1.9 points about their C's mean (pooled, 10 degrees of
     // freedom; docs/BENCH.md), so single runs cannot resolve a C dependence of a few per cent.
-    // Each C is an ensemble of three realisations (tolerance 1e-8, 1e-9, 1e-10; measured with
-    // the defaults: +0.10/−0.15/+2.29 % at C = 0.05, −0.09/−1.99/−5.20 % at 0.15,
-    // −2.41/−2.67/−2.76 % at 0.3; means +0.75, −2.43 and −2.61 %), phases −0.9° to −2.7°.
+    // Each C is an ensemble of five realisations (tolerance 1e-8, 3e-9, 1e-9, 3e-10, 1e-10).
+    // With three (1e-8, 1e-9, 1e-10), before the shift cap of session 19: +0.10/−0.15/+2.29 %
+    // at C = 0.05, −0.09/−1.99/−5.20 % at 0.15, −2.41/−2.67/−2.76 % at 0.3 (means +0.75,
+    // −2.43 and −2.61 %); with it the same three gave means +0.75, −3.70 and −1.33 %, a
+    // spread of 4.61 points, at the three-member bound of 4.6: too few members to tell a
+    // C dependence from the noise, so the ensembles grew to five. With five: means −0.46,
+    // −3.49 and −1.76 % (members within −4.77 … +2.29 %), a spread of 3.14 points, phases
+    // −3.8° to +1.0°.
     let courants = [0.05, 0.15, 0.3];
-    let tolerances = [1e-8, 1e-9, 1e-10];
+    let tolerances = [1e-8, 3e-9, 1e-9, 3e-10, 1e-10];
     let runs: Vec<(f64, f64, f64)> = std::thread::scope(|s| {
         let jobs: Vec<_> = courants
             .into_iter()
@@ -258,22 +263,20 @@ fn the_forced_sway_force_does_not_depend_on_the_time_step() {
         let amp = ensemble_mean(c, |r| r.1);
         let phase = ensemble_mean(c, |r| r.2).to_degrees();
         // The convergence issue's bounds: within 5 % of the modal amplitude, phase within 5°.
-        // (The C = 0.15 and 0.3 means sit 2.4 and 2.2 standard deviations of a mean of three
-        // inside it: a change of round-off that draws new realisations fails it about once in
-        // 40; five realisations per C would make that once in 250 at 5/3 of the time.)
+        // (A mean of five has a standard deviation of 1.9/√5 = 0.85 points.)
         assert!(
             (amp / 14.29 - 1.0).abs() < 0.05,
             "C = {c}: mean amplitude {amp} against 14.29 N/m"
         );
         assert!(phase.abs() < 5.0, "C = {c}: mean phase {phase}°");
     }
-    // A mean of three has a standard deviation of 1.9/√3 = 1.09 points, the difference of two
-    // such means 1.54: a C dependence beyond three of those (4.6 points) is not noise.
+    // The difference of two means of five has a standard deviation of 1.9 √(2/5) = 1.20
+    // points: a C dependence beyond three of those (3.6 points) is not noise.
     let (lo, hi) = amps.iter().fold((f64::INFINITY, 0.0_f64), |(lo, hi), &a| {
         (lo.min(a), hi.max(a))
     });
     assert!(
-        hi / lo - 1.0 < 0.046,
+        hi / lo - 1.0 < 0.036,
         "C changes the force: ensemble means {amps:?} N/m at C = {courants:?}"
     );
 }

@@ -3,6 +3,16 @@
 //! disorder grows until particles clump and voids open; a small displacement down the
 //! concentration gradient, δr = −A l0 |u_rel| Δt ∇C, keeps the spacing regular. At and next to
 //! the free surface only the tangential part is applied, so the surface does not diffuse.
+//!
+//! The shift is one explicit diffusion step with coefficient D = A l0 |u_rel| Δt. It
+//! multiplies a displacement wave of the lattice by 1 − D μ(k), μ the stiffness of ∇C
+//! ([`crate::kernel::shift_stiffness`], 4.82/l0² at most for r_e = 2.1 l0), so above
+//! D = 1/μ_max the stiffest wave overshoots, and above 2/μ_max it grows: at A = 6 once the
+//! local Courant number |u| Δt/l0 passes 0.069. D is capped at 1.5/μ_max ([`WAVE_DAMPING`]),
+//! so fast flow keeps a shift that damps every wave, and slow flow (sloshing, where the cap
+//! does not bind) the A it was measured with. Without the cap the L/160 dam break's fast
+//! flow filled with growing particle noise and its volume grew by 11 % within 0.1 s
+//! (1.0 % with it; docs/ACCURACY.md, session 19).
 
 use super::Simulation;
 use crate::kernel::weight;
@@ -15,6 +25,14 @@ use rayon::prelude::*;
 /// Largest shift of one step, in l0 (Skillen et al. cap it at a fraction of the spacing).
 const MAX_SHIFT: f64 = 0.1;
 
+/// Cap of the shift coefficient D in units of 1/μ_max: the stiffest lattice wave is
+/// multiplied by 1 − 1.5 = −0.5 per step at most, halved though it flips. 2 would leave it
+/// undamped, so 1.5 keeps a third of margin for the stiffer neighbourhoods of disordered
+/// fluid. At L/160 in the dam break 1, 1.5 and 1.8 gave the same volume (+1.0 % at 0.1 s);
+/// 1 cost the 12-row 30° roll its health (load dropouts) and the still water at C = 0.3 its
+/// weight (−1.54 %, against −1.18 % uncapped and −1.48 % at 1.5).
+const WAVE_DAMPING: f64 = 1.5;
+
 impl Simulation {
     pub(super) fn shift(&mut self, dt: f64, kin1: &Kinematics) {
         let cfg = &self.cfg;
@@ -23,6 +41,7 @@ impl Simulation {
         let (pos, vel, nl) = (&self.particles.pos, &self.particles.vel, &self.neighbours);
         let surface = &self.surface;
         let (re, n0, l0) = (cfg.density.re, cfg.density.n0, cfg.l0);
+        let largest_coefficient = WAVE_DAMPING / cfg.density.shift_stiffness;
         let (frame, axis, a) = (cfg.frame, cfg.roll_axis, cfg.shifting);
         let out = &mut self.scratch.shift;
         out.resize(nf, Vec2::zeros());
@@ -46,7 +65,8 @@ impl Simulation {
                 Frame::Tank => vel[i],
                 Frame::Inertial => vel[i] - kin1.velocity_of(kin1.to_tank(pi, axis), axis),
             };
-            let mut d = -(a * l0 * u_rel.norm() * dt) * grad_c;
+            let coefficient = (a * l0 * u_rel.norm() * dt).min(largest_coefficient);
+            let mut d = -coefficient * grad_c;
             if near_surface {
                 let n = operators::surface_normal(i, pos, nl, re);
                 d -= d.dot(&n) * n;
@@ -131,5 +151,54 @@ mod tests {
         sim.cfg.shifting = 0.0;
         sim.shift(1e-3, &kin);
         assert_eq!(sim.particles.pos, before);
+    }
+
+    #[test]
+    fn fast_flow_damps_the_stiffest_lattice_wave_instead_of_amplifying_it() {
+        // The still water of `displaced`, with every fluid column displaced alternately by
+        // ±eps along x and the fluid moving at a local Courant number of 0.3, A = 6: the
+        // uncapped coefficient, 6 × 0.3 l0², would multiply this wave, the stiffest one, by
+        // 1 − 1.8 × 4.82 = −7.7 (held to −0.1 l0 by the step cap: it flips and grows);
+        // capped at 1.5/μ_max, by −0.5.
+        let l0 = 0.01;
+        let eps = 0.01 * l0;
+        let (mut sim, _) = displaced(6.0);
+        let nf = sim.particles.n_fluid;
+        // The lattice sites (undoing `displaced`'s one pushed particle).
+        let site = |x: f64| ((x / l0).floor() + 0.5) * l0;
+        let lattice: Vec<Vec2> = sim.particles.pos[..nf]
+            .iter()
+            .map(|p| Vec2::new(site(p.x), site(p.y)))
+            .collect();
+        let sign = |p: Vec2| {
+            if ((p.x / l0).floor() as i64).rem_euclid(2) == 0 {
+                1.0
+            } else {
+                -1.0
+            }
+        };
+        let dt = 1e-3;
+        for k in 0..nf {
+            sim.particles.pos[k].x = lattice[k].x + sign(lattice[k]) * eps;
+            sim.particles.vel[k] = Vec2::new(0.3 * l0 / dt, 0.0);
+        }
+        sim.rebuild_neighbours().unwrap();
+        let kin = sim.kin;
+        sim.density_and_source(dt, sim.t, &kin);
+        sim.shift(dt, &kin);
+        let mut checked = 0;
+        for k in 0..nf {
+            let p = lattice[k];
+            // Interior: the whole neighbourhood (r_e = 2.1 l0) is fluid carrying the wave.
+            if p.x > 3.0 * l0 && p.x < 0.2 - 3.0 * l0 && p.y > 3.0 * l0 && p.y < 0.1 - 3.0 * l0 {
+                let left = (sim.particles.pos[k].x - p.x) * sign(p);
+                assert!(
+                    (left + 0.5 * eps).abs() < 0.05 * eps,
+                    "particle {k} at {p:?}: wave {left} of {eps}"
+                );
+                checked += 1;
+            }
+        }
+        assert!(checked >= 40, "{checked} interior particles checked");
     }
 }
