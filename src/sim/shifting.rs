@@ -178,17 +178,18 @@ mod tests {
             }
         };
         let dt = 1e-3;
-        for k in 0..nf {
-            sim.particles.pos[k].x = lattice[k].x + sign(lattice[k]) * eps;
-            sim.particles.vel[k] = Vec2::new(0.3 * l0 / dt, 0.0);
+        for (p, site) in sim.particles.pos.iter_mut().zip(&lattice) {
+            p.x = site.x + sign(*site) * eps;
+        }
+        for u in &mut sim.particles.vel[..nf] {
+            *u = Vec2::new(0.3 * l0 / dt, 0.0);
         }
         sim.rebuild_neighbours().unwrap();
         let kin = sim.kin;
         sim.density_and_source(dt, sim.t, &kin);
         sim.shift(dt, &kin);
         let mut checked = 0;
-        for k in 0..nf {
-            let p = lattice[k];
+        for (k, &p) in lattice.iter().enumerate() {
             // Interior: the whole neighbourhood (r_e = 2.1 l0) is fluid carrying the wave.
             if p.x > 3.0 * l0 && p.x < 0.2 - 3.0 * l0 && p.y > 3.0 * l0 && p.y < 0.1 - 3.0 * l0 {
                 let left = (sim.particles.pos[k].x - p.x) * sign(p);
