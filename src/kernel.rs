@@ -38,9 +38,11 @@ pub struct LatticeConstants {
 /// The largest eigenvalue of the linearised shifting gradient on a square lattice of spacing
 /// l0 (n0 its number density). A displacement wave u_j = û cos(k·x_j) changes ∇C_i by
 /// M(k) û, M(k) = (2/n0) Σ_j J(r_j) (cos(k·r_j) − 1), where J(r) is the Jacobian of
-/// w(|r|) r/|r|²; M is real and symmetric since J is even in r. Scanned over the quarter of
-/// the Brillouin zone (the others repeat it by symmetry). At r_e = 2.1 l0 the largest is
-/// 4.82/l0², in the wave whose columns alternate along x (k = (π/l0, 0)).
+/// w(|r|) r/|r|²; M is real since J is even in r, and symmetric since each J is. Scanned
+/// over the quarter of the Brillouin zone (the others repeat it by symmetry). At r_e =
+/// 2.1 l0 the largest is 4.82/l0², in the wave whose columns alternate along x (k = (π/l0,
+/// 0)). The same k polarised along y has −0.44/l0²: a shift amplifies that transverse wave
+/// whatever D.
 pub fn shift_stiffness(l0: f64, re: f64, n0: f64) -> f64 {
     const WAVES: usize = 32;
     let m = (re / l0).ceil() as i64 + 1;

@@ -330,7 +330,8 @@ pub struct Physics {
     /// (Lind et al. 2012) so the surface is not smeared. The coefficient A l0 |u_rel| Δt is
     /// capped at 1.5 / (∇C's lattice stiffness), 0.31 l0² at r_e = 2.1 l0: above 2 / stiffness
     /// one shift amplifies the stiffest particle wave. The cap binds where |u_rel| Δt >
-    /// 0.052 l0 at A = 6, i.e. in fast flow, not in sloshing (`src/sim/shifting.rs`).
+    /// 0.052 l0 at A = 6: in fast flow, and in coarse sloshing at long steps
+    /// (`src/sim/shifting.rs`).
     pub shifting: f64,
     /// Viscous term on/off (off: no viscous sweep at all).
     pub viscosity: bool,

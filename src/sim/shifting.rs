@@ -9,10 +9,13 @@
 //! ([`crate::kernel::shift_stiffness`], 4.82/l0² at most for r_e = 2.1 l0), so above
 //! D = 1/μ_max the stiffest wave overshoots, and above 2/μ_max it grows: at A = 6 once the
 //! local Courant number |u| Δt/l0 passes 0.069. D is capped at 1.5/μ_max ([`WAVE_DAMPING`]),
-//! so fast flow keeps a shift that damps every wave, and slow flow (sloshing, where the cap
-//! does not bind) the A it was measured with. Without the cap the L/160 dam break's fast
-//! flow filled with growing particle noise and its volume grew by 11 % within 0.1 s
-//! (1.0 % with it; docs/ACCURACY.md, session 19).
+//! so fast flow keeps a shift that damps every compressive wave (the stiffest halved each
+//! step), and slow flow at short steps (where the cap does not bind) the A it was measured
+//! with. Transverse waves are another matter: the same k polarised along y has stiffness
+//! −0.44/l0², so any shift amplifies it, by 1 + 0.44 D/l0² per step (1.14 at the cap, 1.79
+//! uncapped at A = 6 and |u| Δt = 0.3 l0); viscosity and pressure must hold it. Without
+//! the cap the L/160 dam break's fast flow filled with growing particle noise and its
+//! volume grew by 11 % within 0.1 s (1.0 % with it; docs/ACCURACY.md, session 19).
 
 use super::Simulation;
 use crate::kernel::weight;
@@ -158,7 +161,7 @@ mod tests {
         // The still water of `displaced`, with every fluid column displaced alternately by
         // ±eps along x and the fluid moving at a local Courant number of 0.3, A = 6: the
         // uncapped coefficient, 6 × 0.3 l0², would multiply this wave, the stiffest one, by
-        // 1 − 1.8 × 4.82 = −7.7 (held to −0.1 l0 by the step cap: it flips and grows);
+        // 1 − 1.8 × 4.82 = −7.7 (−0.077 l0 from 0.01 l0, under the 0.1 l0 step cap);
         // capped at 1.5/μ_max, by −0.5.
         let l0 = 0.01;
         let eps = 0.01 * l0;
