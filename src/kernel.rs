@@ -45,6 +45,21 @@ pub struct LatticeConstants {
 /// whatever D.
 pub fn shift_stiffness(l0: f64, re: f64, n0: f64) -> f64 {
     const WAVES: usize = 32;
+    let pairs = lattice_jacobians(l0, re);
+    let step = std::f64::consts::PI / (WAVES as f64 * l0);
+    let mut largest = 0.0_f64;
+    for a in 0..=WAVES {
+        for b in 0..=WAVES {
+            let k = Vec2::new(a as f64, b as f64) * step;
+            let mat = shift_wave_matrix(&pairs, n0, k);
+            largest = largest.max(mat.symmetric_eigenvalues().max());
+        }
+    }
+    largest
+}
+
+/// The lattice's neighbour offsets r_j and the Jacobians J(r_j) of w(|r|) r/|r|².
+fn lattice_jacobians(l0: f64, re: f64) -> Vec<(Vec2, Matrix2<f64>)> {
     let m = (re / l0).ceil() as i64 + 1;
     let mut pairs = Vec::new();
     for i in -m..=m {
@@ -60,19 +75,15 @@ pub fn shift_stiffness(l0: f64, re: f64, n0: f64) -> f64 {
             }
         }
     }
-    let step = std::f64::consts::PI / (WAVES as f64 * l0);
-    let mut largest = 0.0_f64;
-    for a in 0..=WAVES {
-        for b in 0..=WAVES {
-            let k = Vec2::new(a as f64, b as f64) * step;
-            let mat: Matrix2<f64> = pairs
-                .iter()
-                .map(|(r, jac)| jac * (2.0 / n0 * (k.dot(r).cos() - 1.0)))
-                .sum();
-            largest = largest.max(mat.symmetric_eigenvalues().max());
-        }
-    }
-    largest
+    pairs
+}
+
+/// M(k) of [`shift_stiffness`].
+fn shift_wave_matrix(pairs: &[(Vec2, Matrix2<f64>)], n0: f64, k: Vec2) -> Matrix2<f64> {
+    pairs
+        .iter()
+        .map(|(r, jac)| jac * (2.0 / n0 * (k.dot(r).cos() - 1.0)))
+        .sum()
 }
 
 /// Distance floor of the 1/r³ kernels, in l0. Regular configurations (spacing ≈ l0) never reach it.
@@ -168,5 +179,56 @@ mod tests {
         // It scales as 1/l0² at a fixed r_e/l0.
         let fine = LatticeConstants::new(l0 / 4.0, 2.1 * l0 / 4.0);
         assert!((fine.shift_stiffness / c.shift_stiffness - 16.0).abs() < 1e-9);
+    }
+
+    #[test]
+    fn the_wave_matrix_is_the_finite_difference_of_the_shifting_gradient_for_any_wave() {
+        // Every entry of M(k), off-diagonal ones included, against ∇C at the origin of a
+        // lattice displaced by eps û cos(k·x_j), for waves and polarisations that exercise
+        // the along and across parts of J. Also the transverse wave's negative stiffness.
+        let l0 = 0.01;
+        let c = LatticeConstants::new(l0, 2.1 * l0);
+        let pairs = lattice_jacobians(l0, c.re);
+        let grad_c = |k: Vec2, u: Vec2, eps: f64| {
+            let mut grad = Vec2::zeros();
+            for i in -4..=4_i64 {
+                for j in -4..=4_i64 {
+                    if i == 0 && j == 0 {
+                        continue;
+                    }
+                    let x = Vec2::new(i as f64, j as f64) * l0;
+                    let rij = x + u * (eps * k.dot(&x).cos()) - u * eps;
+                    let r = rij.norm();
+                    grad += weight(r, c.re) / (r * r) * rij;
+                }
+            }
+            grad * (2.0 / c.n0)
+        };
+        let pi = std::f64::consts::PI / l0;
+        let waves = [
+            Vec2::new(pi, 0.0),
+            Vec2::new(pi, pi),
+            Vec2::new(0.5 * pi, 0.3 * pi),
+        ];
+        let polarisations = [
+            Vec2::new(1.0, 0.0),
+            Vec2::new(0.0, 1.0),
+            Vec2::new(1.0, 1.0).normalize(),
+        ];
+        let eps = 1e-6 * l0;
+        for k in waves {
+            let m = shift_wave_matrix(&pairs, c.n0, k);
+            for u in polarisations {
+                let measured = (grad_c(k, u, eps) - grad_c(k, u, -eps)) / (2.0 * eps);
+                let predicted = m * u;
+                assert!(
+                    (measured - predicted).norm() < 1e-6 * c.shift_stiffness,
+                    "k {k:?}, û {u:?}: finite differences {measured:?}, M û {predicted:?}"
+                );
+            }
+        }
+        // The alternating columns polarised along y: negative, so a shift amplifies it.
+        let across = shift_wave_matrix(&pairs, c.n0, waves[0])[(1, 1)] * l0 * l0;
+        assert!((across + 0.437).abs() < 1e-3, "{across}");
     }
 }
