@@ -142,23 +142,22 @@ impl LatticeConstants {
 mod tests {
     use super::*;
 
-    /// ∇C_i = (2/n0) Σ w r_ij/r² at the origin of a lattice whose columns are displaced
-    /// alternately by ±eps along x (the origin's column by +eps).
-    fn grad_c_x_of_alternating_columns(l0: f64, re: f64, n0: f64, eps: f64) -> f64 {
-        let shift = |i: i64| if i.rem_euclid(2) == 0 { eps } else { -eps };
-        let origin = Vec2::new(shift(0), 0.0);
+    /// ∇C_i = (2/n0) Σ w r_ij/r² at the origin of a lattice of spacing l0 displaced by
+    /// eps û cos(k·x_j), computed from the weights directly (not from J).
+    fn grad_c_of_wave(c: &LatticeConstants, l0: f64, k: Vec2, u: Vec2, eps: f64) -> Vec2 {
         let mut grad = Vec2::zeros();
         for i in -4..=4_i64 {
             for j in -4..=4_i64 {
                 if i == 0 && j == 0 {
                     continue;
                 }
-                let rij = Vec2::new(i as f64 * l0 + shift(i), j as f64 * l0) - origin;
+                let x = Vec2::new(i as f64, j as f64) * l0;
+                let rij = x + u * (eps * k.dot(&x).cos()) - u * eps;
                 let r = rij.norm();
-                grad += weight(r, re) / (r * r) * rij;
+                grad += weight(r, c.re) / (r * r) * rij;
             }
         }
-        grad.x * 2.0 / n0
+        grad * (2.0 / c.n0)
     }
 
     #[test]
@@ -168,7 +167,8 @@ mod tests {
         // The wave displaces the origin by +eps and its x-neighbours by −eps; ∇C then points
         // toward +x by μ eps (central difference: the linearisation, round-off aside).
         let eps = 1e-6 * l0;
-        let g = |e: f64| grad_c_x_of_alternating_columns(l0, c.re, c.n0, e);
+        let columns = Vec2::new(std::f64::consts::PI / l0, 0.0);
+        let g = |e: f64| grad_c_of_wave(&c, l0, columns, Vec2::x(), e).x;
         let measured = (g(eps) - g(-eps)) / (2.0 * eps);
         assert!(
             (c.shift_stiffness - measured).abs() < 1e-6 * measured,
@@ -189,21 +189,6 @@ mod tests {
         let l0 = 0.01;
         let c = LatticeConstants::new(l0, 2.1 * l0);
         let pairs = lattice_jacobians(l0, c.re);
-        let grad_c = |k: Vec2, u: Vec2, eps: f64| {
-            let mut grad = Vec2::zeros();
-            for i in -4..=4_i64 {
-                for j in -4..=4_i64 {
-                    if i == 0 && j == 0 {
-                        continue;
-                    }
-                    let x = Vec2::new(i as f64, j as f64) * l0;
-                    let rij = x + u * (eps * k.dot(&x).cos()) - u * eps;
-                    let r = rij.norm();
-                    grad += weight(r, c.re) / (r * r) * rij;
-                }
-            }
-            grad * (2.0 / c.n0)
-        };
         let pi = std::f64::consts::PI / l0;
         let waves = [
             Vec2::new(pi, 0.0),
@@ -219,7 +204,9 @@ mod tests {
         for k in waves {
             let m = shift_wave_matrix(&pairs, c.n0, k);
             for u in polarisations {
-                let measured = (grad_c(k, u, eps) - grad_c(k, u, -eps)) / (2.0 * eps);
+                let measured = (grad_c_of_wave(&c, l0, k, u, eps)
+                    - grad_c_of_wave(&c, l0, k, u, -eps))
+                    / (2.0 * eps);
                 let predicted = m * u;
                 assert!(
                     (measured - predicted).norm() < 1e-6 * c.shift_stiffness,
