@@ -303,8 +303,42 @@ pub trait PressureSolver: Send {
     fn name(&self) -> &'static str;
     /// Drops what the next solve would carry over from earlier ones beyond the symbolic
     /// structure (the multigrid hierarchy), so that it depends on its matrix alone: called
-    /// where a run may be resumed from a checkpoint or an FMU state.
+    /// after a failed step, whose retry starts afresh.
     fn forget(&mut self) {}
+    /// What the next solve would carry over from earlier ones, as plain data for a saved
+    /// state: a run restored from it continues with the same bits.
+    fn carried(&self) -> Option<CarriedHierarchy> {
+        None
+    }
+    /// Takes up what [`PressureSolver::carried`] gave (None: carry nothing), with `par` the
+    /// parallelism of the matrices to come. An error, with this solver unchanged, when it
+    /// cannot be taken up.
+    fn resume(&mut self, carried: Option<CarriedHierarchy>, _par: Par) -> Result<(), String> {
+        match carried {
+            None => Ok(()),
+            Some(_) => Err(format!("the {} solver carries no hierarchy", self.name())),
+        }
+    }
+    /// Multigrid hierarchies built from scratch and carried over so far (0, 0 without one).
+    fn hierarchy_counts(&self) -> (u64, u64) {
+        (0, 0)
+    }
+}
+
+/// What a carried multigrid hierarchy depends on: the matrix it was built on, whose rows
+/// are the particles `row_ids`, and how it has fared since. A hierarchy is a function of its
+/// matrix, and a carry-over ([`Amg::carry_over`]) replaces all of the finest grid but the
+/// prolongator as built, so a hierarchy rebuilt from this record continues with the same
+/// bits as the one that went on.
+#[derive(Debug, Clone, PartialEq)]
+pub struct CarriedHierarchy {
+    pub built_on: Csr,
+    pub row_ids: Vec<u32>,
+    /// CG iterations with the freshly built hierarchy, and of the last solve.
+    pub fresh_iterations: usize,
+    pub last_iterations: usize,
+    /// Solves since it was built.
+    pub carried: usize,
 }
 
 pub fn make_solver(spec: &SolverSpec) -> Box<dyn PressureSolver> {
@@ -390,17 +424,11 @@ pub struct CgSolver {
     pub amg_carry_overs: u64,
 }
 
-/// A multigrid hierarchy kept between solves (see [`Amg::carry_over`]).
+/// A multigrid hierarchy kept between solves (see [`Amg::carry_over`]) and its record.
 #[derive(Debug, Clone)]
 struct AmgCache {
     amg: Amg,
-    /// The rows (particles) of the matrix it was built for.
-    ids: Vec<u32>,
-    /// CG iterations with the freshly built hierarchy, and of the last solve.
-    fresh_iterations: usize,
-    last_iterations: usize,
-    /// Solves since it was built.
-    carried: usize,
+    record: CarriedHierarchy,
 }
 
 /// Solves a multigrid hierarchy is carried over before it is built again.
@@ -410,7 +438,8 @@ impl AmgCache {
     /// Whether the next solve may carry the hierarchy over: not too often, and not once the
     /// iterations have grown by more than a quarter (plus one) over the fresh build's.
     fn usable(&self) -> bool {
-        self.carried < AMG_CARRY_LIMIT && 4 * self.last_iterations <= 5 * self.fresh_iterations + 4
+        let r = &self.record;
+        r.carried < AMG_CARRY_LIMIT && 4 * r.last_iterations <= 5 * r.fresh_iterations + 4
     }
 }
 
@@ -613,17 +642,17 @@ impl PressureSolver for CgSolver {
                 self.carried_start.clear();
                 self.carried_start.extend_from_slice(x);
                 let setup = std::time::Instant::now();
-                let carried = c.amg.carry_over(&c.ids, a);
+                let carried = c.amg.carry_over(&c.record.row_ids, a);
                 let setup_seconds = setup.elapsed().as_secs_f64();
                 if carried {
                     self.amg_carry_overs += 1;
-                    c.carried += 1;
+                    c.record.carried += 1;
                     // A carried hierarchy gets a few more iterations than the fresh one
                     // took, not the full limit: past them a fresh build is cheaper.
-                    let cap = (2 * c.fresh_iterations + 10).min(self.max_iterations);
+                    let cap = (2 * c.record.fresh_iterations + 10).min(self.max_iterations);
                     let result = self.cg_with_amg(&c.amg, a, b, x, cap);
                     if let Ok(mut info) = result {
-                        c.last_iterations = info.iterations;
+                        c.record.last_iterations = info.iterations;
                         info.setup_seconds = setup_seconds;
                         self.amg_cache = cache;
                         return Ok(info);
@@ -640,10 +669,13 @@ impl PressureSolver for CgSolver {
                 if self.amg_carry_over && a.row_ids.len() == a.n() {
                     self.amg_cache = Some(AmgCache {
                         amg,
-                        ids: a.row_ids.clone(),
-                        fresh_iterations: info.iterations,
-                        last_iterations: info.iterations,
-                        carried: 0,
+                        record: CarriedHierarchy {
+                            built_on: a.matrix().clone(),
+                            row_ids: a.row_ids.clone(),
+                            fresh_iterations: info.iterations,
+                            last_iterations: info.iterations,
+                            carried: 0,
+                        },
                     });
                 }
                 return Ok(info);
@@ -675,6 +707,42 @@ impl PressureSolver for CgSolver {
     }
     fn forget(&mut self) {
         self.amg_cache = None;
+    }
+    fn carried(&self) -> Option<CarriedHierarchy> {
+        self.amg_cache.as_ref().map(|c| c.record.clone())
+    }
+    fn resume(&mut self, carried: Option<CarriedHierarchy>, par: Par) -> Result<(), String> {
+        let Some(record) = carried else {
+            self.amg_cache = None;
+            return Ok(());
+        };
+        if !self.amg_carry_over {
+            return Err("a carried multigrid hierarchy, but this solver carries none".into());
+        }
+        let n = record.built_on.rows();
+        if record.row_ids.len() != n || n == 0 {
+            return Err(format!(
+                "a carried hierarchy of {n} rows with {} row identities",
+                record.row_ids.len()
+            ));
+        }
+        if record.fresh_iterations == 0 || record.carried > AMG_CARRY_LIMIT {
+            return Err(format!(
+                "a carried hierarchy with {} fresh iterations, carried {} times",
+                record.fresh_iterations, record.carried
+            ));
+        }
+        if record.built_on.val().iter().any(|v| !v.is_finite()) {
+            return Err("a carried hierarchy's matrix holds non-finite values".into());
+        }
+        let built_on = PpeMatrix::new(record.built_on.clone(), par, record.row_ids.clone())?;
+        let amg = Amg::new(&built_on)
+            .ok_or("no multigrid hierarchy can be built on the carried matrix")?;
+        self.amg_cache = Some(AmgCache { amg, record });
+        Ok(())
+    }
+    fn hierarchy_counts(&self) -> (u64, u64) {
+        (self.amg_builds, self.amg_carry_overs)
     }
 }
 

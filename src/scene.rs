@@ -610,10 +610,11 @@ pub struct SolverSpec {
     /// changes which pairs interact. Default: 2C within [0.2, 0.3] (C the Courant number).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub neighbour_skin: Option<f64>,
-    /// With `preconditioner = "amg"`: carry the multigrid hierarchy from step to step within
-    /// an output interval (the finest grid takes each step's matrix, the coarse grids are
-    /// rebuilt every eleventh solve or once the iterations grow by a quarter) instead of
-    /// building it every step. On by default with CG and AMG (`false` turns it off; `true`
+    /// With `preconditioner = "amg"`: carry the multigrid hierarchy from step to step, across
+    /// output times and host communication points too (the finest grid takes each step's
+    /// matrix, the coarse grids are rebuilt every eleventh solve or once the iterations grow
+    /// by a quarter; a saved state holds what the hierarchy was built on, so a restored run
+    /// goes on with the same bits) instead of building it every step. On by default with CG and AMG (`false` turns it off; `true`
     /// with another solver is an error): it saves 10–27 % of a step's time on the dam break
     /// at l0 = 5 mm and moves loads only by the run-to-run scatter any change of the
     /// solver's round-off gives (docs/BENCH.md; `tests/remedies.rs` checks the forced-sway

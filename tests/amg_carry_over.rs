@@ -60,3 +60,27 @@ fn a_carried_hierarchy_keeps_runs_reproducible() {
         "a restored run left the uninterrupted one"
     );
 }
+
+#[test]
+fn the_hierarchy_goes_on_across_output_times() {
+    // An output time at every step or two, as an FMU host with a short communication step
+    // asks: the hierarchy is still built about once per carry limit, not once per output.
+    let mut sim = dam_break("preconditioner = \"amg\"\namg_carry_over = true\nthreads = 1");
+    let mut outputs = 0;
+    while sim.time() < 0.1 - 1e-12 {
+        sim.advance_to(sim.time() + 0.001, &mut NoRecorder).unwrap();
+        outputs += 1;
+    }
+    let (builds, carry_overs) = sim.hierarchy_counts();
+    let solves = builds + carry_overs;
+    assert!(
+        solves >= outputs,
+        "{solves} solves over {outputs} output times"
+    );
+    // Measured: 10 builds for 100 solves, one per carry limit (`AMG_CARRY_LIMIT` = 10
+    // carry-overs); 100 when each output time started afresh (before session 20).
+    assert!(
+        3 * builds < solves,
+        "{builds} hierarchies built for {solves} solves over {outputs} output times"
+    );
+}

@@ -346,6 +346,11 @@ impl Simulation {
     pub fn solver_name(&self) -> &'static str {
         self.solver.name()
     }
+    /// Multigrid hierarchies the PPE solver built from scratch and carried over since this
+    /// simulation (or process, for a restored one) began: (0, 0) without multigrid.
+    pub fn hierarchy_counts(&self) -> (u64, u64) {
+        self.solver.hierarchy_counts()
+    }
     /// Free-surface flags of the last step (fluid and wall layer).
     pub fn surface_flags(&self) -> &[bool] {
         &self.surface
@@ -466,10 +471,9 @@ impl Simulation {
         }
         self.stats.last_substeps = 0;
         self.stats.last_advance_ppe_iterations = 0;
-        // What the solver carries from step to step beyond the state (the multigrid
-        // hierarchy) starts afresh here, so that a run resumed at a communication point from a
+        // What the solver carries from step to step (the multigrid hierarchy) goes on across
+        // communication points: it is part of the saved state, so a run resumed there from a
         // checkpoint or an FMU state continues with the same bits as one that went on.
-        self.solver.forget();
         let t_start = self.t;
         let mut integral = Outputs::default();
         let result = self.advance_steps(target, eps, recorder, &mut integral);

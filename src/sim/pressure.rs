@@ -43,6 +43,14 @@ impl PpeBuffers {
 }
 
 impl Simulation {
+    /// Parallelism of the PPE matrix and its solve: the simulation's threads.
+    pub(super) fn ppe_par(&self) -> Par {
+        match self.workers.threads() {
+            0 | 1 => Par::Seq,
+            threads => Par::rayon(threads),
+        }
+    }
+
     /// Solves the PPE for the predicted state (wall kinematics `kin1` at the step's end).
     pub(super) fn solve_pressure(&mut self, kin1: &Kinematics) -> Result<(), StepFailure> {
         let timer = StageTimer::start(Stage::Assembly);
@@ -212,12 +220,7 @@ impl Simulation {
         let total = row_ptr[rows.len()];
         col.resize(total, 0);
         val.resize(total, 0.0);
-        let threads = self.workers.threads();
-        let par = if threads > 1 {
-            Par::rayon(threads)
-        } else {
-            Par::Seq
-        };
+        let par = self.ppe_par();
         let chunks = &buffers.chunks;
         fill_rows(&row_ptr, &mut col, &mut val, par, |k, c, v| {
             let first = k / CHUNK * CHUNK;

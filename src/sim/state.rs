@@ -6,15 +6,21 @@ use crate::error::SloshError;
 use crate::motion::{Kinematics, Motion};
 use crate::neighbours;
 use crate::particles::Vec2;
+use crate::ppe::CarriedHierarchy;
 use crate::sim::{Simulation, Status};
+use crate::sparse::Csr;
 
 const MAGIC: &[u8; 8] = b"SLOSHST1";
 /// 2: the counters `rejected_steps`, `wall_clamps` and `last_substeps` are saved too;
 /// 4: the interval means; 5: the positions the neighbour list was built from; 6: the
 /// fingerprint is of the resolved scene ([`crate::scene::Scene::resolved`]), so a state saved
 /// before the defaults of `time.courant` and `solver.amg_carry_over` changed is refused
-/// instead of continued with other settings.
-const VERSION: u32 = 6;
+/// instead of continued with other settings; 7: the multigrid hierarchy carried from step to
+/// step ([`crate::ppe::CarriedHierarchy`]), which now goes on across output times.
+const VERSION: u32 = 7;
+/// The oldest version that restores: a version 6 state carries no hierarchy, so the run
+/// builds a fresh one at its next solve.
+const OLDEST_READABLE: u32 = 6;
 
 /// The offset basis of 64-bit FNV-1a.
 pub const FNV_BASIS: u64 = 0xcbf29ce484222325;
@@ -144,6 +150,31 @@ impl Simulation {
         for &v in m.probes.iter().chain(&m.force).chain([&m.moment]) {
             put(&mut p, v);
         }
+        // The carried multigrid hierarchy, as the record it is rebuilt from (v7).
+        match self.solver.carried() {
+            None => p.push(0),
+            Some(c) => {
+                p.push(1);
+                for v in [c.fresh_iterations, c.last_iterations, c.carried] {
+                    p.extend_from_slice(&(v as u64).to_le_bytes());
+                }
+                let m = &c.built_on;
+                p.extend_from_slice(&(m.rows() as u64).to_le_bytes());
+                p.extend_from_slice(&(m.nnz() as u64).to_le_bytes());
+                for &id in &c.row_ids {
+                    p.extend_from_slice(&id.to_le_bytes());
+                }
+                for &k in m.row_ptr() {
+                    p.extend_from_slice(&(k as u64).to_le_bytes());
+                }
+                for &j in m.col() {
+                    p.extend_from_slice(&j.to_le_bytes());
+                }
+                for &v in m.val() {
+                    put(&mut p, v);
+                }
+            }
+        }
         let mut out = Vec::with_capacity(p.len() + 28);
         out.extend_from_slice(MAGIC);
         out.extend_from_slice(&VERSION.to_le_bytes());
@@ -161,9 +192,9 @@ impl Simulation {
             return Err(SloshError::BadState("not a slosh state (bad magic)".into()));
         }
         let version = r.u32()?;
-        if version != VERSION {
+        if !(OLDEST_READABLE..=VERSION).contains(&version) {
             return Err(SloshError::BadState(format!(
-                "state format version {version}, expected {VERSION}"
+                "state format version {version}, expected {OLDEST_READABLE} to {VERSION}"
             )));
         }
         if r.u64()? != scene_fingerprint(self) {
@@ -222,6 +253,17 @@ impl Simulation {
             *v = r.f64()?;
         }
         mean.moment = r.f64()?;
+        let carried = if version >= 7 {
+            read_carried(&mut r)?
+        } else {
+            None
+        };
+        if r.0.remaining() != 0 {
+            return Err(SloshError::BadState(format!(
+                "{} bytes after the state's end",
+                r.0.remaining()
+            )));
+        }
         let finite = |v: &[f64]| v.iter().all(|x| x.is_finite());
         if !(t.is_finite() && t0.is_finite() && dt_sum.is_finite() && last_dt.is_finite())
             || !finite(&k)
@@ -254,6 +296,12 @@ impl Simulation {
             .ok_or_else(|| {
                 SloshError::BadState("state positions are spread beyond any tank".into())
             })?;
+        // The solver takes up the carried hierarchy last: it is unchanged if it refuses.
+        let par = self.ppe_par();
+        let solver = &mut self.solver;
+        self.workers
+            .install(|| solver.resume(carried, par))
+            .map_err(|e| SloshError::BadState(format!("carried multigrid hierarchy: {e}")))?;
         // Everything checked: apply.
         self.t = t;
         self.stats.steps = steps;
@@ -281,6 +329,57 @@ impl Simulation {
         self.interval_mean = mean;
         Ok(())
     }
+}
+
+/// The carried hierarchy of a version 7 state: a flag byte, then the record.
+fn read_carried(r: &mut Reader) -> Result<Option<CarriedHierarchy>, SloshError> {
+    let bad = |what: String| SloshError::BadState(format!("carried multigrid hierarchy: {what}"));
+    match r.0.u8().ok_or_else(Reader::truncated)? {
+        0 => return Ok(None),
+        1 => {}
+        flag => return Err(bad(format!("flag {flag}, expected 0 or 1"))),
+    }
+    let mut counts = [0usize; 3];
+    for c in counts.iter_mut() {
+        *c = usize::try_from(r.u64()?).map_err(|_| bad("a count beyond this machine".into()))?;
+    }
+    let [fresh_iterations, last_iterations, carried] = counts;
+    let (rows, nnz) = (r.u64()?, r.u64()?);
+    // Sizes are checked against the bytes before anything is allocated for them.
+    let sized = |count: u64, width: u64| {
+        count
+            .checked_mul(width)
+            .and_then(|b| usize::try_from(b).ok())
+            .ok_or_else(Reader::truncated)
+    };
+    let ids = r.take(sized(rows, 4)?)?;
+    let ptr = r.take(sized(rows.saturating_add(1), 8)?)?;
+    let col = r.take(sized(nnz, 4)?)?;
+    let val = r.take(sized(nnz, 8)?)?;
+    let u32s = |b: &[u8]| -> Vec<u32> {
+        b.chunks_exact(4)
+            .map(|c| u32::from_le_bytes(c.try_into().unwrap()))
+            .collect()
+    };
+    let u64s = |b: &[u8]| -> Vec<u64> {
+        b.chunks_exact(8)
+            .map(|c| u64::from_le_bytes(c.try_into().unwrap()))
+            .collect()
+    };
+    let row_ptr = u64s(ptr)
+        .into_iter()
+        .map(|k| usize::try_from(k).map_err(|_| bad("a row pointer beyond this machine".into())))
+        .collect::<Result<Vec<usize>, _>>()?;
+    let val: Vec<f64> = u64s(val).into_iter().map(f64::from_bits).collect();
+    let n = rows as usize;
+    let built_on = Csr::new(n, n, row_ptr, u32s(col), val).map_err(bad)?;
+    Ok(Some(CarriedHierarchy {
+        built_on,
+        row_ids: u32s(ids),
+        fresh_iterations,
+        last_iterations,
+        carried,
+    }))
 }
 
 #[cfg(test)]
@@ -346,5 +445,58 @@ mod tests {
         }
         b.restore_state(&good).unwrap();
         assert_eq!(b.save_state(), good);
+    }
+
+    /// The carried hierarchy's record at the end of the payload: its offset in `bytes`.
+    fn carried_offset(sim: &Simulation, bytes: &[u8]) -> usize {
+        let c = sim.solver.carried().expect("a carried hierarchy");
+        let (rows, nnz) = (c.built_on.rows(), c.built_on.nnz());
+        bytes.len() - (1 + 3 * 8 + 2 * 8 + rows * 4 + (rows + 1) * 8 + nnz * 12)
+    }
+
+    #[test]
+    fn the_carried_hierarchy_is_saved_checked_and_optional() {
+        let mut a = sim();
+        a.advance_to(0.05, &mut NoRecorder).unwrap();
+        let good = a.save_state();
+        let at = carried_offset(&a, &good);
+        assert_eq!(good[at], 1);
+        let mut b = sim();
+        b.restore_state(&good).unwrap();
+        assert_eq!(b.solver.carried(), a.solver.carried());
+        assert_eq!(b.save_state(), good);
+        // A flag that is neither 0 nor 1, a NaN in the matrix, a column out of range: refused,
+        // the simulation untouched.
+        let mut c = sim();
+        c.advance_to(0.02, &mut NoRecorder).unwrap();
+        let before = c.save_state();
+        let mut flag = good.clone();
+        flag[at] = 2;
+        let mut nan = good.clone();
+        let last = nan.len() - 8;
+        put(&mut nan, last, f64::NAN);
+        let mut column = good.clone();
+        let rows = a.solver.carried().unwrap().built_on.rows();
+        let col_at = at + 1 + 5 * 8 + rows * 4 + (rows + 1) * 8;
+        column[col_at..col_at + 4].copy_from_slice(&(rows as u32).to_le_bytes());
+        for (what, bytes) in [("flag", flag), ("NaN", nan), ("column", column)] {
+            let e = c.restore_state(&bytes).unwrap_err();
+            assert!(
+                matches!(&e, SloshError::BadState(m) if m.contains("carried multigrid hierarchy")),
+                "{what}: {e}"
+            );
+            assert_eq!(c.save_state(), before, "{what}: state changed");
+        }
+        // A version 6 state (no hierarchy) restores, and the next solve builds afresh.
+        let mut v6 = good[..at].to_vec();
+        v6[8..12].copy_from_slice(&6u32.to_le_bytes());
+        let payload = (v6.len() - HEADER) as u64;
+        v6[20..28].copy_from_slice(&payload.to_le_bytes());
+        c.restore_state(&v6).unwrap();
+        assert_eq!(c.solver.carried(), None);
+        assert_eq!(c.time(), a.time());
+        let builds = c.hierarchy_counts().0;
+        c.advance_to(0.06, &mut NoRecorder).unwrap();
+        assert_eq!(c.hierarchy_counts().0, builds + 1);
     }
 }
