@@ -726,10 +726,16 @@ impl PressureSolver for CgSolver {
                 record.row_ids.len()
             ));
         }
-        if record.fresh_iterations == 0 || record.carried > AMG_CARRY_LIMIT {
+        // Counters no solve of this solver could have left (they feed integer bounds).
+        let most = self.max_iterations;
+        if record.fresh_iterations > most
+            || record.last_iterations > most
+            || record.carried > AMG_CARRY_LIMIT
+        {
             return Err(format!(
-                "a carried hierarchy with {} fresh iterations, carried {} times",
-                record.fresh_iterations, record.carried
+                "a carried hierarchy with {} fresh and {} last iterations (at most {most}), \
+                 carried {} times (at most {AMG_CARRY_LIMIT})",
+                record.fresh_iterations, record.last_iterations, record.carried
             ));
         }
         if record.built_on.val().iter().any(|v| !v.is_finite()) {

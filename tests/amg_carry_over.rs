@@ -59,6 +59,18 @@ fn a_carried_hierarchy_keeps_runs_reproducible() {
         state_bits(&one),
         "a restored run left the uninterrupted one"
     );
+    // The same on two threads (the restored hierarchy is rebuilt on the pool).
+    let mut first = dam_break(&format!("{carried}\nthreads = 2"));
+    advance(&mut first, 0.05);
+    let state = first.save_state();
+    let mut resumed = dam_break(&format!("{carried}\nthreads = 2"));
+    resumed.restore_state(&state).unwrap();
+    advance(&mut resumed, 0.1);
+    assert_eq!(
+        state_bits(&resumed),
+        state_bits(&one),
+        "a restored two-thread run left the uninterrupted one"
+    );
 }
 
 #[test]
@@ -80,7 +92,7 @@ fn the_hierarchy_goes_on_across_output_times() {
     // Measured: 10 builds for 100 solves, one per carry limit (`AMG_CARRY_LIMIT` = 10
     // carry-overs); 100 when each output time started afresh (before session 20).
     assert!(
-        3 * builds < solves,
+        3 * builds < outputs,
         "{builds} hierarchies built for {solves} solves over {outputs} output times"
     );
 }

@@ -228,7 +228,9 @@ fn the_forced_sway_force_does_not_depend_on_the_time_step() {
     // spread of 4.61 points, at the three-member bound of 4.6: too few members to tell a
     // C dependence from the noise, so the ensembles grew to five. With five: means −0.46,
     // −3.49 and −1.76 % (members within −4.77 … +2.29 %), a spread of 3.14 points, phases
-    // −3.8° to +1.0°.
+    // −3.8° to +1.0°. With the hierarchy carried across output times (session 20; other
+    // realisations): means +0.34, −2.53 and −2.44 % (members −3.64 … +2.14 %), a spread of
+    // 2.95 points, phases −3.5° to −0.9°.
     let courants = [0.05, 0.15, 0.3];
     let tolerances = [1e-8, 3e-9, 1e-9, 3e-10, 1e-10];
     let runs: Vec<(f64, f64, f64)> = std::thread::scope(|s| {

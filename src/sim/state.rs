@@ -254,7 +254,7 @@ impl Simulation {
         }
         mean.moment = r.f64()?;
         let carried = if version >= 7 {
-            read_carried(&mut r)?
+            read_carried(&mut r, self.particles.n_pressure())?
         } else {
             None
         };
@@ -331,8 +331,9 @@ impl Simulation {
     }
 }
 
-/// The carried hierarchy of a version 7 state: a flag byte, then the record.
-fn read_carried(r: &mut Reader) -> Result<Option<CarriedHierarchy>, SloshError> {
+/// The carried hierarchy of a version 7 state: a flag byte, then the record, whose rows must
+/// be distinct particles below `n_pressure` (the ones that can be PPE unknowns).
+fn read_carried(r: &mut Reader, n_pressure: usize) -> Result<Option<CarriedHierarchy>, SloshError> {
     let bad = |what: String| SloshError::BadState(format!("carried multigrid hierarchy: {what}"));
     match r.0.u8().ok_or_else(Reader::truncated)? {
         0 => return Ok(None),
@@ -373,9 +374,22 @@ fn read_carried(r: &mut Reader) -> Result<Option<CarriedHierarchy>, SloshError> 
     let val: Vec<f64> = u64s(val).into_iter().map(f64::from_bits).collect();
     let n = rows as usize;
     let built_on = Csr::new(n, n, row_ptr, u32s(col), val).map_err(bad)?;
+    let row_ids = u32s(ids);
+    let mut seen = vec![false; n_pressure];
+    for &id in &row_ids {
+        match seen.get_mut(id as usize) {
+            Some(s) if !*s => *s = true,
+            Some(_) => return Err(bad(format!("particle {id} is two rows"))),
+            None => {
+                return Err(bad(format!(
+                    "row of particle {id}, beyond the {n_pressure} that can be unknowns"
+                )))
+            }
+        }
+    }
     Ok(Some(CarriedHierarchy {
         built_on,
-        row_ids: u32s(ids),
+        row_ids,
         fresh_iterations,
         last_iterations,
         carried,
@@ -479,10 +493,28 @@ mod tests {
         let rows = a.solver.carried().unwrap().built_on.rows();
         let col_at = at + 1 + 5 * 8 + rows * 4 + (rows + 1) * 8;
         column[col_at..col_at + 4].copy_from_slice(&(rows as u32).to_le_bytes());
-        for (what, bytes) in [("flag", flag), ("NaN", nan), ("column", column)] {
+        let ids_at = at + 1 + 5 * 8;
+        let mut far_id = good.clone();
+        far_id[ids_at..ids_at + 4].copy_from_slice(&u32::MAX.to_le_bytes());
+        let mut twice = good.clone();
+        twice.copy_within(ids_at..ids_at + 4, ids_at + 4);
+        let mut counter = good.clone();
+        counter[at + 1..at + 9].copy_from_slice(&u64::MAX.to_le_bytes());
+        let mut rows_huge = good.clone();
+        rows_huge[at + 25..at + 33].copy_from_slice(&(u64::MAX / 2).to_le_bytes());
+        for (what, bytes) in [
+            ("flag", flag),
+            ("NaN", nan),
+            ("column", column),
+            ("particle out of range", far_id),
+            ("particle twice", twice),
+            ("iteration counter", counter),
+            ("row count", rows_huge),
+        ] {
             let e = c.restore_state(&bytes).unwrap_err();
             assert!(
-                matches!(&e, SloshError::BadState(m) if m.contains("carried multigrid hierarchy")),
+                matches!(&e, SloshError::BadState(m)
+                    if m.contains("carried multigrid hierarchy") || m == "truncated state"),
                 "{what}: {e}"
             );
             assert_eq!(c.save_state(), before, "{what}: state changed");

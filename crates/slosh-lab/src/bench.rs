@@ -205,8 +205,9 @@ pub fn scaling_case(
     let mut sim = Simulation::new(scene).map_err(|e| e.to_string())?;
     let setup_s = started.elapsed().as_secs_f64();
     let mut status = String::from("ok");
-    // Each call advances about SPAN steps, as a run does between output times (the
-    // multigrid hierarchy is carried over within a call, src/ppe.rs).
+    // Each call advances about SPAN steps, as a run does between output times. (Until
+    // session 20 the multigrid hierarchy started afresh at every call; it now goes on across
+    // them, so ladders measured before and after that differ in their setup share.)
     const SPAN: f64 = 11.0;
     let mut step = |sim: &mut Simulation| -> bool {
         let target = sim.time() + SPAN * sim.dt_limit();
