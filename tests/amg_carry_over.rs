@@ -47,30 +47,22 @@ fn a_carried_hierarchy_keeps_runs_reproducible() {
         "nothing was carried over"
     );
 
-    // Stopped at an output time, saved, restored into a new simulation, continued.
-    let mut first = dam_break(&format!("{carried}\nthreads = 1"));
-    advance(&mut first, 0.05);
-    let state = first.save_state();
-    let mut resumed = dam_break(&format!("{carried}\nthreads = 1"));
-    resumed.restore_state(&state).unwrap();
-    advance(&mut resumed, 0.1);
-    assert_eq!(
-        state_bits(&resumed),
-        state_bits(&one),
-        "a restored run left the uninterrupted one"
-    );
-    // The same on two threads (the restored hierarchy is rebuilt on the pool).
-    let mut first = dam_break(&format!("{carried}\nthreads = 2"));
-    advance(&mut first, 0.05);
-    let state = first.save_state();
-    let mut resumed = dam_break(&format!("{carried}\nthreads = 2"));
-    resumed.restore_state(&state).unwrap();
-    advance(&mut resumed, 0.1);
-    assert_eq!(
-        state_bits(&resumed),
-        state_bits(&one),
-        "a restored two-thread run left the uninterrupted one"
-    );
+    // Stopped at an output time, saved, restored into a new simulation, continued; on two
+    // threads the restored hierarchy is rebuilt on the pool.
+    for threads in [1, 2] {
+        let scene = format!("{carried}\nthreads = {threads}");
+        let mut first = dam_break(&scene);
+        advance(&mut first, 0.05);
+        let state = first.save_state();
+        let mut resumed = dam_break(&scene);
+        resumed.restore_state(&state).unwrap();
+        advance(&mut resumed, 0.1);
+        assert_eq!(
+            state_bits(&resumed),
+            state_bits(&one),
+            "a restored run on {threads} thread(s) left the uninterrupted one"
+        );
+    }
 }
 
 #[test]
