@@ -614,8 +614,8 @@ pub struct SolverSpec {
     /// output times and host communication points too (the finest grid takes each step's
     /// matrix, the coarse grids are rebuilt every eleventh solve or once the iterations grow
     /// by a quarter; a saved state holds what the hierarchy was built on, so a restored run
-    /// goes on with the same bits) instead of building it every step. On by default with CG and AMG (`false` turns it off; `true`
-    /// with another solver is an error): it saves 10–27 % of a step's time on the dam break
+    /// goes on with the same bits) instead of building it every step. On by default with CG
+    /// and AMG (`false` turns it off; `true` with another solver is an error): it saves 10–27 % of a step's time on the dam break
     /// at l0 = 5 mm and moves loads only by the run-to-run scatter any change of the
     /// solver's round-off gives (docs/BENCH.md; `tests/remedies.rs` checks the forced-sway
     /// force on ensembles of such realisations).
