@@ -709,7 +709,12 @@ impl PressureSolver for CgSolver {
         self.amg_cache = None;
     }
     fn carried(&self) -> Option<CarriedHierarchy> {
-        self.amg_cache.as_ref().map(|c| c.record.clone())
+        // A used-up hierarchy is rebuilt by the next solve anyway: saving it would only
+        // make the state bigger and the restore build one for nothing.
+        self.amg_cache
+            .as_ref()
+            .filter(|c| c.usable())
+            .map(|c| c.record.clone())
     }
     fn resume(&mut self, carried: Option<CarriedHierarchy>, par: Par) -> Result<(), String> {
         let Some(record) = carried else {
@@ -1189,6 +1194,18 @@ mod tests {
         cg.solve(&a1, &b1, &mut vec![0.0; m]).unwrap();
         assert_eq!((cg.amg_builds, cg.amg_carry_overs), (2, 2));
         assert_eq!(cg.name(), "cg-amg-carried");
+        // Carried up to its limit, the hierarchy is used up: there is nothing to save, and
+        // the next solve builds afresh.
+        assert!(cg.carried().is_some());
+        for _ in 0..AMG_CARRY_LIMIT {
+            cg.solve(&a1, &b1, &mut vec![0.0; m]).unwrap();
+        }
+        let carry_overs = 2 + AMG_CARRY_LIMIT as u64;
+        assert_eq!((cg.amg_builds, cg.amg_carry_overs), (2, carry_overs));
+        assert!(cg.carried().is_none(), "a used-up hierarchy saved");
+        cg.solve(&a1, &b1, &mut vec![0.0; m]).unwrap();
+        assert_eq!((cg.amg_builds, cg.amg_carry_overs), (3, carry_overs));
+        assert!(cg.carried().is_some());
         // Without `amg_carry_over` every solve builds its own.
         let mut cg = CgSolver::new(&SolverSpec {
             amg_carry_over: Some(false),

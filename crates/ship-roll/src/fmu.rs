@@ -402,7 +402,7 @@ impl Instance {
             })?;
         if v.desc.ty != ty {
             return error(format!(
-                "{func}: value reference {vr} (`{}`) is a {}, not a {}",
+                "{func}: value reference {vr} (`{}`) is of type {}, not {}",
                 v.desc.name,
                 v.desc.ty.tag(),
                 ty.tag()

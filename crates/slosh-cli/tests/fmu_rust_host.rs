@@ -1189,8 +1189,21 @@ fn messages_name_the_function_once() {
         unsafe { set(i.c, [9999u32].as_ptr(), 1, [1.0].as_ptr()) },
         Fmi2Status::Error
     );
+    // A Real read as an Integer: refused, and the message names both types.
+    let get_integer: Symbol<GetInteger> = f.sym("fmi2GetInteger");
+    let mut n = [0i32];
+    let vr = [f.vr("tank.vx")];
+    assert_eq!(
+        unsafe { get_integer(i.c, vr.as_ptr(), 1, n.as_mut_ptr()) },
+        Fmi2Status::Error
+    );
     let log = i.log.lock();
-    assert!(log.len() >= 5, "{log:?}");
+    assert!(log.len() >= 6, "{log:?}");
+    let last = &log.last().unwrap().1;
+    assert!(
+        last.contains("(`tank.vx`) is of type Real, not Integer"),
+        "{last}"
+    );
     for (_, m) in log.iter() {
         assert_no_doubled_prefix(m);
     }

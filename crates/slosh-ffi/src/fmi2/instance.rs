@@ -172,7 +172,7 @@ impl Instance {
         })?;
         if v.ty != ty {
             return error(format!(
-                "{func}: value reference {vr} (`{}`) is a {:?}, not a {ty:?}",
+                "{func}: value reference {vr} (`{}`) is of type {:?}, not {ty:?}",
                 v.name, v.ty
             ));
         }
