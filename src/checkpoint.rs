@@ -151,7 +151,7 @@ impl Checkpoint {
         sim.restore_state(&self.state).map_err(|e| match e {
             crate::SloshError::BadState(why) if why.contains("different scene") => format!(
                 "the checkpoint was taken from another scene or with other overrides \
-                 (--l0, --variant, --threads, --solver): {why}"
+                 (--l0, --variant, --threads, --solver, --dt-max): {why}"
             ),
             e => format!("the checkpoint's state: {e}"),
         })?;

@@ -730,6 +730,10 @@ pub struct Overrides {
     pub threads: Option<usize>,
     /// PPE solver.
     pub method: Option<PpeMethod>,
+    /// The step cap `time.dt_max` [s]; the Courant, acceleration and pressure limits still
+    /// apply. Lifted, it lets coarse coupling runs take the steps their flow allows
+    /// (docs/BENCH.md, "The coupling scene's trade").
+    pub dt_max: Option<f64>,
 }
 
 impl Overrides {
@@ -752,6 +756,9 @@ impl Overrides {
         }
         if let Some(m) = self.method {
             scene.solver.method = m;
+        }
+        if let Some(dt) = self.dt_max {
+            scene.time.dt_max = dt;
         }
         scene.validate()
     }

@@ -121,6 +121,10 @@ struct RunArgs {
     /// PPE solver.
     #[arg(long, value_parser = ["cg", "cholesky"])]
     solver: Option<String>,
+    /// Override the scene's step cap `time.dt_max` [s]; the Courant and pressure limits still
+    /// apply (e.g. 0.01 lets a coarse coupling run take the steps its flow allows)
+    #[arg(long, value_name = "S")]
+    dt_max: Option<f64>,
     /// No progress bar.
     #[arg(long, short)]
     quiet: bool,
@@ -168,6 +172,7 @@ fn apply_overrides(scene: &mut Scene, a: &RunArgs) -> Result<(), String> {
         variant,
         threads: a.threads,
         method,
+        dt_max: a.dt_max,
         ..Overrides::default()
     }
     .apply(scene)
@@ -335,6 +340,7 @@ fn resume_point(
                 ("--variant", a.variant.is_some()),
                 ("--threads", a.threads.is_some()),
                 ("--solver", a.solver.is_some()),
+                ("--dt-max", a.dt_max.is_some()),
             ];
             if let Some((flag, _)) = fixed.iter().find(|(_, given)| *given) {
                 return Err(format!(
@@ -506,6 +512,7 @@ fn main() -> ExitCode {
             until: None,
             threads: None,
             solver: None,
+            dt_max: None,
             quiet: false,
             rerun: Default::default(),
         })

@@ -1,5 +1,6 @@
 //! `slosh run --resume`: a run continued from its checkpoint writes the same bytes as a run
 //! that never stopped, also after a kill in the middle; bad resumptions are refused by name.
+//! Also the `--dt-max` override of the step cap, which a checkpoint fixes like the scene.
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output, Stdio};
@@ -164,6 +165,14 @@ fn bad_resumptions_are_refused_by_name() {
     );
     let err = refused(&d, &["run", "default", "--checkpoint-every=-1"]);
     assert!(err.contains("--checkpoint-every"), "{err}");
+    // The step cap is part of the scene the checkpoint fixes, with or without the scene named.
+    let err = refused(&d, &["run", "--resume", "a", "--dt-max", "0.01"]);
+    assert!(err.contains("--dt-max with --resume"), "{err}");
+    let err = refused(&d, &["run", "default", "--resume", "a", "--dt-max", "0.01"]);
+    assert!(
+        err.contains("another scene or with other overrides"),
+        "{err}"
+    );
 
     // Output that is not the checkpoint's run: rows missing, or another header. Nothing is
     // written over it.
@@ -292,5 +301,53 @@ fn a_fresh_run_removes_an_old_checkpoint() {
     assert!(err.contains("checkpoint.slosh"), "{err}");
     let err = refused(&d, &["run", "--resume", "a", "--until", "nan"]);
     assert!(err.contains("--until"), "{err}");
+    let _ = std::fs::remove_dir_all(&d);
+}
+
+/// `--dt-max` sets the scene's step cap: refused where `time.dt_max` would be (named so), and
+/// lifted it lets a coarse run take longer steps. At l0 = 12 mm the default scene's 1 ms cap
+/// sets every step of its first second (1 000 steps); lifted, the first second took 213.
+#[test]
+fn the_step_cap_flag_sets_time_dt_max() {
+    let d = scratch("dtmax");
+    for bad in ["0", "-1", "nan", "inf"] {
+        let err = refused(&d, &["run", "default", &format!("--dt-max={bad}")]);
+        assert!(
+            err.contains("scene key `time.dt_max`"),
+            "--dt-max={bad}: {err}"
+        );
+    }
+    let steps = |out: &str| -> u64 {
+        let text = std::fs::read_to_string(d.join(out).join("summary.json")).unwrap();
+        let line = text.lines().find(|l| l.contains("\"steps\"")).unwrap();
+        line.trim()
+            .trim_start_matches("\"steps\":")
+            .trim()
+            .trim_end_matches(',')
+            .parse()
+            .unwrap()
+    };
+    let coarse = [
+        "run",
+        "default",
+        "--l0",
+        "0.012",
+        "--until",
+        "1",
+        "--threads",
+        "1",
+        "-q",
+    ];
+    ok(&d, &[&coarse[..], &["--out", "capped"]].concat());
+    ok(
+        &d,
+        &[&coarse[..], &["--out", "lifted", "--dt-max", "0.01"]].concat(),
+    );
+    let (capped, lifted) = (steps("capped"), steps("lifted"));
+    assert_eq!(capped, 1000, "the 1 ms cap sets every step");
+    assert!(
+        2 * lifted < capped,
+        "lifted: {lifted} steps, capped {capped}"
+    );
     let _ = std::fs::remove_dir_all(&d);
 }

@@ -249,6 +249,7 @@ fn overrides_from(ov: &SloshOverrides) -> Result<Overrides, (SloshStatus, String
         frame,
         threads,
         method: None,
+        dt_max: None,
     })
 }
 

@@ -293,6 +293,7 @@ impl Instance {
             frame: Some(frame),
             threads: Some(p.threads as usize),
             method: None,
+            dt_max: None,
         };
         let mut index = HashMap::new();
         for v in &self.vars {
