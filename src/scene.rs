@@ -730,8 +730,8 @@ pub struct Overrides {
     pub threads: Option<usize>,
     /// PPE solver.
     pub method: Option<PpeMethod>,
-    /// The step cap `time.dt_max` [s]; the Courant, acceleration and pressure limits still
-    /// apply. Lifted, it lets coarse coupling runs take the steps their flow allows
+    /// The step cap `time.dt_max` [s]; the Courant, acceleration, pressure and
+    /// forcing-period limits still apply. Lifted, it lets coarse coupling runs take the steps their flow allows
     /// (docs/BENCH.md, "The coupling scene's trade").
     pub dt_max: Option<f64>,
 }

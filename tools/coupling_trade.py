@@ -6,7 +6,10 @@ this script); the default list is 5 to 20 particle rows over the fill.
 
     python3 tools/coupling_trade.py --slosh target/release/slosh --out /tmp/trade \
         [--l0 0.012,0.01,0.0075,0.006,0.004,0.003] [--threads 1,2] [--end 10] [--scene default] \
-        [--reuse]
+        [--dt-max S] [--reuse]
+
+--period (1.5 s) and the p_B column are the default scene's; another --scene needs a probe
+named B and its own forcing period.
 
 Over the whole forcing periods from --from (2.5 s) to the end it reads, from probes.csv:
   fx1    amplitude of fx's component at the forcing period [N/m] and its phase against the
@@ -76,6 +79,14 @@ def finished(summary, l0, end):
     return abs(s["l0"] - l0) < 1e-12 and s["t_end"] >= end - 1e-9
 
 
+def same_text(path, text):
+    try:
+        with open(path) as f:
+            return f.read() == text
+    except OSError:
+        return False
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--slosh", default="target/release/slosh")
@@ -86,8 +97,10 @@ def main():
     ap.add_argument("--end", type=float, default=10.0)
     ap.add_argument("--period", type=float, default=1.5)
     ap.add_argument("--from", dest="start", type=float, default=2.5)
+    ap.add_argument("--dt-max", type=float, default=None,
+                    help="passed to slosh run --dt-max (the step cap, default the scene's)")
     ap.add_argument("--reuse", action="store_true",
-                    help="keep a run whose summary.json in --out already reached --end")
+                    help="keep a run in --out that reached --end with the same command")
     a = ap.parse_args()
     l0s = sorted((float(x) for x in a.l0.split(",")), reverse=True)
     threads = [int(x) for x in a.threads.split(",")]
@@ -96,17 +109,26 @@ def main():
         for th in threads:
             out = os.path.join(a.out, f"l0_{l0:g}_t{th}")
             cmd = [a.slosh, "run", a.scene, "--l0", str(l0), "--until", str(a.end)]
+            if a.dt_max is not None:
+                cmd += ["--dt-max", str(a.dt_max)]
             cmd += ["--threads", str(th), "-q", "--out", out]
             summary = os.path.join(out, "summary.json")
-            if not (a.reuse and finished(summary, l0, a.end)):
-                if os.path.exists(summary):
-                    os.remove(summary)
+            # The command a folder's run came from, so that --reuse never takes a run of
+            # another scene, binary or step cap.
+            made_by = os.path.join(out, "command.txt")
+            line = " ".join(cmd)
+            if not (a.reuse and finished(summary, l0, a.end) and same_text(made_by, line)):
+                for old in (summary, made_by):
+                    if os.path.exists(old):
+                        os.remove(old)
                 done = subprocess.run(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
                                       text=True)
                 # A run that ends `unhealthy` exits non-zero but has its outputs: it is a row
                 # of the table, with its status. Without a summary it is a failure.
                 if done.returncode != 0 and not finished(summary, l0, a.end):
-                    sys.exit(f"{' '.join(cmd)} failed: {done.stderr.strip()}")
+                    sys.exit(f"{line} failed: {done.stderr.strip()}")
+                with open(made_by, "w") as f:
+                    f.write(line)
             rows[(l0, th)] = figures(out, a.period, a.start)
             r = rows[(l0, th)]
             print(f"# l0 = {l0:g} m, {th} thread(s): {r['status']}, {r['s_per_s']:.2f} s per s",

@@ -121,8 +121,9 @@ struct RunArgs {
     /// PPE solver.
     #[arg(long, value_parser = ["cg", "cholesky"])]
     solver: Option<String>,
-    /// Override the scene's step cap `time.dt_max` [s]; the Courant and pressure limits still
-    /// apply (e.g. 0.01 lets a coarse coupling run take the steps its flow allows)
+    /// Override the scene's step cap `time.dt_max` [s]; the Courant, acceleration, pressure
+    /// and forcing-period limits still apply (e.g. 0.01 lets a coarse coupling run take the
+    /// steps its flow allows)
     #[arg(long, value_name = "S")]
     dt_max: Option<f64>,
     /// No progress bar.

@@ -219,7 +219,7 @@ impl LoadedFmu {
     fn vr(&self, name: &str, ty: &str) -> Result<u32, String> {
         match self.vars.get(name) {
             Some((vr, t)) if t == ty => Ok(*vr),
-            Some((_, t)) => Err(format!("{}: `{name}` is a {t}, not a {ty}", self.name)),
+            Some((_, t)) => Err(format!("{}: `{name}` is of type {t}, not {ty}", self.name)),
             None => Err(format!("{}: no variable `{name}`", self.name)),
         }
     }
