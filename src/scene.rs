@@ -615,7 +615,8 @@ pub struct SolverSpec {
     /// matrix, the coarse grids are rebuilt every eleventh solve or once the iterations grow
     /// by a quarter; a saved state holds what the hierarchy was built on, so a restored run
     /// goes on with the same bits) instead of building it every step. On by default with CG
-    /// and AMG (`false` turns it off; `true` with another solver is an error): it saves 10–27 % of a step's time on the dam break
+    /// and AMG (`false` turns it off; `true` with another solver is an error): it saves
+    /// 10–27 % of a step's time on the dam break
     /// at l0 = 5 mm and moves loads only by the run-to-run scatter any change of the
     /// solver's round-off gives (docs/BENCH.md; `tests/remedies.rs` checks the forced-sway
     /// force on ensembles of such realisations).
@@ -731,8 +732,8 @@ pub struct Overrides {
     /// PPE solver.
     pub method: Option<PpeMethod>,
     /// The step cap `time.dt_max` [s]; the Courant, acceleration, pressure and
-    /// forcing-period limits still apply. Lifted, it lets coarse coupling runs take the steps their flow allows
-    /// (docs/BENCH.md, "The coupling scene's trade").
+    /// forcing-period limits still apply. Lifted, it lets coarse coupling runs take the steps
+    /// their flow allows (docs/BENCH.md, "The coupling scene's trade").
     pub dt_max: Option<f64>,
 }
 

@@ -140,13 +140,17 @@ fn bad_resumptions_are_refused_by_name() {
     run_default(&d, "0.1", "a");
     let err = refused(&d, &["run", "--resume", "nowhere"]);
     assert!(err.contains("checkpoint.slosh"), "{err}");
-    let err = refused(&d, &["run", "--resume", "a", "--l0", "0.01"]);
-    assert!(err.contains("--l0 with --resume"), "{err}");
-    let err = refused(&d, &["run", "default", "--resume", "a", "--l0", "0.01"]);
-    assert!(
-        err.contains("another scene or with other overrides"),
-        "{err}"
-    );
+    // l0 and the step cap are part of the scene the checkpoint fixes, with or without the
+    // scene named.
+    for flag in ["--l0", "--dt-max"] {
+        let err = refused(&d, &["run", "--resume", "a", flag, "0.01"]);
+        assert!(err.contains(&format!("{flag} with --resume")), "{err}");
+        let err = refused(&d, &["run", "default", "--resume", "a", flag, "0.01"]);
+        assert!(
+            err.contains("another scene or with other overrides"),
+            "{flag}: {err}"
+        );
+    }
     let err = refused(&d, &["run", "--resume", "a", "--until", "0.05"]);
     assert!(err.contains("already at t = 0.1"), "{err}");
     let err = refused(&d, &["run", "--resume", "a"]);
@@ -165,14 +169,6 @@ fn bad_resumptions_are_refused_by_name() {
     );
     let err = refused(&d, &["run", "default", "--checkpoint-every=-1"]);
     assert!(err.contains("--checkpoint-every"), "{err}");
-    // The step cap is part of the scene the checkpoint fixes, with or without the scene named.
-    let err = refused(&d, &["run", "--resume", "a", "--dt-max", "0.01"]);
-    assert!(err.contains("--dt-max with --resume"), "{err}");
-    let err = refused(&d, &["run", "default", "--resume", "a", "--dt-max", "0.01"]);
-    assert!(
-        err.contains("another scene or with other overrides"),
-        "{err}"
-    );
 
     // Output that is not the checkpoint's run: rows missing, or another header. Nothing is
     // written over it.
@@ -319,13 +315,10 @@ fn the_step_cap_flag_sets_time_dt_max() {
     }
     let steps = |out: &str| -> u64 {
         let text = std::fs::read_to_string(d.join(out).join("summary.json")).unwrap();
-        let line = text.lines().find(|l| l.contains("\"steps\"")).unwrap();
-        line.trim()
-            .trim_start_matches("\"steps\":")
-            .trim()
-            .trim_end_matches(',')
-            .parse()
-            .unwrap()
+        let summary: serde_json::Value = serde_json::from_str(&text).unwrap();
+        summary["steps"]
+            .as_u64()
+            .expect("summary.json has its step count")
     };
     let coarse = [
         "run",
