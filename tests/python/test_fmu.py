@@ -289,7 +289,7 @@ def test_model_structure_declares_what_is_true(fmu_path):
     assert [u.variable for u in md.outputs] == outputs
     assert all(u.dependencies == [] for u in md.outputs)
     knowns = {v.name for v in md.modelVariables if v.causality == "input"} | {
-        "scene", "l0", "variant", "frame", "tank.breadth", "solver.threads"}
+        "scene", "l0", "variant", "frame", "tank.breadth", "solver.threads", "solver.dtMax"}
     assert [u.variable for u in md.initialUnknowns] == outputs
     for u in md.initialUnknowns:
         assert {d.name for d in u.dependencies} == knowns
@@ -297,6 +297,7 @@ def test_model_structure_declares_what_is_true(fmu_path):
     assert float(by["tank.theta"].max) == math.pi / 2 and float(by["tank.theta"].min) == -math.pi / 2
     assert float(by["tank.vx"].max) == 100.0 and float(by["tank.ax"].max) == 9810.0
     assert float(by["l0"].min) == 0.0
+    assert float(by["solver.dtMax"].min) == 0.0
     assert md.generationDateAndTime is None or "T" in md.generationDateAndTime
 
 

@@ -1055,6 +1055,7 @@ fn initial_outputs_follow_the_inputs_in_initialization_mode() {
                 "frame",
                 "tank.breadth",
                 "solver.threads",
+                "solver.dtMax",
             ]
             .iter()
             .map(|n| index_of(&f.xml, n)),
@@ -1095,7 +1096,7 @@ fn declared_limits_are_enforced() {
             "{n}"
         );
     }
-    for n in ["l0", "tank.breadth", "rerun.cloudInterval"] {
+    for n in ["l0", "tank.breadth", "solver.dtMax", "rerun.cloudInterval"] {
         assert_eq!(declared(x, n, "min"), Some(0.0), "{n}");
     }
     assert_eq!(declared(x, "solver.threads", "min"), Some(0.0));
@@ -1131,7 +1132,88 @@ fn declared_limits_are_enforced() {
     assert_eq!(j.set(&["l0"], &[-0.01]), Fmi2Status::Error);
     assert!(j.last_message().contains("l0"), "{}", j.last_message());
     assert_eq!(j.set(&["tank.breadth"], &[0.0]), Fmi2Status::Error);
+    assert_eq!(j.set(&["solver.dtMax"], &[0.0]), Fmi2Status::Error);
     assert_eq!(j.set(&["rerun.cloudInterval"], &[-1.0]), Fmi2Status::Error);
+}
+
+/// `solver.dtMax` is the scene's step cap `time.dt_max`: its start value is the packaged
+/// scene's, a value that is not a positive finite time is refused by name, and it reaches the
+/// solver. At l0 = 12 mm in the packaged 60 mm fill the other limits over the first second
+/// lie between 5 and 10.5 ms: the pressure limit 2C l0/sqrt(p_max/ρ) ≈ 0.6 · 12 mm/sqrt(g ·
+/// 60 mm) ≈ 9.4 ms (8–9 ms measured in still water: p_max is a little above ρ g h), the
+/// acceleration limit C sqrt(l0/|g + a|) ≈ 10 ms, the Courant limit C l0/|u| with |u| well
+/// below 0.7 m/s. So the default 1 ms cap takes exactly 10 sub-steps per 10 ms communication
+/// step (1 000 in the first second, as `the_step_cap_flag_sets_time_dt_max` found for the
+/// CLI), a 5 ms cap exactly 2, and lifted to 10 ms the pressure limit leaves 2. The FMU
+/// state carries the value like the other parameters.
+#[test]
+fn the_step_cap_parameter_reaches_the_solver() {
+    let f = fmu();
+    let packaged = slosh::Scene::bundled("fmu_sway").unwrap().time.dt_max;
+    assert_eq!(declared(&f.xml, "solver.dtMax", "start"), Some(packaged));
+    let i = Inst::new(f);
+    assert_eq!(i.call("fmi2EnterInitializationMode"), Fmi2Status::Ok);
+    assert_eq!(i.get(&["solver.dtMax"]), vec![packaged]);
+    for bad in [0.0, -1e-3, f64::NAN, f64::INFINITY] {
+        assert_eq!(i.set(&["solver.dtMax"], &[bad]), Fmi2Status::Error, "{bad}");
+        let m = i.last_message();
+        assert!(m.contains("solver.dtMax"), "{bad}: {m}");
+    }
+    assert_eq!(
+        i.get(&["solver.dtMax"]),
+        vec![packaged],
+        "refusals change nothing"
+    );
+    // 100 communication steps of 10 ms at l0 = 12 mm under the cap `dt_max`: the instance,
+    // the sub-steps of each step and the outputs after each.
+    let gi: Symbol<GetInteger> = f.sym("fmi2GetInteger");
+    let run = |dt_max: f64| -> (Inst, Vec<i32>, Vec<u64>) {
+        let i = Inst::new(f);
+        assert_eq!(i.call("fmi2EnterInitializationMode"), Fmi2Status::Ok);
+        assert_eq!(
+            i.set(&["l0", "solver.dtMax"], &[0.012, dt_max]),
+            Fmi2Status::Ok
+        );
+        assert_eq!(i.call("fmi2ExitInitializationMode"), Fmi2Status::Ok);
+        let vr = f.vr("solver.substeps");
+        let (mut substeps, mut outputs) = (Vec::new(), Vec::new());
+        for k in 0..100 {
+            let t = k as f64 * 0.01;
+            assert_eq!(i.step(t, 0.01), Fmi2Status::Ok, "{:?}", i.log.lock());
+            let mut n = 0;
+            assert_eq!(unsafe { gi(i.c, &vr, 1, &mut n) }, Fmi2Status::Ok);
+            substeps.push(n);
+            outputs.extend(i.get(OUTPUTS).iter().map(|v| v.to_bits()));
+        }
+        (i, substeps, outputs)
+    };
+    let (_, capped, capped_out) = run(packaged);
+    assert_eq!(capped, vec![10; 100], "the 1 ms cap sets every sub-step");
+    let (_, five, _) = run(0.005);
+    assert_eq!(five, vec![2; 100], "a 5 ms cap sets every sub-step");
+    let (lifted, sub, lifted_out) = run(0.01);
+    assert_eq!(sub, vec![2; 100], "lifted: the pressure limit");
+    assert_ne!(lifted_out, capped_out, "other steps, other loads");
+    assert_eq!(lifted.get(&["solver.dtMax"]), vec![0.01]);
+    // The state carries it: restored into a fresh instance before initialization, the
+    // instance takes it, refuses another value and goes on with the same bits.
+    let bytes = lifted.state_bytes();
+    let want = lifted.run(1.0, 3, 0.01);
+    let j = Inst::new(f);
+    assert_eq!(
+        j.set_state_bytes(&bytes),
+        Fmi2Status::Ok,
+        "{:?}",
+        j.log.lock()
+    );
+    assert_eq!(j.get(&["solver.dtMax"]), vec![0.01]);
+    assert_eq!(j.set(&["solver.dtMax"], &[packaged]), Fmi2Status::Error);
+    assert!(
+        j.last_message().contains("solver.dtMax"),
+        "{}",
+        j.last_message()
+    );
+    assert_eq!(j.run(1.0, 3, 0.01), want);
 }
 
 /// Serialized FMU state carries a checksum: one flipped byte anywhere is refused when the

@@ -225,9 +225,9 @@ pub fn index_html(
         h,
         "<li><code>fmi2DoStep(t, h)</code> moves the tank over the step as x(t + s) = x + v·s + \
          a·s²/2 (the same for y and θ) from the inputs set before it, and sub-steps the solver in \
-         equal steps that end exactly on t + h: each at most {} s and within the Courant limit \
-         {} l0/|u| and the acceleration limit (<code>solver.substeps</code> counts them). The \
-         inputs are not interpolated.</li>",
+         equal steps that end exactly on t + h: each at most <code>solver.dtMax</code> (default \
+         {} s) and within the Courant limit {} l0/|u|, the acceleration and the pressure limit \
+         (<code>solver.substeps</code> counts them). The inputs are not interpolated.</li>",
         num(scene.time.dt_max),
         num(scene.courant())
     );

@@ -4,8 +4,8 @@
 //! magic `SLOSHFMU`, format version u32, guid length u32, guid, payload length u64, payload,
 //! checksum u64 (64-bit FNV-1a of every byte before it). Payload = mode u8, terminated u8,
 //! t_start f64, last successful time f64, 9 inputs f64, the parameters the simulation was
-//! built with (l0 f64, tank.breadth f64, solver.threads i32, then scene, variant and frame
-//! as u32 length + UTF-8), simulation state length u64, simulation state
+//! built with (l0 f64, tank.breadth f64, solver.threads i32, solver.dtMax f64, then scene,
+//! variant and frame as u32 length + UTF-8), simulation state length u64, simulation state
 //! ([`slosh::Simulation::save_state`], which carries its own magic, version and scene
 //! fingerprint). The Rerun parameters are not part of the state: they say where a run is
 //! recorded, not what is simulated.
@@ -16,8 +16,9 @@ use slosh_fmi2::Fmi2Status;
 use slosh_fmi2::Mode;
 
 const MAGIC: &[u8; 8] = b"SLOSHFMU";
-/// 2: parameters in the payload, modes before initialization, the checksum.
-const VERSION: u32 = 2;
+/// 2: parameters in the payload, modes before initialization, the checksum; 3: the
+/// parameter solver.dtMax.
+const VERSION: u32 = 3;
 
 /// What fmi2GetFMUstate allocates.
 pub struct FmuState {
@@ -76,6 +77,7 @@ impl Instance {
         p.extend_from_slice(&q.l0.to_le_bytes());
         p.extend_from_slice(&q.breadth.to_le_bytes());
         p.extend_from_slice(&q.threads.to_le_bytes());
+        p.extend_from_slice(&q.dt_max.to_le_bytes());
         push_str(&mut p, &q.scene);
         push_str(&mut p, &q.variant);
         push_str(&mut p, &q.frame);
@@ -122,6 +124,7 @@ impl Instance {
                 variant: p.variant.to_string(),
                 frame: p.frame.to_string(),
                 threads: p.threads,
+                dt_max: p.dt_max,
                 ..self.params.clone()
             };
             let (mut session, index) = self
@@ -168,6 +171,7 @@ pub struct Parsed<'a> {
     l0: f64,
     breadth: f64,
     threads: i32,
+    dt_max: f64,
     scene: &'a str,
     variant: &'a str,
     frame: &'a str,
@@ -227,6 +231,7 @@ pub fn parse<'a>(b: &'a [u8], our_guid: &str) -> FmiResult<Parsed<'a>> {
     let l0 = r.f64().ok_or_else(truncated)?;
     let breadth = r.f64().ok_or_else(truncated)?;
     let threads = r.u32().ok_or_else(truncated)? as i32;
+    let dt_max = r.f64().ok_or_else(truncated)?;
     let mut text = |what: &str| -> FmiResult<&'a str> {
         let n = r.u32().ok_or_else(truncated)? as usize;
         let raw = r.take(n).ok_or_else(truncated)?;
@@ -254,7 +259,7 @@ pub fn parse<'a>(b: &'a [u8], our_guid: &str) -> FmiResult<Parsed<'a>> {
         4 => Mode::InitializationMode,
         m => return error(format!("FMU state holds an unknown mode {m}")),
     };
-    let finite = [t_start, last_ok, l0, breadth]
+    let finite = [t_start, last_ok, l0, breadth, dt_max]
         .iter()
         .chain(inputs.iter())
         .all(|v| v.is_finite());
@@ -270,6 +275,7 @@ pub fn parse<'a>(b: &'a [u8], our_guid: &str) -> FmiResult<Parsed<'a>> {
         l0,
         breadth,
         threads,
+        dt_max,
         scene,
         variant,
         frame,

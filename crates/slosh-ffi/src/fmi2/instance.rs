@@ -24,6 +24,8 @@ pub struct Params {
     pub variant: String,
     pub frame: String,
     pub threads: i32,
+    /// `solver.dtMax`: the step cap `time.dt_max` [s].
+    pub dt_max: f64,
     pub rerun: String,
     pub rerun_cloud_interval: f64,
 }
@@ -90,6 +92,7 @@ impl Instance {
                 variant: String::new(),
                 frame: String::new(),
                 threads: 1,
+                dt_max: 0.0,
                 rerun: String::new(),
                 rerun_cloud_interval: super::RERUN_CLOUD_INTERVAL,
             },
@@ -119,6 +122,7 @@ impl Instance {
                 (Slot::L0, Some(Start::Real(x))) => self.params.l0 = *x,
                 (Slot::Breadth, Some(Start::Real(x))) => self.params.breadth = *x,
                 (Slot::Threads, Some(Start::Integer(n))) => self.params.threads = *n,
+                (Slot::DtMax, Some(Start::Real(x))) => self.params.dt_max = *x,
                 (Slot::Scene, Some(Start::String(s))) => self.params.scene = s.clone(),
                 (Slot::Variant, Some(Start::String(s))) => self.params.variant = s.clone(),
                 (Slot::Frame, Some(Start::String(s))) => self.params.frame = s.clone(),
@@ -293,7 +297,7 @@ impl Instance {
             frame: Some(frame),
             threads: Some(p.threads as usize),
             method: None,
-            dt_max: None,
+            dt_max: Some(p.dt_max),
         };
         let mut index = HashMap::new();
         for v in &self.vars {
@@ -420,6 +424,7 @@ impl Instance {
             Slot::Input(k) => self.inputs[*k],
             Slot::L0 => self.params.l0,
             Slot::Breadth => self.params.breadth,
+            Slot::DtMax => self.params.dt_max,
             Slot::RerunCloudInterval => self.params.rerun_cloud_interval,
             slot => {
                 self.current_session()?;
@@ -459,7 +464,7 @@ impl Instance {
                 in_range(&v, x)?;
                 self.inputs[k] = x;
             }
-            Slot::L0 | Slot::Breadth => {
+            Slot::L0 | Slot::Breadth | Slot::DtMax => {
                 self.check(
                     Op::SetParameter,
                     &format!("fmi2SetReal of the fixed parameter `{}`", v.name),
@@ -467,20 +472,23 @@ impl Instance {
                 if x <= 0.0 {
                     return error(format!("`{}` must be positive, got {x}", v.name));
                 }
-                let old = if v.slot == Slot::L0 {
-                    self.params.l0
-                } else {
-                    self.params.breadth
+                let p = &self.params;
+                let old = match v.slot {
+                    Slot::L0 => p.l0,
+                    Slot::Breadth => p.breadth,
+                    _ => p.dt_max,
                 };
                 self.keeps_restored(&v.name, x == old, &x)?;
                 if x == old {
                     return Ok(());
                 }
-                if v.slot == Slot::L0 {
-                    self.params.l0 = x;
-                } else {
-                    self.params.breadth = x;
-                }
+                let p = &mut self.params;
+                let value = match v.slot {
+                    Slot::L0 => &mut p.l0,
+                    Slot::Breadth => &mut p.breadth,
+                    _ => &mut p.dt_max,
+                };
+                *value = x;
                 self.dirty = true;
             }
             Slot::RerunCloudInterval => {

@@ -36,7 +36,7 @@ pub mod exports {
 pub const MODEL_IDENTIFIER: &str = "slosh";
 
 /// Bumped whenever the variable table or the state layout changes meaning.
-pub const INTERFACE_VERSION: u32 = 5;
+pub const INTERFACE_VERSION: u32 = 6;
 
 /// Log categories (name, description).
 pub const LOG_CATEGORIES: &[(&str, &str)] = &[

@@ -30,6 +30,7 @@ pub enum Slot {
     L0,
     Breadth,
     Threads,
+    DtMax,
     Scene,
     Variant,
     Frame,
@@ -366,6 +367,19 @@ pub fn variables(scene: &Scene) -> Vec<Var> {
         "Worker threads of this instance (0 = all cores)".into(),
         Slot::Threads,
     );
+    // After solver.threads, so no input or output changes its value reference. Lifted at
+    // coarse l0, where the cap rather than the Courant limit sets every step (docs/BENCH.md,
+    // "Session 21").
+    push(
+        "solver.dtMax".into(),
+        VarType::Real,
+        Parameter,
+        Fixed,
+        Some(Start::Real(scene.time.dt_max)),
+        Some("s"),
+        "Cap of the solver's time step (> 0; the scene's time.dt_max); the Courant, acceleration, pressure and forcing-period limits still apply".into(),
+        Slot::DtMax,
+    );
     push(
         "rerun".into(),
         VarType::String,
@@ -389,7 +403,9 @@ pub fn variables(scene: &Scene) -> Vec<Var> {
     for var in v.iter_mut() {
         let range = match var.slot {
             Slot::Input(k) => input_range(k).map(|(b, _)| (-b, b)),
-            Slot::L0 | Slot::Breadth | Slot::RerunCloudInterval => Some((0.0, f64::INFINITY)),
+            Slot::L0 | Slot::Breadth | Slot::DtMax | Slot::RerunCloudInterval => {
+                Some((0.0, f64::INFINITY))
+            }
             Slot::Threads => Some((0.0, 1024.0)),
             _ => None,
         };

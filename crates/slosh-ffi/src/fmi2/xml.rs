@@ -13,7 +13,13 @@ use slosh_fmi2::xml::{ModelDescription, ScalarVariable};
 fn shapes_simulation(slot: &Slot) -> bool {
     matches!(
         slot,
-        Slot::Scene | Slot::L0 | Slot::Variant | Slot::Frame | Slot::Breadth | Slot::Threads
+        Slot::Scene
+            | Slot::L0
+            | Slot::Variant
+            | Slot::Frame
+            | Slot::Breadth
+            | Slot::Threads
+            | Slot::DtMax
     )
 }
 
