@@ -43,8 +43,9 @@ pub struct Diagnostics {
     /// Fluid volume (area) error: l0² (Σ_bulk-and-interior n0/n* + N_surface) / (N l0²) − 1,
     /// i.e. the volume the particles' number density implies against their nominal volume.
     pub volume_error: f64,
-    /// Probes at least [`PROBE_DEPTH`] l0 under both the local free surface and the still-water
-    /// level reading below half of ρ g(t) × that depth.
+    /// Probes at least [`PROBE_DEPTH`] l0 under both the surface of the fluid they touch and
+    /// the still-water level reading below half of ρ g(t) × that depth (a dry probe is none;
+    /// see [`ColumnTops::connected_top`]).
     pub probe_dropouts: usize,
     /// Whether the fluid's vertical load on the tank is below half its weight (−fy < M g / 2).
     pub weight_dropout: bool,
@@ -121,16 +122,8 @@ impl Diagnostics {
                 continue;
             }
             let at = kin.to_inertial(centre, axis);
-            let Some(top) = tops.top_near(at.x, l0) else {
-                continue;
-            };
-            // Submerged under the local surface and under the still-water level: a run-up
-            // sheet climbing the wall above the still level is a jet whose pressure is far
-            // below hydrostatic (case 2's probe B, 1.7 l0 under the still level at 6 mm, sat
-            // in one 14 % of the time).
             let still = kin.y + view.fill_depth();
-            let depth = (top + 0.5 * l0).min(still) - at.y;
-            if loaded && depth >= PROBE_DEPTH * l0 && outputs.probes[k] < 0.5 * rho * g * depth {
+            if loaded && probe_drops_out(&tops, at, still, outputs.probes[k], rho * g) {
                 probe_dropouts += 1;
             }
         }
@@ -228,12 +221,33 @@ impl DiagnosticsSummary {
     }
 }
 
-/// The highest fluid particle of each l0-wide column (inertial x).
+/// Whether a probe at `at` (inertial) reading `reading` is a dropout: at least
+/// [`PROBE_DEPTH`] l0 under the surface of the fluid it touches
+/// ([`ColumnTops::connected_top`], the surface half a spacing above the top particle) and
+/// under the still-water level `still`, and below half of `rho_g` × that depth. A dry probe
+/// is none. The still-water cap: a run-up sheet climbing the wall above the still level is a
+/// jet whose pressure is far below hydrostatic (case 2's probe B, 1.7 l0 under the still
+/// level at 6 mm, sat in one 14 % of the time).
+fn probe_drops_out(tops: &ColumnTops, at: Vec2, still: f64, reading: f64, rho_g: f64) -> bool {
+    let l0 = tops.l0;
+    let Some(top) = tops.connected_top(at.x, at.y, l0) else {
+        return false;
+    };
+    let depth = (top + 0.5 * l0).min(still) - at.y;
+    depth >= PROBE_DEPTH * l0 && reading < 0.5 * rho_g * depth
+}
+
+/// The fluid particles' heights in l0-wide columns (inertial x), sorted in each column.
 struct ColumnTops {
     x0: f64,
     l0: f64,
-    top: Vec<f64>,
+    heights: Vec<Vec<f64>>,
 }
+
+/// A vertical gap in the fluid wider than this [l0] ends the fluid connected to a probe:
+/// an air layer, not the spacing of a disordered continuum (under 1 l0 in one or two
+/// columns).
+const CONNECTED_GAP: f64 = 2.0;
 
 impl ColumnTops {
     fn new(pos: &[Vec2], l0: f64) -> ColumnTops {
@@ -245,43 +259,74 @@ impl ColumnTops {
             return ColumnTops {
                 x0: 0.0,
                 l0,
-                top: Vec::new(),
+                heights: Vec::new(),
             };
         }
         let columns = ((hi - lo) / l0).floor() as usize + 1;
-        let mut top = vec![f64::NEG_INFINITY; columns];
+        let mut heights = vec![Vec::new(); columns];
         for q in pos.iter().filter(|q| q.x.is_finite() && q.y.is_finite()) {
             let c = (((q.x - lo) / l0).floor() as usize).min(columns - 1);
-            top[c] = top[c].max(q.y);
+            heights[c].push(q.y);
         }
-        ColumnTops { x0: lo, l0, top }
+        for column in &mut heights {
+            column.sort_unstable_by(f64::total_cmp);
+        }
+        ColumnTops {
+            x0: lo,
+            l0,
+            heights,
+        }
     }
 
     fn column(&self, x: f64) -> Option<usize> {
         let c = ((x - self.x0) / self.l0).floor();
-        (c >= 0.0 && (c as usize) < self.top.len()).then_some(c as usize)
+        (c >= 0.0 && (c as usize) < self.heights.len()).then_some(c as usize)
     }
 
     /// Top of the column holding x.
     fn top_at(&self, x: f64) -> Option<f64> {
-        self.column(x)
-            .map(|c| self.top[c])
-            .filter(|t| t.is_finite())
+        self.column(x).and_then(|c| self.heights[c].last().copied())
     }
 
-    /// Highest top of the columns within `reach` of x (a wall probe sits l0/2 outside the
-    /// fluid's outermost column).
-    fn top_near(&self, x: f64, reach: f64) -> Option<f64> {
+    /// The columns within `reach` of x.
+    fn columns_near(&self, x: f64, reach: f64) -> std::ops::Range<usize> {
         let lo = ((x - reach - self.x0) / self.l0).floor().max(0.0) as usize;
         let hi = ((x + reach - self.x0) / self.l0).floor();
-        if hi < 0.0 || self.top.is_empty() {
+        if hi < 0.0 || self.heights.is_empty() {
+            return 0..0;
+        }
+        lo..(hi as usize).min(self.heights.len() - 1) + 1
+    }
+
+    /// The top of the fluid that touches height y in the columns within `reach` of x: from
+    /// the lowest particle at or above y − l0 upwards, until a gap wider than
+    /// [`CONNECTED_GAP`] l0. None when no particle is within 1.5 l0 above y (a dry probe:
+    /// the fluid has run down below it; a probe under the floor's wall particle sees the
+    /// first fluid row l0 above it). Spray over a dry probe, or a crest over an air pocket,
+    /// is not the surface the probe is under.
+    fn connected_top(&self, x: f64, y: f64, reach: f64) -> Option<f64> {
+        let l0 = self.l0;
+        let mut near: Vec<f64> = self
+            .columns_near(x, reach)
+            .flat_map(|c| {
+                let column = &self.heights[c];
+                let from = column.partition_point(|&h| h < y - l0);
+                column[from..].iter().copied()
+            })
+            .collect();
+        near.sort_unstable_by(f64::total_cmp);
+        let (&first, rest) = near.split_first()?;
+        if first > y + 1.5 * l0 {
             return None;
         }
-        let hi = (hi as usize).min(self.top.len() - 1);
-        (lo..=hi)
-            .map(|c| self.top[c])
-            .filter(|t| t.is_finite())
-            .reduce(f64::max)
+        let mut top = first;
+        for &h in rest {
+            if h - top > CONNECTED_GAP * l0 {
+                break;
+            }
+            top = h;
+        }
+        Some(top)
     }
 }
 
@@ -401,18 +446,74 @@ mod tests {
         assert_eq!(s.status, "ok");
     }
 
-    #[test]
-    fn column_tops_find_the_surface() {
-        let l0 = 0.1;
-        let pos: Vec<Vec2> = (0..4)
+    /// A lattice of `cols` × `rows` particles l0 apart, the first at (l0/2, y0 + l0/2).
+    fn block(l0: f64, cols: usize, rows: usize, y0: f64) -> Vec<Vec2> {
+        (0..cols)
             .flat_map(|i| {
-                (0..3).map(move |j| Vec2::new(0.05 + i as f64 * l0, 0.05 + j as f64 * l0))
+                (0..rows).map(move |j| Vec2::new((i as f64 + 0.5) * l0, y0 + (j as f64 + 0.5) * l0))
             })
-            .collect();
+            .collect()
+    }
+
+    #[test]
+    fn column_tops_find_the_surface_the_probe_touches() {
+        let l0 = 0.1;
+        // Four columns of three rows: tops at 0.25.
+        let mut pos = block(l0, 4, 3, 0.0);
         let t = ColumnTops::new(&pos, l0);
         assert!((t.top_at(0.15).unwrap() - 0.25).abs() < 1e-12);
         assert!(t.top_at(-0.2).is_none());
-        assert!((t.top_near(0.0, l0).unwrap() - 0.25).abs() < 1e-12);
-        assert!(t.top_near(-1.0, l0).is_none());
+        // A left-wall probe half a spacing outside the fluid, at the first row's height.
+        let probe = (-0.5 * l0, 0.05);
+        let top = t.connected_top(probe.0, probe.1, l0).unwrap();
+        assert!((top - 0.25).abs() < 1e-12, "{top}");
+        assert!(t.connected_top(-1.0, 0.05, l0).is_none(), "no column there");
+        // Spray 5 l0 above the fluid: the highest particle of its column, not the surface
+        // the probe is under; nor does it wet a probe above the fluid.
+        pos.push(Vec2::new(0.05, 0.8));
+        let t = ColumnTops::new(&pos, l0);
+        assert!((t.top_at(0.05).unwrap() - 0.8).abs() < 1e-12);
+        assert!((t.connected_top(probe.0, probe.1, l0).unwrap() - 0.25).abs() < 1e-12);
+        assert!(t.connected_top(probe.0, 0.5, l0).is_none(), "a dry probe");
+        // A crest over an air layer 3 l0 deep: the fluid under the air is what loads the
+        // probe. A gap of 1.5 l0 (a disordered continuum) does not end the column.
+        let mut crest = block(l0, 4, 3, 0.0);
+        crest.extend(block(l0, 4, 2, 0.6));
+        let t = ColumnTops::new(&crest, l0);
+        assert!((t.connected_top(probe.0, probe.1, l0).unwrap() - 0.25).abs() < 1e-12);
+        let mut loose = block(l0, 4, 3, 0.0);
+        loose.extend(block(l0, 4, 2, 0.4));
+        let t = ColumnTops::new(&loose, l0);
+        assert!((t.connected_top(probe.0, probe.1, l0).unwrap() - 0.55).abs() < 1e-12);
+        // A floor probe under the first row (its wall particle l0/2 below the floor).
+        assert!((t.connected_top(0.15, -0.05, l0).unwrap() - 0.55).abs() < 1e-12);
+    }
+
+    #[test]
+    fn a_submerged_wet_probe_reading_low_drops_out_a_dry_one_does_not() {
+        let l0 = 0.01;
+        let rho_g = 1000.0 * 9.81;
+        // 10 rows of fluid (surface at 0.1 m), still level 0.1 m; a left-wall probe at
+        // y = 0.05 is 5 l0 under it: hydrostatic 490.5 Pa, a dropout below 245.25 Pa.
+        let mut pos = block(l0, 20, 10, 0.0);
+        let probe = Vec2::new(-0.5 * l0, 0.05);
+        let t = ColumnTops::new(&pos, l0);
+        assert!(!probe_drops_out(&t, probe, 0.1, 250.0, rho_g));
+        assert!(probe_drops_out(&t, probe, 0.1, 240.0, rho_g));
+        // The still level caps the depth: with it at 0.065 m, 1.5 l0 over the probe, the
+        // probe is not checked at all.
+        assert!(!probe_drops_out(&t, probe, 0.065, 0.0, rho_g));
+        // The water has run down to 3 rows at the wall (the left five columns), spray hangs
+        // above the probe: the probe is dry, a reading of 0 is right.
+        pos.retain(|q| q.x > 5.0 * l0 || q.y < 0.03);
+        pos.push(Vec2::new(0.5 * l0, 0.12));
+        pos.push(Vec2::new(1.5 * l0, 0.115));
+        let t = ColumnTops::new(&pos, l0);
+        assert!(!probe_drops_out(&t, probe, 0.1, 0.0, rho_g));
+        // The same run-down with the probe lower, at y = 0.005 inside the three rows: wet,
+        // 2.5 l0 under their surface (0.03 m): 0 Pa is a dropout, 123 Pa is not.
+        let low = Vec2::new(-0.5 * l0, 0.005);
+        assert!(probe_drops_out(&t, low, 0.1, 0.0, rho_g));
+        assert!(!probe_drops_out(&t, low, 0.1, 123.0, rho_g));
     }
 }
