@@ -552,6 +552,11 @@ pub struct TimeSpec {
 fn default_output_interval() -> f64 {
     0.01
 }
+/// The largest step cap `time.dt_max` a scene may ask for [s]: what "lifted" means (the study,
+/// `examples/head_profile.rs`). The step-collapse floor is 1e-5 × the cap, so a larger one
+/// would stop healthy runs.
+pub const DT_MAX_LIMIT: f64 = 1.0;
+
 fn default_dt_max() -> f64 {
     1.0e-3
 }
@@ -1121,6 +1126,16 @@ impl Scene {
             }
         }
         finite_pos("time.dt_max", t.dt_max)?;
+        if t.dt_max > DT_MAX_LIMIT {
+            return bad(
+                "time.dt_max",
+                format!(
+                    "must be at most {DT_MAX_LIMIT} s (a cap above caps nothing a step reaches, \
+                     and a step below 1e-5 of it counts as collapsed), got {}",
+                    t.dt_max
+                ),
+            );
+        }
         if let Some(dt) = t.dt_fixed {
             finite_pos("time.dt_fixed", dt)?;
         }

@@ -297,7 +297,7 @@ def test_model_structure_declares_what_is_true(fmu_path):
     assert float(by["tank.theta"].max) == math.pi / 2 and float(by["tank.theta"].min) == -math.pi / 2
     assert float(by["tank.vx"].max) == 100.0 and float(by["tank.ax"].max) == 9810.0
     assert float(by["l0"].min) == 0.0
-    assert float(by["solver.dtMax"].min) == 0.0
+    assert float(by["solver.dtMax"].min) == 0.0 and float(by["solver.dtMax"].max) == 1.0
     assert md.generationDateAndTime is None or "T" in md.generationDateAndTime
 
 

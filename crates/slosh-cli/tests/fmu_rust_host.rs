@@ -1133,6 +1133,14 @@ fn declared_limits_are_enforced() {
     assert!(j.last_message().contains("l0"), "{}", j.last_message());
     assert_eq!(j.set(&["tank.breadth"], &[0.0]), Fmi2Status::Error);
     assert_eq!(j.set(&["solver.dtMax"], &[0.0]), Fmi2Status::Error);
+    assert_eq!(declared(x, "solver.dtMax", "max"), Some(1.0));
+    assert_eq!(j.set(&["solver.dtMax"], &[1.0]), Fmi2Status::Ok);
+    assert_eq!(j.set(&["solver.dtMax"], &[1.5]), Fmi2Status::Error);
+    assert!(
+        j.last_message().contains("solver.dtMax"),
+        "{}",
+        j.last_message()
+    );
     assert_eq!(j.set(&["rerun.cloudInterval"], &[-1.0]), Fmi2Status::Error);
 }
 
@@ -1194,6 +1202,14 @@ fn the_step_cap_parameter_reaches_the_solver() {
     let (lifted, sub, lifted_out) = run(0.01);
     assert_eq!(sub, vec![2; 100], "lifted: the pressure limit");
     assert_ne!(lifted_out, capped_out, "other steps, other loads");
+    assert_eq!(lifted.get(&["solver.dtMax"]), vec![0.01]);
+    // A fixed parameter: refused once initialization has ended.
+    assert_eq!(lifted.set(&["solver.dtMax"], &[0.005]), Fmi2Status::Error);
+    assert!(
+        lifted.last_message().contains("solver.dtMax"),
+        "{}",
+        lifted.last_message()
+    );
     assert_eq!(lifted.get(&["solver.dtMax"]), vec![0.01]);
     // The state carries it: restored into a fresh instance before initialization, the
     // instance takes it, refuses another value and goes on with the same bits.

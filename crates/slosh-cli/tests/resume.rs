@@ -306,7 +306,7 @@ fn a_fresh_run_removes_an_old_checkpoint() {
 #[test]
 fn the_step_cap_flag_sets_time_dt_max() {
     let d = scratch("dtmax");
-    for bad in ["0", "-1", "nan", "inf"] {
+    for bad in ["0", "-1", "nan", "inf", "1.5"] {
         let err = refused(&d, &["run", "default", &format!("--dt-max={bad}")]);
         assert!(
             err.contains("scene key `time.dt_max`"),

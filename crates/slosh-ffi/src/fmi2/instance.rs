@@ -472,6 +472,13 @@ impl Instance {
                 if x <= 0.0 {
                     return error(format!("`{}` must be positive, got {x}", v.name));
                 }
+                if v.slot == Slot::DtMax && x > slosh::scene::DT_MAX_LIMIT {
+                    return error(format!(
+                        "`{}` must be at most {} s, got {x}",
+                        v.name,
+                        slosh::scene::DT_MAX_LIMIT
+                    ));
+                }
                 let p = &self.params;
                 let old = match v.slot {
                     Slot::L0 => p.l0,

@@ -377,7 +377,7 @@ pub fn variables(scene: &Scene) -> Vec<Var> {
         Fixed,
         Some(Start::Real(scene.time.dt_max)),
         Some("s"),
-        "Cap of the solver's time step (> 0; the scene's time.dt_max); the Courant, acceleration, pressure and forcing-period limits still apply".into(),
+        "Cap of the solver's time step (0 < dtMax ≤ 1 s; the scene's time.dt_max); the Courant, acceleration, pressure and forcing-period limits still apply".into(),
         Slot::DtMax,
     );
     push(
@@ -403,9 +403,8 @@ pub fn variables(scene: &Scene) -> Vec<Var> {
     for var in v.iter_mut() {
         let range = match var.slot {
             Slot::Input(k) => input_range(k).map(|(b, _)| (-b, b)),
-            Slot::L0 | Slot::Breadth | Slot::DtMax | Slot::RerunCloudInterval => {
-                Some((0.0, f64::INFINITY))
-            }
+            Slot::L0 | Slot::Breadth | Slot::RerunCloudInterval => Some((0.0, f64::INFINITY)),
+            Slot::DtMax => Some((0.0, slosh::scene::DT_MAX_LIMIT)),
             Slot::Threads => Some((0.0, 1024.0)),
             _ => None,
         };
