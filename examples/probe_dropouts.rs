@@ -1,7 +1,9 @@
-//! What a side-wall probe's "dropouts" are: at every output sample where the probe reads
-//! below half the hydrostatic pressure of the fluid column over it, measured the way the
-//! health check did before session 22 (from the highest fluid particle of the columns next
-//! to the wall, capped at the still-water level), it sorts the sample into
+//! What a side-wall probe's "dropouts" are: at every output sample after t = 0 where the probe
+//! reads below half the hydrostatic pressure of the fluid column over it, measured roughly as
+//! the health check did before session 22 (from the highest fluid particle within 2 l0 of the
+//! wall face, capped at the still-water level; the check itself took one or two l0-wide columns
+//! of a grid that starts at the leftmost particle, and in case 2 at 3 mm both counted the same
+//! 106 samples), it sorts the sample into
 //! - `dry`: no fluid within 1.5 l0 above the probe height (the water has run down below it;
 //!   spray or a crest hangs above);
 //! - `shallow`: the fluid the probe touches ends, at a gap over 2 l0, less than 2 l0 above it;
@@ -11,7 +13,8 @@
 //!   front particle at p = 0.
 //!
 //! The first two are what `src/diagnostics.rs` no longer counts (the surface of the fluid
-//! connected to the probe); the count it reports is printed beside them.
+//! connected to the probe); the samples it counts (with a dropout at any probe of the scene)
+//! are printed beside them.
 //!
 //! ```sh
 //! cargo run --release --example probe_dropouts -- cases/case2_kishev_sway.toml B 10
@@ -20,6 +23,7 @@
 //! Arguments: scene, probe name (on the left or right wall), end time [s]. Tank coordinates:
 //! valid for a tank that translates (sway, heave), not for roll.
 
+use slosh::diagnostics::PROBE_DEPTH;
 use slosh::recorder::NoRecorder;
 use slosh::scene::Wall;
 use slosh::{Scene, Simulation};
@@ -68,7 +72,7 @@ fn main() {
         let (n, n0) = (sim.number_density(), sim.n0());
         let g = sim.gravity_at(sim.time()) + sim.kinematics().ay;
         let reading = view.reported_outputs().probes[k];
-        // The fluid within 2 l0 of the wall face (the columns the check looks at), by height.
+        // The fluid within 2 l0 of the wall face, by height.
         let mut strip: Vec<f64> = (0..p.n_fluid)
             .map(|i| sim.tank_position(i))
             .filter(|q| inward(q.x) < 2.0 * l0)
@@ -79,7 +83,7 @@ fn main() {
             continue;
         };
         let old_depth = (highest + 0.5 * l0).min(still) - y;
-        if old_depth < 2.0 * l0 || reading >= 0.5 * rho * g * old_depth {
+        if old_depth < PROBE_DEPTH * l0 || reading >= 0.5 * rho * g * old_depth {
             continue;
         }
         let above: Vec<f64> = strip.into_iter().filter(|&h| h >= y - l0).collect();
@@ -94,7 +98,7 @@ fn main() {
             }
             top = h;
         }
-        if (top + 0.5 * l0).min(still) - y < 2.0 * l0 {
+        if (top + 0.5 * l0).min(still) - y < PROBE_DEPTH * l0 {
             shallow += 1;
             continue;
         }

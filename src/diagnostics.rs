@@ -230,7 +230,11 @@ impl DiagnosticsSummary {
 /// level at 6 mm, sat in one 14 % of the time).
 fn probe_drops_out(tops: &ColumnTops, at: Vec2, still: f64, reading: f64, rho_g: f64) -> bool {
     let l0 = tops.l0;
-    let Some(top) = tops.connected_top(at.x, at.y, l0) else {
+    // Columns within 1.5 l0 of the probe: a side-wall probe sits l0/2 outside the wall face,
+    // and the column grid starts at the leftmost fluid particle, so a reach of l0 found no
+    // column beside a left-wall probe whenever no particle in the tank was within l0/2 of
+    // that wall's face.
+    let Some(top) = tops.connected_top(at.x, at.y, PROBE_REACH * l0) else {
         return false;
     };
     let depth = (top + 0.5 * l0).min(still) - at.y;
@@ -244,10 +248,13 @@ struct ColumnTops {
     heights: Vec<Vec<f64>>,
 }
 
-/// A vertical gap in the fluid wider than this [l0] ends the fluid connected to a probe:
-/// an air layer, not the spacing of a disordered continuum (under 1 l0 in one or two
-/// columns).
+/// A vertical gap between successive particles (centre to centre) wider than this [l0] ends
+/// the fluid connected to a probe: an air layer more than l0 thick. In a continuum, even a
+/// disordered one, successive heights in one or two columns lie well under l0 apart.
 const CONNECTED_GAP: f64 = 2.0;
+
+/// The columns a probe's depth is measured in: those within this [l0] of the probe.
+const PROBE_REACH: f64 = 1.5;
 
 impl ColumnTops {
     fn new(pos: &[Vec2], l0: f64) -> ColumnTops {
@@ -301,9 +308,9 @@ impl ColumnTops {
     /// The top of the fluid that touches height y in the columns within `reach` of x: from
     /// the lowest particle at or above y − l0 upwards, until a gap wider than
     /// [`CONNECTED_GAP`] l0. None when no particle is within 1.5 l0 above y (a dry probe:
-    /// the fluid has run down below it; a probe under the floor's wall particle sees the
-    /// first fluid row l0 above it). Spray over a dry probe, or a crest over an air pocket,
-    /// is not the surface the probe is under.
+    /// the fluid has run down below it; a floor probe, whose wall particle sits l0/2 below
+    /// the floor, has the first fluid row l0 above it). Spray over a dry probe, or a crest
+    /// over an air pocket, is not the surface the probe is under.
     fn connected_top(&self, x: f64, y: f64, reach: f64) -> Option<f64> {
         let l0 = self.l0;
         let mut near: Vec<f64> = self
@@ -475,18 +482,19 @@ mod tests {
         assert!((t.top_at(0.05).unwrap() - 0.8).abs() < 1e-12);
         assert!((t.connected_top(probe.0, probe.1, l0).unwrap() - 0.25).abs() < 1e-12);
         assert!(t.connected_top(probe.0, 0.5, l0).is_none(), "a dry probe");
-        // A crest over an air layer 3 l0 deep: the fluid under the air is what loads the
-        // probe. A gap of 1.5 l0 (a disordered continuum) does not end the column.
+        // A crest over an air layer 3 l0 thick (4 l0 centre to centre): the fluid under
+        // the air is what loads the probe. Successive particles 1.5 l0 apart (a thin layer of
+        // air or a disordered continuum) do not end the column.
         let mut crest = block(l0, 4, 3, 0.0);
         crest.extend(block(l0, 4, 2, 0.6));
         let t = ColumnTops::new(&crest, l0);
         assert!((t.connected_top(probe.0, probe.1, l0).unwrap() - 0.25).abs() < 1e-12);
         let mut loose = block(l0, 4, 3, 0.0);
-        loose.extend(block(l0, 4, 2, 0.4));
+        loose.extend(block(l0, 4, 2, 0.35));
         let t = ColumnTops::new(&loose, l0);
-        assert!((t.connected_top(probe.0, probe.1, l0).unwrap() - 0.55).abs() < 1e-12);
+        assert!((t.connected_top(probe.0, probe.1, l0).unwrap() - 0.5).abs() < 1e-12);
         // A floor probe under the first row (its wall particle l0/2 below the floor).
-        assert!((t.connected_top(0.15, -0.05, l0).unwrap() - 0.55).abs() < 1e-12);
+        assert!((t.connected_top(0.15, -0.05, l0).unwrap() - 0.5).abs() < 1e-12);
     }
 
     #[test]
@@ -500,6 +508,11 @@ mod tests {
         let t = ColumnTops::new(&pos, l0);
         assert!(!probe_drops_out(&t, probe, 0.1, 250.0, rho_g));
         assert!(probe_drops_out(&t, probe, 0.1, 240.0, rho_g));
+        // The fluid held 0.2 l0 off the wall (its first column 0.7 l0 from the face): the
+        // probe is as wet and is still checked.
+        let off: Vec<Vec2> = pos.iter().map(|q| q + Vec2::new(0.2 * l0, 0.0)).collect();
+        let t_off = ColumnTops::new(&off, l0);
+        assert!(probe_drops_out(&t_off, probe, 0.1, 240.0, rho_g));
         // The still level caps the depth: with it at 0.065 m, 1.5 l0 over the probe, the
         // probe is not checked at all.
         assert!(!probe_drops_out(&t, probe, 0.065, 0.0, rho_g));
