@@ -317,6 +317,13 @@ impl<'a> Inst<'a> {
         }
         out
     }
+    /// Sets `name` to `x` and checks it is refused with fmi2Error by a message naming it.
+    fn refuses(&self, name: &str, x: f64) {
+        assert_eq!(self.set(&[name], &[x]), Fmi2Status::Error, "{name} = {x}");
+        let m = self.last_message();
+        assert!(m.contains(name), "{name} = {x}: {m}");
+    }
+
     fn last_message(&self) -> String {
         let m = self
             .log
@@ -1132,15 +1139,10 @@ fn declared_limits_are_enforced() {
     assert_eq!(j.set(&["l0"], &[-0.01]), Fmi2Status::Error);
     assert!(j.last_message().contains("l0"), "{}", j.last_message());
     assert_eq!(j.set(&["tank.breadth"], &[0.0]), Fmi2Status::Error);
-    assert_eq!(j.set(&["solver.dtMax"], &[0.0]), Fmi2Status::Error);
+    j.refuses("solver.dtMax", 0.0);
     assert_eq!(declared(x, "solver.dtMax", "max"), Some(1.0));
     assert_eq!(j.set(&["solver.dtMax"], &[1.0]), Fmi2Status::Ok);
-    assert_eq!(j.set(&["solver.dtMax"], &[1.5]), Fmi2Status::Error);
-    assert!(
-        j.last_message().contains("solver.dtMax"),
-        "{}",
-        j.last_message()
-    );
+    j.refuses("solver.dtMax", 1.5);
     assert_eq!(j.set(&["rerun.cloudInterval"], &[-1.0]), Fmi2Status::Error);
 }
 
@@ -1163,9 +1165,7 @@ fn the_step_cap_parameter_reaches_the_solver() {
     assert_eq!(i.call("fmi2EnterInitializationMode"), Fmi2Status::Ok);
     assert_eq!(i.get(&["solver.dtMax"]), vec![packaged]);
     for bad in [0.0, -1e-3, f64::NAN, f64::INFINITY] {
-        assert_eq!(i.set(&["solver.dtMax"], &[bad]), Fmi2Status::Error, "{bad}");
-        let m = i.last_message();
-        assert!(m.contains("solver.dtMax"), "{bad}: {m}");
+        i.refuses("solver.dtMax", bad);
     }
     assert_eq!(
         i.get(&["solver.dtMax"]),
@@ -1204,12 +1204,7 @@ fn the_step_cap_parameter_reaches_the_solver() {
     assert_ne!(lifted_out, capped_out, "other steps, other loads");
     assert_eq!(lifted.get(&["solver.dtMax"]), vec![0.01]);
     // A fixed parameter: refused once initialization has ended.
-    assert_eq!(lifted.set(&["solver.dtMax"], &[0.005]), Fmi2Status::Error);
-    assert!(
-        lifted.last_message().contains("solver.dtMax"),
-        "{}",
-        lifted.last_message()
-    );
+    lifted.refuses("solver.dtMax", 0.005);
     assert_eq!(lifted.get(&["solver.dtMax"]), vec![0.01]);
     // The state carries it: restored into a fresh instance before initialization, the
     // instance takes it, refuses another value and goes on with the same bits.
@@ -1223,12 +1218,7 @@ fn the_step_cap_parameter_reaches_the_solver() {
         j.log.lock()
     );
     assert_eq!(j.get(&["solver.dtMax"]), vec![0.01]);
-    assert_eq!(j.set(&["solver.dtMax"], &[packaged]), Fmi2Status::Error);
-    assert!(
-        j.last_message().contains("solver.dtMax"),
-        "{}",
-        j.last_message()
-    );
+    j.refuses("solver.dtMax", packaged);
     assert_eq!(j.run(1.0, 3, 0.01), want);
 }
 

@@ -30,6 +30,18 @@ pub struct Params {
     pub rerun_cloud_interval: f64,
 }
 
+impl Params {
+    /// The fixed Real parameter behind `slot`: l0, tank.breadth or solver.dtMax.
+    fn fixed_real(&mut self, slot: &Slot) -> &mut f64 {
+        match slot {
+            Slot::L0 => &mut self.l0,
+            Slot::Breadth => &mut self.breadth,
+            Slot::DtMax => &mut self.dt_max,
+            other => unreachable!("{other:?} is not a fixed Real parameter"),
+        }
+    }
+}
+
 pub struct Instance {
     /// Logger, log categories, mode and strings (the FMI layer's side).
     pub host: Host,
@@ -472,30 +484,14 @@ impl Instance {
                 if x <= 0.0 {
                     return error(format!("`{}` must be positive, got {x}", v.name));
                 }
-                if v.slot == Slot::DtMax && x > slosh::scene::DT_MAX_LIMIT {
-                    return error(format!(
-                        "`{}` must be at most {} s, got {x}",
-                        v.name,
-                        slosh::scene::DT_MAX_LIMIT
-                    ));
-                }
-                let p = &self.params;
-                let old = match v.slot {
-                    Slot::L0 => p.l0,
-                    Slot::Breadth => p.breadth,
-                    _ => p.dt_max,
-                };
+                // The declared max (solver.dtMax ≤ 1 s; l0 and tank.breadth have none).
+                in_range(&v, x)?;
+                let old = *self.params.fixed_real(&v.slot);
                 self.keeps_restored(&v.name, x == old, &x)?;
                 if x == old {
                     return Ok(());
                 }
-                let p = &mut self.params;
-                let value = match v.slot {
-                    Slot::L0 => &mut p.l0,
-                    Slot::Breadth => &mut p.breadth,
-                    _ => &mut p.dt_max,
-                };
-                *value = x;
+                *self.params.fixed_real(&v.slot) = x;
                 self.dirty = true;
             }
             Slot::RerunCloudInterval => {
