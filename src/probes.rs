@@ -64,20 +64,26 @@ impl Probe {
     }
 
     /// Pressure at the physical wall: the mean of the wall-layer particles under the sensor
-    /// averaged with the first fluid row's pressure in front of them at the probe position
+    /// (their pressures `wall_p`, indexed from the first wall particle) averaged with the first fluid row's pressure in front of them at the probe position
     /// ([`front_value`]; each row sits l0/2 from the wall, so the average is the wall value for
     /// a linear profile; METHOD.md finding 3). `tank_pos(i)` gives particle i's tank
     /// coordinates.
     pub fn sample(
         &self,
         particles: &Particles,
+        wall_p: &[f64],
         nl: &NeighbourList,
         tank_pos: impl Fn(usize) -> Vec2,
         l0: f64,
         size: (f64, f64),
     ) -> f64 {
         let p = &particles.pressure;
-        let wall_mean = self.wall_particles.iter().map(|&i| p[i]).sum::<f64>()
+        let nf = particles.n_fluid;
+        let wall_mean = self
+            .wall_particles
+            .iter()
+            .map(|&i| wall_p[i - nf])
+            .sum::<f64>()
             / self.wall_particles.len() as f64;
         // Collect, then sum in index order: the value must not depend on neighbour-list order
         // (a restored state rebuilds its lists).
@@ -209,24 +215,23 @@ impl Outputs {
 /// rigid wall imposes, ∂p/∂n = ρ (g − a_wall)·n (no flow through it): p_face = p_k +
 /// (l0/2) ∂p/∂n, never below 0, and 0 where p_k is (a dry wall). With p_k itself the
 /// still-water weight came out l0/(2h) high (+5 % at 10 rows) and the sway force (L + l0)/L
-/// high. `normal_gradient(k)` gives ρ (g − a_wall)·n for wall particle k.
+/// high. `normal_gradient(k)` gives ρ (g − a_wall)·n for wall particle k, `wall_p[k]` its
+/// pressure p_k.
 pub fn wall_load(
     particles: &Particles,
+    wall_p: &[f64],
     normal_gradient: impl Fn(usize) -> f64,
     l0: f64,
     reference: Vec2,
 ) -> (Vec2, f64) {
-    let nf = particles.n_fluid;
-    let p = &particles.pressure;
     let mut f = Vec2::zeros();
     let mut m = 0.0;
-    for k in 0..particles.n_wall {
+    for (k, &pk) in wall_p.iter().enumerate().take(particles.n_wall) {
         let s = particles.wall_segment[k];
         if s == 0.0 {
             continue;
         }
         let n = particles.wall_normal[k];
-        let pk = p[nf + k];
         let pk = if pk > 0.0 {
             (pk + 0.5 * l0 * normal_gradient(k)).max(0.0)
         } else {

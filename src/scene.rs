@@ -208,6 +208,22 @@ pub enum WallCondition {
     Neumann,
 }
 
+/// Which pressure the outputs (probes, force, moment) take at a wall particle (see
+/// [`Physics::wall_pressure`]).
+#[derive(Debug, Clone, Copy, Serialize, Deserialize, PartialEq, Eq, Default)]
+#[serde(rename_all = "kebab-case")]
+pub enum WallPressure {
+    /// The wall particle's own pressure, as the PPE left it (the paper).
+    #[default]
+    Ppe,
+    /// The fluid's pressure carried to the wall particle: the kernel-weighted mean over the
+    /// fluid within r_e of p_j + ∇p_j·(r_k − r_j), ∇p_j the gradient of the pressure field at
+    /// j (GC with the bracket p_n − p_j, exact for a linear field), so that an impact's
+    /// deceleration reaches the wall as well as the hydrostatic head (after Adami et al.
+    /// 2012, who carry the wall's acceleration instead).
+    Fluid,
+}
+
 /// Frame of reference for tank motion (METHOD.md "Frames of reference").
 #[derive(Debug, Clone, Copy, Serialize, Deserialize, PartialEq, Eq, Default)]
 #[serde(rename_all = "kebab-case")]
@@ -317,6 +333,15 @@ pub struct Physics {
     /// one-sided neighbourhood, the paper) or `neumann` (its row is the wall condition
     /// ∂p/∂n = (ρ/Δt)(ū* − u_w)·n, see [`WallCondition`]).
     pub wall_condition: WallCondition,
+    /// The wall pressure the outputs read (probes, force, moment; the step does not use it):
+    /// `ppe` (the first wall layer's own pressure; both presets) or `fluid` (the fluid's
+    /// pressure carried to each wall particle along the field's gradient, see
+    /// [`WallPressure`]). Measured (still water, 10 rows, C = 0.05 / 0.15 / 0.3): the weight
+    /// −2.2 / −2.6 / −3.5 % with `ppe`, −0.8 / −0.4 / −1.0 % with `fluid`; the bottom probe
+    /// −0.9 … −1.2 % against −0.1 … +0.1 %. Not the default: at 3 rows its loads are noisier
+    /// and a light ship coupled to the tank rolls further; SL-SV's case 1 is worse
+    /// (docs/ACCURACY.md "Session 23").
+    pub wall_pressure: WallPressure,
     /// Gradient correction (Khayyer & Gotoh 2011, "GC"): the pressure gradient is multiplied by
     /// the inverse of its moment matrix (2/n0) Σ w r_ij⊗r_ij / r², which makes it exact for
     /// linear fields on any neighbourhood, one-sided ones included; where that matrix is
@@ -419,6 +444,7 @@ impl Physics {
             surface_centroid: 0.3,
             surface_condition: SurfaceCondition::Particle,
             wall_condition: WallCondition::Ppe,
+            wall_pressure: WallPressure::Ppe,
             gradient_correction: false,
             shifting: 0.0,
             viscosity: true,

@@ -4,7 +4,7 @@
 
 use slosh::recorder::{NoRecorder, SeriesRecorder};
 use slosh::runner::run;
-use slosh::scene::{Frame, HlNormalisation, Scene, Variant, WallCondition};
+use slosh::scene::{Frame, HlNormalisation, Scene, Variant, WallCondition, WallPressure};
 use slosh::Simulation;
 use slosh_lab::signal::{fit_damped_sine, mean, smooth};
 
@@ -29,11 +29,17 @@ fn series(scene: Scene, until: Option<f64>) -> (Simulation, SeriesRecorder) {
 }
 
 /// Case 1 error figures: RMS and maximum of (p_A − ρ g_d h) / (2ρgh) over t ∈ [2T, 10.5T].
-fn case1_errors(variant: Variant, norm: HlNormalisation, wall: WallCondition) -> (f64, f64) {
+fn case1_errors(
+    variant: Variant,
+    norm: HlNormalisation,
+    wall: WallCondition,
+    reading: WallPressure,
+) -> (f64, f64) {
     let mut scene = bundled("case1_oscillating_gravity");
     scene.physics.variant = variant;
     scene.physics.hl_normalisation = norm;
     scene.physics.wall_condition = wall;
+    scene.physics.wall_pressure = reading;
     let (sim, rec) = series(scene, None);
     let (rho, h, g) = (1000.0, sim.fill_depth(), 9.81);
     let period = 0.01;
@@ -54,11 +60,13 @@ fn case1_errors(variant: Variant, norm: HlNormalisation, wall: WallCondition) ->
 
 #[test]
 fn case1_oscillating_gravity_both_variants_follow_theory() {
-    // Measured (converged preset): SL-SV 0.51 % RMS / 1.18 % max; HL-HV (consistent) 0.36 % /
-    // 0.90 %; HL-HV (paper normalisation) 1.85 % / 4.46 %. The paper preset measured 0.47 /
-    // 1.24, 0.78 / 1.96 and 2.28 / 5.63 %; METHOD.md's frozen prototype 2–6 %.
+    // Measured (converged preset, read from the wall layer's own pressure): SL-SV 0.51 % RMS /
+    // 1.18 % max; HL-HV (consistent) 0.36 % / 0.90 %; HL-HV (paper normalisation) 1.85 % /
+    // 4.46 %. The paper preset measured 0.47 / 1.24, 0.78 / 1.96 and 2.28 / 5.63 %; METHOD.md's
+    // frozen prototype 2–6 %.
     check_case1(
         WallCondition::Ppe,
+        WallPressure::Ppe,
         &[
             (Variant::SlSv, HlNormalisation::Consistent, 0.007, 0.018),
             (Variant::HlHv, HlNormalisation::Consistent, 0.011, 0.028),
@@ -75,6 +83,7 @@ fn case1_with_neumann_walls_follows_theory() {
     // itself in the HS sum (the no-penetration imposed twice) SL-SV measured 2.07 % / 4.92 %.
     check_case1(
         WallCondition::Neumann,
+        WallPressure::Ppe,
         &[
             (Variant::SlSv, HlNormalisation::Consistent, 0.007, 0.018),
             (Variant::HlHv, HlNormalisation::Consistent, 0.011, 0.028),
@@ -82,18 +91,55 @@ fn case1_with_neumann_walls_follows_theory() {
     );
 }
 
-/// Case 1 with `wall` for each (variant, normalisation, RMS bound, max bound).
-fn check_case1(wall: WallCondition, cases: &[(Variant, HlNormalisation, f64, f64)]) {
+#[test]
+fn case1_read_from_the_fluid_follows_theory() {
+    // The converged preset's reading (`wall_pressure = "fluid"`: the fluid's pressure carried
+    // to the wall along the field's gradient). Measured: HL-HV 0.31 % RMS / 0.74 % max, closer
+    // to theory than the wall layer's own pressure (0.36 / 0.90 %, the test above) and within
+    // the convergence issue's 1 %; SL-SV 0.70 % / 1.62 %, further from it (0.51 / 1.18 %): the
+    // standard Laplacian's pressure field is less exact in the rows beside the wall, and the
+    // reading carries it there. Bounds as above: room for round-off, not for another answer.
+    let rms = check_case1(
+        WallCondition::Ppe,
+        WallPressure::Fluid,
+        &[
+            (Variant::HlHv, HlNormalisation::Consistent, 0.004, 0.01),
+            (Variant::SlSv, HlNormalisation::Consistent, 0.009, 0.021),
+        ],
+    );
+    let (ppe, _) = case1_errors(
+        Variant::HlHv,
+        HlNormalisation::Consistent,
+        WallCondition::Ppe,
+        WallPressure::Ppe,
+    );
+    assert!(
+        rms[0] < ppe,
+        "HL-HV RMS read from the fluid {}, from the wall layer {ppe}",
+        rms[0]
+    );
+}
+
+/// Case 1 with `wall` and `reading` for each (variant, normalisation, RMS bound, max bound);
+/// the RMS errors in the same order.
+fn check_case1(
+    wall: WallCondition,
+    reading: WallPressure,
+    cases: &[(Variant, HlNormalisation, f64, f64)],
+) -> Vec<f64> {
+    let mut errors = Vec::new();
     for &(variant, norm, rms_bound, max_bound) in cases {
-        let (rms, max) = case1_errors(variant, norm, wall);
+        let (rms, max) = case1_errors(variant, norm, wall, reading);
         eprintln!(
-            "case 1 {wall:?} wall {variant:?} {norm:?}: RMS {:.2} %, max {:.2} %",
+            "case 1 {wall:?} wall, {reading:?} reading, {variant:?} {norm:?}: RMS {:.2} %, max {:.2} %",
             100.0 * rms,
             100.0 * max
         );
         assert!(rms < rms_bound, "{wall:?}/{variant:?}/{norm:?}: RMS {rms}");
         assert!(max < max_bound, "{wall:?}/{variant:?}/{norm:?}: max {max}");
+        errors.push(rms);
     }
+    errors
 }
 
 #[test]

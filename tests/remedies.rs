@@ -3,7 +3,7 @@
 
 use slosh::recorder::SeriesRecorder;
 use slosh::runner::run;
-use slosh::scene::{Scene, SurfaceCondition, WallCondition};
+use slosh::scene::{Scene, SurfaceCondition, WallCondition, WallPressure};
 use slosh::Simulation;
 use slosh_lab::signal::mean;
 
@@ -105,6 +105,8 @@ fn the_neumann_wall_condition_gives_the_still_water_its_weight_at_every_step() {
                     s.time.courant = Some(courant);
                     s.time.dt_max = 1.0;
                     s.physics.wall_condition = condition;
+                    // The figures above are of the wall layer's own pressure.
+                    s.physics.wall_pressure = WallPressure::Ppe;
                 });
                 let (_, rec) = run_ok(scene);
                 -late_mean(&rec, 1.0, |k| rec.force[k][1]) / (1000.0 * 9.81 * 0.1 * 0.2) - 1.0
@@ -128,6 +130,57 @@ fn the_neumann_wall_condition_gives_the_still_water_its_weight_at_every_step() {
         neumann_spread < ppe_spread,
         "spread over C: Neumann {neumann_spread}, PPE {ppe_spread}"
     );
+}
+
+#[test]
+fn the_fluid_side_wall_pressure_gives_the_still_water_its_weight_and_its_head() {
+    // Still water, Δt cap lifted, 4 s, means over 1–4 s, C = 0.05 / 0.15 / 0.3: the same flow
+    // read two ways (the step does not use the reading, so the particles are the same). The
+    // wall layer's own pressure (`ppe`) settles low on its one-sided neighbourhood; the
+    // fluid's pressure carried to the wall along the field's gradient (`fluid`) does not.
+    // Measured (release): weight −0.81 / −0.37 / −0.93 % (ppe −2.16 / −2.62 / −3.44 %),
+    // bottom probe −0.14 / −0.00 / +0.11 % (ppe −0.89 / −0.93 / −1.17 %). The bounds: the
+    // convergence issue's 0.5 % and 0.3 points of spread over C for the probe; for the weight
+    // the worst figure plus the 0.3 % scatter of a 3 s mean.
+    let read = |reading: WallPressure, courant: f64| {
+        let scene = still_water(|s| {
+            s.time.end = 4.0;
+            s.time.courant = Some(courant);
+            s.time.dt_max = 1.0;
+            s.physics.wall_pressure = reading;
+        });
+        let (sim, rec) = run_ok(scene);
+        let bottom = sim.probe_index("bottom").unwrap();
+        let weight = -late_mean(&rec, 1.0, |k| rec.force[k][1]) / (1000.0 * 9.81 * 0.1 * 0.2) - 1.0;
+        let head = late_mean(&rec, 1.0, |k| rec.probes[k][bottom]) / (1000.0 * 9.81 * 0.1) - 1.0;
+        (weight, head)
+    };
+    let mut heads = Vec::new();
+    for courant in [0.05, 0.15, 0.3] {
+        let (weight_ppe, head_ppe) = read(WallPressure::Ppe, courant);
+        let (weight, head) = read(WallPressure::Fluid, courant);
+        eprintln!(
+            "still water, C = {courant}: weight {:+.2} % (ppe {:+.2} %), bottom probe {:+.2} % (ppe {:+.2} %)",
+            100.0 * weight,
+            100.0 * weight_ppe,
+            100.0 * head,
+            100.0 * head_ppe
+        );
+        assert!(weight.abs() < 0.012, "C = {courant}: weight {weight}");
+        assert!(head.abs() < 0.005, "C = {courant}: bottom {head}");
+        assert!(
+            weight.abs() < weight_ppe.abs(),
+            "C = {courant}: {weight} vs {weight_ppe}"
+        );
+        assert!(
+            head.abs() < head_ppe.abs(),
+            "C = {courant}: {head} vs {head_ppe}"
+        );
+        heads.push(head);
+    }
+    let spread = heads.iter().cloned().fold(f64::MIN, f64::max)
+        - heads.iter().cloned().fold(f64::MAX, f64::min);
+    assert!(spread < 0.003, "bottom probe spread over C: {spread}");
 }
 
 #[test]

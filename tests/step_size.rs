@@ -76,27 +76,37 @@ fn a_sliver_of_a_step_keeps_the_loads_at_rest_and_in_sway() {
 #[test]
 fn the_loads_at_t0_are_the_still_water_loads() {
     // Issue 13, item 2: at t = 0 fx was −ρgh²/2 (the right wall layer had no pressure) and fy
-    // was l0/(2h) above the weight (wall-layer pressure taken l0/2 below the floor).
-    let sim = Simulation::from_toml_str(&scene(false)).unwrap();
-    let o = sim.outputs();
-    let weight = 1000.0 * 9.81 * 0.4 * 0.1;
-    let side = 0.5 * 1000.0 * 9.81 * 0.1 * 0.1;
-    eprintln!(
-        "t = 0: fx {:.3}, fy {:.3} (weight {weight:.3})",
-        o.force[0], o.force[1]
-    );
-    assert!(o.force[0].abs() < 1e-9 * side, "fx {}", o.force[0]);
-    assert!(
-        (-o.force[1] / weight - 1.0).abs() < 1e-9,
-        "fy {}",
-        o.force[1]
-    );
-    // The probe 0.05 m up the left wall: ρ g (h − y).
-    assert!(
-        (o.probes[0] / (1000.0 * 9.81 * 0.05) - 1.0).abs() < 1e-9,
-        "p.B {}",
-        o.probes[0]
-    );
+    // was l0/(2h) above the weight (wall-layer pressure taken l0/2 below the floor). Both
+    // readings of the wall pressure: the wall layer's own, and the fluid's carried along the
+    // field's gradient, which is exact for the linear hydrostatic field of t = 0 (with the
+    // corrector's bracket p_n − p̂_j instead of p_n − p_j, fy came out 0.15 % light).
+    for reading in ["ppe", "fluid"] {
+        let text = format!("{}[physics]\nwall_pressure = \"{reading}\"\n", scene(false));
+        let sim = Simulation::from_toml_str(&text).unwrap();
+        let o = sim.outputs();
+        let weight = 1000.0 * 9.81 * 0.4 * 0.1;
+        let side = 0.5 * 1000.0 * 9.81 * 0.1 * 0.1;
+        eprintln!(
+            "t = 0, {reading}: fx {:.3}, fy {:.3} (weight {weight:.3})",
+            o.force[0], o.force[1]
+        );
+        assert!(
+            o.force[0].abs() < 1e-9 * side,
+            "{reading}: fx {}",
+            o.force[0]
+        );
+        assert!(
+            (-o.force[1] / weight - 1.0).abs() < 1e-9,
+            "{reading}: fy {}",
+            o.force[1]
+        );
+        // The probe 0.05 m up the left wall: ρ g (h − y).
+        assert!(
+            (o.probes[0] / (1000.0 * 9.81 * 0.05) - 1.0).abs() < 1e-9,
+            "{reading}: p.B {}",
+            o.probes[0]
+        );
+    }
 }
 
 #[test]

@@ -5,7 +5,7 @@ use crate::operators::Laplacian;
 use crate::particles::Vec2;
 use crate::scene::{
     Frame, GradientForm, HlNormalisation, Scene, SourceTerm, SurfaceCondition, SurfaceTest,
-    Variant, WallCondition,
+    Variant, WallCondition, WallPressure,
 };
 
 /// Constants of the step (METHOD.md names: HS source, HL/SL Laplacian, CMPS gradient forms).
@@ -26,6 +26,7 @@ pub(crate) struct Config {
     pub surface_centroid: f64,
     pub surface_condition: SurfaceCondition,
     pub wall_condition: WallCondition,
+    pub wall_pressure: WallPressure,
     pub gradient_correction: bool,
     pub shifting: f64,
     pub viscosity: bool,
@@ -107,6 +108,7 @@ impl Config {
             surface_centroid: p.surface_centroid * l0,
             surface_condition: p.surface_condition,
             wall_condition: p.wall_condition,
+            wall_pressure: p.wall_pressure,
             gradient_correction: p.gradient_correction,
             shifting: p.shifting,
             viscosity: p.viscosity && scene.fluid.viscosity > 0.0,

@@ -2,9 +2,13 @@
 //! on the tank (inertial axes, per breadth unless the scene gives one).
 
 use super::Simulation;
+use crate::kernel;
 use crate::motion::Kinematics;
+use crate::operators;
 use crate::particles::Vec2;
 use crate::probes::{wall_load, Outputs};
+use crate::scene::{GradientForm, WallPressure};
+use rayon::prelude::*;
 
 /// The fluid's rigid-body mass properties, as if it were frozen in the tank: what a
 /// ship-motion model puts on its own left-hand side so that only the sloshing part of the
@@ -78,18 +82,98 @@ impl Simulation {
         move |k: usize| rho * accel(k).dot(&normal[k])
     }
 
+    /// The pressure of each wall-layer particle k that the outputs read
+    /// (`physics.wall_pressure`): its own, or the fluid's carried to it along the fluid's
+    /// pressure gradient, p̂_k = Σ_j w_kj (p_j + ∇p_j·(r_k − r_j)) / Σ_j w_kj over the fluid
+    /// within r_e (0 with none: a dry wall), never below 0 when negative pressures are
+    /// clamped. ∇p_j is the gradient of the pressure field at j (GC, exact for a linear field)
+    /// at the current state, so an impact's deceleration is carried to the wall as well as the
+    /// hydrostatic head. The wall layer's
+    /// own PPE row sees a one-sided neighbourhood: in still water at 10 rows its pressure
+    /// settles about 2.5 % under hydrostatic, and the weight read from it came out 2–3.5 %
+    /// light (docs/ACCURACY.md "Session 23").
+    fn wall_pressures(&self) -> Vec<f64> {
+        let nf = self.particles.n_fluid;
+        let np = self.particles.n_pressure();
+        let p = &self.particles.pressure;
+        if self.cfg.wall_pressure == WallPressure::Ppe {
+            return p[nf..np].to_vec();
+        }
+        let (pos, nl, cfg) = (&self.particles.pos, &self.neighbours, &self.cfg);
+        let re = cfg.density.re;
+        // The fluid particles within r_e of a wall particle, each once, in index order.
+        let mut beside: Vec<usize> = (nf..np)
+            .flat_map(|k| {
+                nl.of(k)
+                    .iter()
+                    .map(|&j| j as usize)
+                    .filter(move |&j| j < nf && kernel::weight((pos[j] - pos[k]).norm(), re) > 0.0)
+            })
+            .collect();
+        beside.sort_unstable();
+        beside.dedup();
+        self.workers.install(|| {
+            // ∇p_j: GC with the bracket p_n − p_j (Koshizuka's form with p̂_j = p_j), exact
+            // for a linear field on any neighbourhood. The corrector's own bracket p_n − p̂_j
+            // adds (p_j − p̂_j) Σ w r/r² where the neighbourhood is one-sided (at a wall):
+            // a force on the particle, not the field's gradient.
+            let grad: Vec<Vec2> = beside
+                .par_iter()
+                .map(|&j| {
+                    operators::corrected_pressure_gradient(
+                        j,
+                        pos,
+                        p,
+                        p,
+                        nl,
+                        &cfg.gradient,
+                        GradientForm::Koshizuka,
+                        np,
+                    )
+                })
+                .collect();
+            (nf..np)
+                .into_par_iter()
+                .map(|k| {
+                    let (mut sum, mut wsum) = (0.0, 0.0);
+                    for &j in nl.of(k) {
+                        let j = j as usize;
+                        if j >= nf {
+                            continue;
+                        }
+                        let d = pos[k] - pos[j];
+                        let w = kernel::weight(d.norm(), re);
+                        if w > 0.0 {
+                            let g = grad[beside.binary_search(&j).expect("j is beside a wall")];
+                            sum += w * (p[j] + g.dot(&d));
+                            wsum += w;
+                        }
+                    }
+                    let pk = if wsum > 0.0 { sum / wsum } else { 0.0 };
+                    if cfg.clamp_negative {
+                        pk.max(0.0)
+                    } else {
+                        pk
+                    }
+                })
+                .collect()
+        })
+    }
+
     /// Probe pressures, force and moment on the tank from the current state.
     pub(crate) fn compute_outputs(&mut self) {
         // A new state: its diagnostics are computed again when asked for.
         self.diagnostics.take();
         let size = (self.cfg.length, self.cfg.height);
         let l0 = self.cfg.l0;
+        let wall_p = self.wall_pressures();
         let probes: Vec<f64> = self
             .probes
             .iter()
             .map(|pr| {
                 pr.sample(
                     &self.particles,
+                    &wall_p,
                     &self.neighbours,
                     |i| self.tank_position(i),
                     l0,
@@ -98,7 +182,13 @@ impl Simulation {
             })
             .collect();
         let normal_gradient = self.wall_normal_gradient(&self.kin, self.t);
-        let (f_tank, m) = wall_load(&self.particles, normal_gradient, l0, self.cfg.moment_ref);
+        let (f_tank, m) = wall_load(
+            &self.particles,
+            &wall_p,
+            normal_gradient,
+            l0,
+            self.cfg.moment_ref,
+        );
         let f = self.kin.rotate(f_tank) * self.cfg.breadth;
         self.outputs = Outputs {
             probes,
