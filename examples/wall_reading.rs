@@ -56,6 +56,7 @@ fn still_water(reading: WallPressure, courant: f64) -> (f64, f64, f64) {
     scene.time.end = 4.0;
     scene.time.courant = Some(courant);
     scene.time.dt_max = 1.0;
+    scene.solver.threads = 1;
     scene.physics.wall_pressure = reading;
     let (sim, rec) = series(scene);
     let late = || (0..rec.t.len()).filter(|&k| rec.t[k] >= 1.0);
@@ -73,6 +74,7 @@ fn still_water(reading: WallPressure, courant: f64) -> (f64, f64, f64) {
 fn case1(variant: slosh::Variant, reading: WallPressure) -> (f64, f64) {
     let mut scene = Scene::bundled("case1_oscillating_gravity").unwrap();
     scene.physics.variant = variant;
+    scene.solver.threads = 1;
     scene.physics.wall_pressure = reading;
     let (sim, rec) = series(scene);
     let (h, len, period) = (sim.fill_depth(), sim.scene().tank.length, 0.01);

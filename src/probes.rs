@@ -226,7 +226,8 @@ pub fn wall_load(
 ) -> (Vec2, f64) {
     let mut f = Vec2::zeros();
     let mut m = 0.0;
-    for (k, &pk) in wall_p.iter().enumerate().take(particles.n_wall) {
+    debug_assert_eq!(wall_p.len(), particles.n_wall);
+    for (k, &pk) in wall_p.iter().enumerate() {
         let s = particles.wall_segment[k];
         if s == 0.0 {
             continue;

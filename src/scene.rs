@@ -336,9 +336,9 @@ pub struct Physics {
     /// The wall pressure the outputs read (probes, force, moment; the step does not use it):
     /// `ppe` (the first wall layer's own pressure; both presets) or `fluid` (the fluid's
     /// pressure carried to each wall particle along the field's gradient, see
-    /// [`WallPressure`]). Measured (still water, 10 rows, C = 0.05 / 0.15 / 0.3): the weight
-    /// −2.2 / −2.6 / −3.5 % with `ppe`, −0.8 / −0.4 / −1.0 % with `fluid`; the bottom probe
-    /// −0.9 … −1.2 % against −0.1 … +0.1 %. Not the default: at 3 rows its loads are noisier
+    /// [`WallPressure`]). Measured (the bundled still-water tank at 10 rows, C = 0.05 / 0.15 /
+    /// 0.3, `examples/wall_reading.rs`): the weight −2.16 / −2.62 / −3.44 % with `ppe`, −0.81 /
+    /// −0.37 / −0.93 % with `fluid`; the bottom probe −0.89 … −1.17 % against −0.14 … +0.11 %. Not the default: at 3 rows its loads are noisier
     /// and a light ship coupled to the tank rolls further; SL-SV's case 1 is worse
     /// (docs/ACCURACY.md "Session 23").
     pub wall_pressure: WallPressure,

@@ -98,7 +98,7 @@ fn case1_read_from_the_fluid_follows_theory() {
     // to theory than the wall layer's own pressure (0.36 / 0.90 %, the test above) and within
     // the convergence issue's 1 %; SL-SV 0.70 % / 1.62 %, further from it (0.51 / 1.18 %): the
     // standard Laplacian's pressure field is less exact in the rows beside the wall, and the
-    // reading carries it there. Bounds as above: room for round-off, not for another answer.
+    // reading carries it there. Bounds about 30 % above the measured figures.
     let rms = check_case1(
         WallCondition::Ppe,
         WallPressure::Fluid,

@@ -184,6 +184,47 @@ fn the_fluid_side_wall_pressure_gives_the_still_water_its_weight_and_its_head() 
 }
 
 #[test]
+fn the_fluid_reading_keeps_runs_reproducible() {
+    // The `fluid` reading is a function of the saved state alone: case 2's tank in sway (the
+    // walls move) gives the same outputs on one and two threads, and a run restored from a
+    // state saved at 0.2 s reads the saved run's outputs at once and after 0.2 s more, the
+    // interval mean included, bit for bit. Every run stops at the same output times (a
+    // call's last step ends on its target).
+    let build = |threads: usize| {
+        let mut scene = Scene::bundled("case2_kishev_sway").unwrap();
+        scene.l0 = 0.01;
+        scene.solver.threads = threads;
+        scene.physics.wall_pressure = WallPressure::Fluid;
+        Simulation::new(scene).unwrap()
+    };
+    let mut none = slosh::recorder::NoRecorder;
+    let mut one = build(1);
+    one.advance_to(0.2, &mut none).unwrap();
+    let state = one.save_state();
+    let at_save = one.outputs().clone();
+    one.advance_to(0.4, &mut none).unwrap();
+    let mut two = build(2);
+    two.advance_to(0.2, &mut none).unwrap();
+    two.advance_to(0.4, &mut none).unwrap();
+    assert_eq!(two.outputs(), one.outputs(), "two threads");
+    let mut restored = build(1);
+    restored.restore_state(&state).unwrap();
+    assert_eq!(restored.outputs(), &at_save, "at the restore");
+    restored.advance_to(0.4, &mut none).unwrap();
+    assert_eq!(restored.outputs(), one.outputs(), "after the restore");
+    assert_eq!(
+        restored.interval_mean(),
+        one.interval_mean(),
+        "interval mean"
+    );
+    assert!(
+        one.outputs().probes[0] > 0.0,
+        "the probe is wet: {:?}",
+        one.outputs()
+    );
+}
+
+#[test]
 fn a_relaxation_time_keeps_the_hydrostatic_level_at_large_steps() {
     // Converged preset at C = 0.3 with the Δt cap lifted (Δt ≈ 5 ms): with γ = 0.005 per step
     // the corrected gradient's small inconsistency with the PPE Laplacian accumulates into an

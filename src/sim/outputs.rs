@@ -114,9 +114,12 @@ impl Simulation {
         beside.dedup();
         self.workers.install(|| {
             // ∇p_j: GC with the bracket p_n − p_j (Koshizuka's form with p̂_j = p_j), exact
-            // for a linear field on any neighbourhood. The corrector's own bracket p_n − p̂_j
-            // adds (p_j − p̂_j) Σ w r/r² where the neighbourhood is one-sided (at a wall):
-            // a force on the particle, not the field's gradient.
+            // for a linear field on any neighbourhood (where GC falls back, on a thin sheet,
+            // it is the plain gradient). The corrector's own bracket p_n − p̂_j adds
+            // (p_j − p̂_j) Σ w r/r² where the neighbourhood is one-sided (at a wall): a force
+            // on the particle, not the field's gradient. The wall layer's pressures take
+            // part, as in the corrector: over the fluid alone the still water read 0.3–1.8 %
+            // heavy and case 1 further from theory (docs/ACCURACY.md "Session 23").
             let grad: Vec<Vec2> = beside
                 .par_iter()
                 .map(|&j| {
@@ -144,14 +147,20 @@ impl Simulation {
                         let d = pos[k] - pos[j];
                         let w = kernel::weight(d.norm(), re);
                         if w > 0.0 {
-                            let g = grad[beside.binary_search(&j).expect("j is beside a wall")];
+                            // `beside` holds every such j (same list, same test); a miss would
+                            // carry p_j unchanged.
+                            let g = beside
+                                .binary_search(&j)
+                                .map_or(Vec2::zeros(), |at| grad[at]);
                             sum += w * (p[j] + g.dot(&d));
                             wsum += w;
                         }
                     }
+                    // Dry: 0. A NaN stays NaN. (Not the free-surface flags: a restored state
+                    // does not hold them, and its outputs must be the saved run's.)
                     let pk = if wsum > 0.0 { sum / wsum } else { 0.0 };
-                    if cfg.clamp_negative {
-                        pk.max(0.0)
+                    if cfg.clamp_negative && pk < 0.0 {
+                        0.0
                     } else {
                         pk
                     }
