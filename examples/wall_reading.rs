@@ -23,6 +23,7 @@ use slosh::recorder::SeriesRecorder;
 use slosh::runner::run;
 use slosh::scene::WallPressure;
 use slosh::{Scene, Simulation};
+use slosh_lab::signal::mean;
 
 const RHO: f64 = 1000.0;
 const G: f64 = 9.81;
@@ -35,15 +36,6 @@ fn series(scene: Scene) -> (Simulation, SeriesRecorder) {
         eprintln!("  ({})", summary.status);
     }
     (sim, rec)
-}
-
-fn mean(x: impl Iterator<Item = f64>) -> f64 {
-    let (mut s, mut n) = (0.0, 0.0);
-    for v in x {
-        s += v;
-        n += 1.0;
-    }
-    s / n
 }
 
 fn rms(x: &[f64]) -> f64 {
@@ -59,15 +51,17 @@ fn still_water(reading: WallPressure, courant: f64) -> (f64, f64, f64) {
     scene.solver.threads = 1;
     scene.physics.wall_pressure = reading;
     let (sim, rec) = series(scene);
-    let late = || (0..rec.t.len()).filter(|&k| rec.t[k] >= 1.0);
+    let late: Vec<usize> = (0..rec.t.len()).filter(|&k| rec.t[k] >= 1.0).collect();
+    let late_mean =
+        |value: &dyn Fn(usize) -> f64| mean(&late.iter().map(|&k| value(k)).collect::<Vec<_>>());
     let (h, len) = (sim.fill_depth(), sim.scene().tank.length);
     let (b, s) = (
         sim.probe_index("bottom").unwrap(),
         sim.probe_index("side").unwrap(),
     );
-    let weight = -mean(late().map(|k| rec.force[k][1])) / (RHO * G * h * len) - 1.0;
-    let bottom = mean(late().map(|k| rec.probes[k][b])) / (RHO * G * h) - 1.0;
-    let side = mean(late().map(|k| rec.probes[k][s])) / (RHO * G * (h - 0.05)) - 1.0;
+    let weight = -late_mean(&|k| rec.force[k][1]) / (RHO * G * h * len) - 1.0;
+    let bottom = late_mean(&|k| rec.probes[k][b]) / (RHO * G * h) - 1.0;
+    let side = late_mean(&|k| rec.probes[k][s]) / (RHO * G * (h - 0.05)) - 1.0;
     (weight, bottom, side)
 }
 
@@ -99,7 +93,7 @@ fn sway(l0: f64, reading: WallPressure) -> (f64, f64, f64, f64) {
     let (sim, rec) = series(scene);
     let late: Vec<usize> = (0..rec.t.len()).filter(|&k| rec.t[k] > 1.0).collect();
     let fx: Vec<f64> = late.iter().map(|&k| rec.force[k][0]).collect();
-    let m = mean(fx.iter().copied());
+    let m = mean(&fx);
     let dev: Vec<f64> = fx.iter().map(|v| v - m).collect();
     let steps: Vec<f64> = fx.windows(2).map(|w| w[1] - w[0]).collect();
     let largest = fx.iter().fold(0.0f64, |a, v| a.max(v.abs()));
