@@ -5,10 +5,18 @@ use crate::particles::Vec2;
 use rayon::prelude::*;
 
 /// Neighbour lists in compressed-row form: the neighbours of i are `idx[start[i]..start[i+1]]`.
+///
+/// Every row lists its neighbours in `order`, the particles sorted by the cell they were in
+/// at the build (cells along the grid's longer side slowest) and by index within a cell. A
+/// subset of the particles taken in `order` (the PPE's unknowns) therefore finds its members
+/// in every row in increasing rank, and a matrix assembled over them has sorted rows
+/// without a sort.
 #[derive(Debug, Clone, Default)]
 pub struct NeighbourList {
     pub start: Vec<usize>,
     pub idx: Vec<u32>,
+    /// Every particle (not only the rows), in the cell order of the build.
+    pub order: Vec<u32>,
 }
 
 impl NeighbourList {
@@ -102,26 +110,38 @@ pub fn build(pos: &[Vec2], rows: usize, radius: f64) -> Option<NeighbourList> {
     if !(fx * fy <= (16 * pos.len() + 1024) as f64) {
         return None;
     }
-    let (nx, ny) = (fx as usize, fy as usize);
+    // Cells along the longer side vary slowest (the shorter side's cell count is the
+    // stride), so that a spatially ordered PPE has the smaller bandwidth, and a split of it
+    // into row blocks cuts across the short side.
+    let (slow, fast) = if hi.x - lo.x >= hi.y - lo.y {
+        (0, 1)
+    } else {
+        (1, 0)
+    };
+    let (n_slow, n_fast) = if slow == 0 {
+        (fx as usize, fy as usize)
+    } else {
+        (fy as usize, fx as usize)
+    };
     let cell_of = |p: &Vec2| -> (usize, usize) {
         (
-            (((p.x - lo.x) / cell) as usize).min(nx - 1),
-            (((p.y - lo.y) / cell) as usize).min(ny - 1),
+            (((p[slow] - lo[slow]) / cell) as usize).min(n_slow - 1),
+            (((p[fast] - lo[fast]) / cell) as usize).min(n_fast - 1),
         )
     };
-    // Counting sort of particles by cell.
-    let mut count = vec![0u32; nx * ny + 1];
+    // Counting sort of particles by cell: stable, so a cell's particles keep index order.
+    let mut count = vec![0u32; n_slow * n_fast + 1];
     let cells: Vec<usize> = pos
         .iter()
         .map(|p| {
-            let (cx, cy) = cell_of(p);
-            cy * nx + cx
+            let (cs, cf) = cell_of(p);
+            cs * n_fast + cf
         })
         .collect();
     for &c in &cells {
         count[c + 1] += 1;
     }
-    for k in 0..nx * ny {
+    for k in 0..n_slow * n_fast {
         count[k + 1] += count[k];
     }
     let mut fill = count.clone();
@@ -136,10 +156,11 @@ pub fn build(pos: &[Vec2], rows: usize, radius: f64) -> Option<NeighbourList> {
     let r2 = radius * radius;
     let (start, idx) = build_rows(rows, |i, out: &mut Vec<u32>| {
         let pi = pos[i];
-        let (cx, cy) = cell_of(&pi);
-        for yy in cy.saturating_sub(1)..=(cy + 1).min(ny - 1) {
-            for xx in cx.saturating_sub(1)..=(cx + 1).min(nx - 1) {
-                let c = yy * nx + xx;
+        let (cs, cf) = cell_of(&pi);
+        // Cells in increasing number: the row comes out in `order`.
+        for s in cs.saturating_sub(1)..=(cs + 1).min(n_slow - 1) {
+            for f in cf.saturating_sub(1)..=(cf + 1).min(n_fast - 1) {
+                let c = s * n_fast + f;
                 let cell = count[c] as usize..count[c + 1] as usize;
                 // Branch-free filter: every candidate is written, and the end advances only
                 // past those within the radius (about a third of the 3 × 3 cells' area, so a
@@ -157,7 +178,11 @@ pub fn build(pos: &[Vec2], rows: usize, radius: f64) -> Option<NeighbourList> {
             }
         }
     });
-    Some(NeighbourList { start, idx })
+    Some(NeighbourList {
+        start,
+        idx,
+        order: sorted,
+    })
 }
 
 #[cfg(test)]
@@ -212,6 +237,56 @@ mod tests {
                 .filter(|&j| j as usize != i && (pos[j as usize] - pos[i]).norm() < 2.6)
                 .collect();
             assert_eq!(got, want, "particle {i}");
+        }
+    }
+
+    #[test]
+    fn every_row_lists_its_neighbours_in_the_cell_order() {
+        // A scattered cloud, taller than wide and then wider than tall (the slow axis flips):
+        // the order holds every particle once, cell by cell (the longer side's stripes
+        // slowest, index order within a cell), and every row, the particles beyond the rows
+        // included, follows it strictly, as the PPE assembly needs for rows sorted without a
+        // sort.
+        let mut s = 0x2545_f491_4f6c_dd1du64;
+        let mut next = || {
+            s ^= s << 13;
+            s ^= s >> 7;
+            s ^= s << 17;
+            (s >> 11) as f64 / (1u64 << 53) as f64
+        };
+        for (w, h) in [(0.3, 0.8), (1.0, 0.4)] {
+            let pos: Vec<Vec2> = (0..2500)
+                .map(|_| Vec2::new(w * next(), h * next()))
+                .collect();
+            let (radius, rows) = (0.03, 2000);
+            let nl = build(&pos, rows, radius).unwrap();
+            let mut rank = vec![usize::MAX; pos.len()];
+            for (r, &i) in nl.order.iter().enumerate() {
+                assert_eq!(rank[i as usize], usize::MAX, "particle {i} twice");
+                rank[i as usize] = r;
+            }
+            assert!(rank.iter().all(|&r| r != usize::MAX), "a particle left out");
+            // The cells of the build: along the longer side slowest, index order within one.
+            let (slow, fast) = if w >= h { (0, 1) } else { (1, 0) };
+            let lo = pos
+                .iter()
+                .fold(Vec2::repeat(f64::INFINITY), |m, p| m.inf(p));
+            let key = |i: u32| {
+                let p = pos[i as usize] - lo;
+                (
+                    (p[slow] / radius).floor() as u64,
+                    (p[fast] / radius).floor() as u64,
+                    i,
+                )
+            };
+            assert!(
+                nl.order.windows(2).all(|p| key(p[0]) < key(p[1])),
+                "not in cell order ({w} x {h})"
+            );
+            for i in 0..rows {
+                let ranks: Vec<usize> = nl.of(i).iter().map(|&j| rank[j as usize]).collect();
+                assert!(ranks.windows(2).all(|r| r[0] < r[1]), "row {i}: {ranks:?}");
+            }
         }
     }
 

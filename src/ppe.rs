@@ -10,70 +10,6 @@ use faer::sparse::{SparseColMatRef, SymbolicSparseColMatRef};
 use faer::{Conj, MatMut, Par, Side};
 use rayon::prelude::*;
 
-/// Orders the PPE unknowns (`rows`: particle indices) in stripes of `cell` width across the
-/// longer side of their bounding box, and along each stripe: the natural ordering of a grid.
-/// Particles keep their creation index for life and mix as the fluid moves, so index order
-/// is spatially random after a while; IC(0) converges in fewer iterations on a spatially
-/// coherent ordering, and the row blocks that threads factorise independently become
-/// slabs with one short cut between them instead of interleaved particles.
-pub fn order_unknowns_spatially(rows: &mut [usize], pos: &[crate::particles::Vec2], cell: f64) {
-    order_unknowns(rows, pos, cell);
-}
-
-/// [`order_unknowns_spatially`]; true when it took the counting sort.
-fn order_unknowns(rows: &mut [usize], pos: &[crate::particles::Vec2], cell: f64) -> bool {
-    if rows.len() < 2 || !(cell > 0.0) {
-        return false;
-    }
-    let (mut lo, mut hi) = (pos[rows[0]], pos[rows[0]]);
-    for &i in rows.iter() {
-        lo = lo.inf(&pos[i]);
-        hi = hi.sup(&pos[i]);
-    }
-    let (slow, fast) = if hi.x - lo.x >= hi.y - lo.y {
-        (0, 1)
-    } else {
-        (1, 0)
-    };
-    let n_fast = (((hi[fast] - lo[fast]) / cell).floor() as u64) + 1;
-    let n_slow = (((hi[slow] - lo[slow]) / cell).floor() as u64) + 1;
-    // Positions are finite here (checked after every step), so the keys are well defined.
-    // Each key is computed once (not per comparison); ties go by particle index.
-    let key = |i: usize| {
-        let p = pos[i];
-        let a = ((p[slow] - lo[slow]) / cell).floor() as u64;
-        let b = ((p[fast] - lo[fast]) / cell).floor() as u64;
-        a * n_fast + b
-    };
-    let cells = n_slow.saturating_mul(n_fast);
-    if cells <= 4 * rows.len() as u64 + 1024 && cells <= u32::MAX as u64 && rows.is_sorted() {
-        // A counting sort over the cells (a few thousand for a tank): stable, so for rows in
-        // increasing index order the ties keep that order, the order of the sort below, at a
-        // seventh of its time on the 5 mm dam break.
-        let keys: Vec<u32> = rows.iter().map(|&i| key(i) as u32).collect();
-        let mut start = vec![0u32; cells as usize + 1];
-        for &k in &keys {
-            start[k as usize + 1] += 1;
-        }
-        for c in 0..cells as usize {
-            start[c + 1] += start[c];
-        }
-        let given = rows.to_vec();
-        for (&i, &k) in given.iter().zip(&keys) {
-            let slot = &mut start[k as usize];
-            rows[*slot as usize] = i;
-            *slot += 1;
-        }
-        return true;
-    }
-    let mut keyed: Vec<(u64, usize)> = rows.iter().map(|&i| (key(i), i)).collect();
-    keyed.sort_unstable();
-    for (r, (_, i)) in rows.iter_mut().zip(keyed) {
-        *r = i;
-    }
-    false
-}
-
 /// The PPE's SPD matrix: square compressed rows with sorted columns (symmetric, so it is its
 /// own CSC form), how its products run, and what each row stands for.
 #[derive(Debug, Clone)]
@@ -921,39 +857,6 @@ mod tests {
             row_ptr.push(col.len());
         }
         ppe(n, row_ptr, col, val, Vec::new())
-    }
-
-    #[test]
-    fn the_counting_sort_orders_the_unknowns_as_the_comparison_sort() {
-        // 3 000 particles scattered over a 0.6 × 0.3 m tank (cell 0.0155 m: about 750 cells,
-        // four particles to a cell, so ties are the rule). Rows in increasing index order take
-        // the counting sort; the same rows reversed take the comparison sort by (key, index).
-        let mut state = 0x9e37_79b9_7f4a_7c15u64;
-        let mut next = || {
-            state ^= state << 13;
-            state ^= state >> 7;
-            state ^= state << 17;
-            (state >> 11) as f64 / (1u64 << 53) as f64
-        };
-        let pos: Vec<crate::particles::Vec2> = (0..3000)
-            .map(|_| crate::particles::Vec2::new(0.6 * next(), 0.3 * next()))
-            .collect();
-        let given: Vec<usize> = (0..3000).filter(|i| i % 7 != 3).collect();
-        let mut counted = given.clone();
-        assert!(
-            order_unknowns(&mut counted, &pos, 0.0155),
-            "not the counting sort"
-        );
-        let mut compared: Vec<usize> = given.iter().rev().copied().collect();
-        assert!(
-            !order_unknowns(&mut compared, &pos, 0.0155),
-            "not the comparison sort"
-        );
-        assert_eq!(counted, compared);
-        assert_ne!(
-            counted, given,
-            "the positions are random: the order must change"
-        );
     }
 
     #[test]

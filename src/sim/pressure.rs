@@ -10,7 +10,7 @@ use crate::motion::Kinematics;
 use crate::neighbours::{fill_row_chunks, push_row_ends, RowChunk, CHUNK};
 use crate::operators;
 use crate::particles::Vec2;
-use crate::ppe::{order_unknowns_spatially, PpeMatrix};
+use crate::ppe::PpeMatrix;
 use crate::scene::{Frame, SurfaceCondition, WallCondition};
 use crate::sparse::{fill_rows, Csr};
 use faer::Par;
@@ -169,11 +169,15 @@ impl Simulation {
         let lap = self.cfg.laplacian;
         let boundary = self.surface_boundary_coefficients();
         // Unknowns: every particle off the free surface, and the free-surface particles that
-        // carry the physical-surface condition.
-        let mut rows: Vec<usize> = (0..np)
-            .filter(|&i| !self.surface[i] || boundary[i] > 0.0)
+        // carry the physical-surface condition; in the neighbour list's cell order, so that
+        // the unknowns are spatially coherent (IC(0) and the multigrid aggregates work better
+        // on that than on creation order) and every row below comes out sorted.
+        let rows: Vec<usize> = nl
+            .order
+            .iter()
+            .map(|&i| i as usize)
+            .filter(|&i| i < np && (!self.surface[i] || boundary[i] > 0.0))
             .collect();
-        order_unknowns_spatially(&mut rows, pos, lap.re());
         for (k, &i) in rows.iter().enumerate() {
             unknown_of[i] = k as u32;
         }
@@ -183,7 +187,11 @@ impl Simulation {
             |k, out: &mut Vec<(u32, f64)>| {
                 let i = rows[k];
                 let pi = pos[i];
-                let start = out.len();
+                // The row's neighbours come in the unknowns' order (`NeighbourList::order`):
+                // the entries are pushed sorted, with a slot kept for the diagonal where the
+                // columns pass k.
+                let k = k as u32;
+                let mut diag_at = None;
                 let mut diag = boundary[i];
                 for &j in nl.of(i) {
                     let j = j as usize;
@@ -198,11 +206,17 @@ impl Simulation {
                     diag += a;
                     let u = unknown_of[j];
                     if u != NOT_UNKNOWN {
+                        if diag_at.is_none() && u > k {
+                            diag_at = Some(out.len());
+                            out.push((k, 0.0));
+                        }
                         out.push((u, -a));
                     }
                 }
-                out.push((k as u32, diag));
-                out[start..].sort_unstable_by_key(|e| e.0);
+                match diag_at {
+                    Some(at) => out[at].1 = diag,
+                    None => out.push((k, diag)),
+                }
             },
             &mut buffers.chunks,
         );
