@@ -249,7 +249,52 @@ pub fn pressure_gradient(
     form: GradientForm,
     upto: usize,
 ) -> Vec2 {
-    gradient_sums::<false>(i, pos, p, p_min, nl, c, form, upto).0
+    gradient_sums::<false>(i, pos, p, own_min(p_min, i, form), p_min, nl, c, form, upto).0
+}
+
+/// p̂_i from `p_min` where the form reads it (the symmetric form passes no p̂ at all).
+#[inline(always)]
+fn own_min(p_min: &[f64], i: usize, form: GradientForm) -> f64 {
+    match form {
+        GradientForm::Symmetric => 0.0,
+        _ => p_min[i],
+    }
+}
+
+/// Whether the form's bracket reads p̂ of the particle alone (not of its neighbours): then
+/// p̂_i can be found in the same visit of the neighbourhood as the gradient
+/// ([`gradient_with_own_min`]) instead of in a sweep over every particle first.
+pub fn reads_only_own_min(form: GradientForm) -> bool {
+    matches!(
+        form,
+        GradientForm::Koshizuka | GradientForm::SymmetricMinusMin
+    )
+}
+
+/// The pressure gradient at i (with GC when `corrected`) for a form that reads p̂_i alone
+/// ([`reads_only_own_min`]): p̂_i by [`min_pressure`] over the same neighbourhood, then the
+/// gradient; the same bits as a p̂ sweep followed by [`pressure_gradient`] or
+/// [`corrected_pressure_gradient`].
+#[inline]
+#[allow(clippy::too_many_arguments)]
+pub fn gradient_with_own_min(
+    i: usize,
+    pos: &[Vec2],
+    p: &[f64],
+    nl: &NeighbourList,
+    c: &LatticeConstants,
+    form: GradientForm,
+    upto: usize,
+    corrected: bool,
+) -> Vec2 {
+    debug_assert!(reads_only_own_min(form));
+    let p_hat = min_pressure(i, pos, p, nl, c.re, upto);
+    if corrected {
+        let (g, m) = gradient_sums::<true>(i, pos, p, p_hat, &[], nl, c, form, upto);
+        corrected_gradient(&m, g)
+    } else {
+        gradient_sums::<false>(i, pos, p, p_hat, &[], nl, c, form, upto).0
+    }
 }
 
 /// The pressure gradient with GC (Khayyer & Gotoh 2011): [`pressure_gradient`] and its moment
@@ -266,19 +311,22 @@ pub fn corrected_pressure_gradient(
     form: GradientForm,
     upto: usize,
 ) -> Vec2 {
-    let (g, m) = gradient_sums::<true>(i, pos, p, p_min, nl, c, form, upto);
+    let (g, m) =
+        gradient_sums::<true>(i, pos, p, own_min(p_min, i, form), p_min, nl, c, form, upto);
     corrected_gradient(&m, g)
 }
 
 /// One pass over the pressure-carrying neighbours j < `upto`: the gradient (2/n0) Σ B_ij w r_ij
 /// / r² and, when `MOMENT`, its moment matrix M_i = (2/n0) Σ w_ij r_ij⊗r_ij / r² (the
-/// identity for a full lattice neighbourhood; zero otherwise).
+/// identity for a full lattice neighbourhood; zero otherwise). `p_hat_i` is p̂_i; `p_min`
+/// holds p̂_j for the CMPS form, the only one that reads the neighbours'.
 #[inline(always)]
 #[allow(clippy::too_many_arguments)]
 fn gradient_sums<const MOMENT: bool>(
     i: usize,
     pos: &[Vec2],
     p: &[f64],
+    p_hat_i: f64,
     p_min: &[f64],
     nl: &NeighbourList,
     c: &LatticeConstants,
@@ -301,9 +349,9 @@ fn gradient_sums<const MOMENT: bool>(
         }
         let b = match form {
             GradientForm::Symmetric => p[i] + p[j],
-            GradientForm::Koshizuka => p[j] - p_min[i],
-            GradientForm::SymmetricMinusMin => p[i] + p[j] - 2.0 * p_min[i],
-            GradientForm::Cmps => p[i] + p[j] - p_min[i] - p_min[j],
+            GradientForm::Koshizuka => p[j] - p_hat_i,
+            GradientForm::SymmetricMinusMin => p[i] + p[j] - 2.0 * p_hat_i,
+            GradientForm::Cmps => p[i] + p[j] - p_hat_i - p_min[j],
         };
         g += (b * w / r2) * rij;
         if MOMENT {
@@ -323,7 +371,18 @@ fn gradient_moment(
     upto: usize,
 ) -> Matrix2<f64> {
     let zeros = vec![0.0; upto];
-    gradient_sums::<true>(i, pos, &zeros, &[], nl, c, GradientForm::Symmetric, upto).1
+    gradient_sums::<true>(
+        i,
+        pos,
+        &zeros,
+        0.0,
+        &[],
+        nl,
+        c,
+        GradientForm::Symmetric,
+        upto,
+    )
+    .1
 }
 
 /// Smallest eigenvalue of M_i below which the gradient correction falls back to the plain

@@ -21,27 +21,44 @@ impl Simulation {
             &self.neighbours,
         );
         let re_g = cfg.gradient.re;
-        let pmin = &mut self.scratch.pmin;
-        if matches!(cfg.form, GradientForm::Symmetric) {
-            // The symmetric form needs no p̂: no sweep.
-            pmin.clear();
-        } else {
-            pmin.resize(np, 0.0);
-            pmin.par_iter_mut().enumerate().for_each(|(i, m)| {
-                *m = operators::min_pressure(i, pos, pressure, nl, re_g, np);
-            });
-        }
-        let pmin = &*pmin;
         let grad = &mut self.scratch.grad;
         grad.resize(nf, Vec2::zeros());
-        let gradient = if cfg.gradient_correction {
-            operators::corrected_pressure_gradient
+        let corrected = cfg.gradient_correction;
+        if operators::reads_only_own_min(cfg.form) {
+            // p̂_i in the same visit of i's neighbourhood as the gradient: no sweep first.
+            grad.par_iter_mut().enumerate().for_each(|(i, g)| {
+                *g = operators::gradient_with_own_min(
+                    i,
+                    pos,
+                    pressure,
+                    nl,
+                    &cfg.gradient,
+                    cfg.form,
+                    np,
+                    corrected,
+                );
+            });
         } else {
-            operators::pressure_gradient
-        };
-        grad.par_iter_mut().enumerate().for_each(|(i, g)| {
-            *g = gradient(i, pos, pressure, pmin, nl, &cfg.gradient, cfg.form, np);
-        });
+            // The symmetric form needs no p̂; CMPS needs every neighbour's: a sweep first.
+            let pmin = &mut self.scratch.pmin;
+            if matches!(cfg.form, GradientForm::Symmetric) {
+                pmin.clear();
+            } else {
+                pmin.resize(np, 0.0);
+                pmin.par_iter_mut().enumerate().for_each(|(i, m)| {
+                    *m = operators::min_pressure(i, pos, pressure, nl, re_g, np);
+                });
+            }
+            let pmin = &*pmin;
+            let gradient = if corrected {
+                operators::corrected_pressure_gradient
+            } else {
+                operators::pressure_gradient
+            };
+            grad.par_iter_mut().enumerate().for_each(|(i, g)| {
+                *g = gradient(i, pos, pressure, pmin, nl, &cfg.gradient, cfg.form, np);
+            });
+        }
         let grad = &*grad;
         let (rho, frozen) = (cfg.rho, cfg.frozen);
         let (pos, vel) = (&mut self.particles.pos, &mut self.particles.vel);
