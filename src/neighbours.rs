@@ -164,8 +164,8 @@ pub fn build(pos: &[Vec2], rows: usize, radius: f64) -> Option<NeighbourList> {
                 let cell = count[c] as usize..count[c + 1] as usize;
                 // Branch-free filter: every candidate is written, and the end advances only
                 // past those within the radius (about a third of the 3 × 3 cells' area, so a
-                // branch on it would be mispredicted often). The list's order is the
-                // candidates' order, as before.
+                // branch on it would be mispredicted often). The kept candidates stay in
+                // their cell's order, which is what keeps the row in `order`.
                 let base = out.len();
                 out.resize(base + cell.len(), 0);
                 let mut kept = 0;

@@ -287,7 +287,10 @@ pub fn gradient_with_own_min(
     upto: usize,
     corrected: bool,
 ) -> Vec2 {
-    debug_assert!(reads_only_own_min(form));
+    assert!(
+        reads_only_own_min(form),
+        "gradient_with_own_min: the {form:?} form reads more than p̂ of the particle"
+    );
     let p_hat = min_pressure(i, pos, p, nl, c.re, upto);
     if corrected {
         let (g, m) = gradient_sums::<true>(i, pos, p, p_hat, &[], nl, c, form, upto);
@@ -739,6 +742,57 @@ mod tests {
             t.norm() > 1e-6 * scale,
             "Koshizuka's form is not expected to conserve: {t:?}"
         );
+    }
+
+    #[test]
+    fn the_gradient_with_its_own_min_has_the_bits_of_the_sweep_first() {
+        // Jittered particles, random pressures, the first 100 carrying pressure (the rest
+        // stand for dummies): for both forms that read p̂_i alone, with and without GC, the
+        // corrector's one-visit gradient equals the p̂ sweep followed by the gradient, bit for
+        // bit, and the gradients are not trivially zero.
+        let re = 2.1 * L0;
+        let c = LatticeConstants::new(L0, re);
+        let (mut pos, _) = lattice(6);
+        let mut s = 11u64;
+        let mut rnd = || {
+            s = s
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (s >> 11) as f64 / (1u64 << 53) as f64
+        };
+        for p in pos.iter_mut() {
+            *p += Vec2::new(rnd() - 0.5, rnd() - 0.5) * 0.3 * L0;
+        }
+        let n = pos.len();
+        let np = 100;
+        let p: Vec<f64> = (0..n).map(|_| 1000.0 * rnd()).collect();
+        let nl = neighbours::build(&pos, n, re + 0.3 * L0).unwrap();
+        let pmin: Vec<f64> = (0..np)
+            .map(|i| min_pressure(i, &pos, &p, &nl, re, np))
+            .collect();
+        for form in [GradientForm::Koshizuka, GradientForm::SymmetricMinusMin] {
+            assert!(reads_only_own_min(form));
+            for corrected in [false, true] {
+                let mut nonzero = 0;
+                for i in 0..np {
+                    let swept = if corrected {
+                        corrected_pressure_gradient(i, &pos, &p, &pmin, &nl, &c, form, np)
+                    } else {
+                        pressure_gradient(i, &pos, &p, &pmin, &nl, &c, form, np)
+                    };
+                    let one = gradient_with_own_min(i, &pos, &p, &nl, &c, form, np, corrected);
+                    assert_eq!(
+                        (one.x.to_bits(), one.y.to_bits()),
+                        (swept.x.to_bits(), swept.y.to_bits()),
+                        "{form:?}, GC {corrected}, particle {i}"
+                    );
+                    nonzero += (swept.norm() > 0.0) as usize;
+                }
+                assert!(nonzero > np / 2, "{form:?}: {nonzero} nonzero gradients");
+            }
+        }
+        assert!(!reads_only_own_min(GradientForm::Cmps));
+        assert!(!reads_only_own_min(GradientForm::Symmetric));
     }
 }
 

@@ -47,7 +47,9 @@ fn the_kept_list_gives_the_answer_of_a_list_rebuilt_before_every_stage() {
         sk.neighbour_builds,
         sk.steps
     );
-    // The same pairs interact; only the order of each particle's sum differs.
+    // The same pairs interact. The sums take them in another order, and the PPE numbers its
+    // unknowns in each list's cell order (cells of the search radius, which the skin sets,
+    // at the positions of the list's build), so the two solves differ within CG's tolerance.
     let l0 = 0.02;
     let (pf, pk) = (fresh.particles(), kept.particles());
     let dx = pf
@@ -71,9 +73,10 @@ fn the_kept_list_gives_the_answer_of_a_list_rebuilt_before_every_stage() {
         dp / p_scale,
         of.force[0]
     );
-    // Measured over these 200 steps: 2.4e-6 l0 and 2.1e-6 of the largest pressure (the
-    // summation order's round-off, grown by the collapse's collisions and surface flags); a
-    // list kept past its skin (rebuilt at 3 skins of drift instead of ½) gave 1.46 l0 and 0.30.
+    // Measured over these 200 steps: 3.0e-7 l0 and 8.1e-8 of the largest pressure (2.4e-6
+    // and 2.1e-6 before the unknowns took the list's order: round-off and the solves'
+    // tolerance, grown by the collapse's collisions and surface flags); a list kept past its
+    // skin (rebuilt at 3 skins of drift instead of ½) gave 1.46 l0 and 0.30.
     assert!(dx < 1e-4 * l0, "positions differ by {:e} l0", dx / l0);
     assert!(
         dp < 1e-4 * p_scale,

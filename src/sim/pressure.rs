@@ -172,6 +172,7 @@ impl Simulation {
         // carry the physical-surface condition; in the neighbour list's cell order, so that
         // the unknowns are spatially coherent (IC(0) and the multigrid aggregates work better
         // on that than on creation order) and every row below comes out sorted.
+        debug_assert_eq!(nl.order.len(), pos.len(), "the list orders every particle");
         let rows: Vec<usize> = nl
             .order
             .iter()
