@@ -90,11 +90,30 @@ impl PpeMatrix {
 
     pub fn mul(&self, x: &[f64], y: &mut [f64]) {
         chunked_update(self.par, y, |lo, ys| {
-            for (k, yk) in ys.iter_mut().enumerate() {
-                *yk = self.row_dot(lo + k, x);
-            }
+            self.rows_dot(lo, ys, x, |_, _| ());
             0.0
         });
+    }
+
+    /// y_k = (A x)_{lo+k} for the rows of the chunk `ys`, two rows per loop
+    /// ([`Csr::row_dot_pair`], the bits of `row_dot`), calling `each(i, y_i)` row by row in
+    /// increasing order (for a sum that must keep its order).
+    #[inline(always)]
+    fn rows_dot(&self, lo: usize, ys: &mut [f64], x: &[f64], mut each: impl FnMut(usize, f64)) {
+        let end = lo + ys.len();
+        let mut pairs = ys.chunks_exact_mut(2);
+        for (k, yk) in (&mut pairs).enumerate() {
+            let i = lo + 2 * k;
+            let [d0, d1] = self.matrix.row_dot_pair(i, x);
+            yk[0] = d0;
+            yk[1] = d1;
+            each(i, d0);
+            each(i + 1, d1);
+        }
+        if let [last] = pairs.into_remainder() {
+            *last = self.row_dot(end - 1, x);
+            each(end - 1, *last);
+        }
     }
 }
 
@@ -497,10 +516,7 @@ fn run_cg(
         let p_ref = &*p;
         let pq = chunked_update(par, q, |lo, qc| {
             let mut d = 0.0;
-            for (k, qi) in qc.iter_mut().enumerate() {
-                *qi = a.row_dot(lo + k, p_ref);
-                d += p_ref[lo + k] * *qi;
-            }
+            a.rows_dot(lo, qc, p_ref, |i, qi| d += p_ref[i] * qi);
             d
         });
         if !(pq > 0.0) {

@@ -34,6 +34,7 @@ mod workers;
 
 pub use counters::{Stage, StageTimes, Stats};
 pub use outputs::MassProperties;
+pub use pressure::ProductTiming;
 pub use status::{Divergence, SearchPoint, Status, StepFailure};
 pub use view::StepView;
 

@@ -42,7 +42,59 @@ impl PpeBuffers {
     }
 }
 
+/// The PPE's matrix-vector product, timed on the matrix of the last solve
+/// ([`Simulation::time_ppe_product`]): a benchmark's figure, for comparing the product with
+/// what the machine's memory and arithmetic allow (docs/BENCH.md, session 24).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ProductTiming {
+    /// Unknowns (rows) of the matrix.
+    pub rows: usize,
+    /// Stored entries of the matrix.
+    pub nnz: usize,
+    /// Median wall time of one product y = A x [s].
+    pub median_seconds: f64,
+    /// Fastest wall time of one product [s].
+    pub best_seconds: f64,
+}
+
 impl Simulation {
+    /// Times y = A x, the product every CG iteration makes (the same rows, threads and code
+    /// path), on the matrix of the last PPE solve, `repetitions` times after one untimed
+    /// product. None before the first solve. The step never calls it.
+    pub fn time_ppe_product(&self, repetitions: usize) -> Option<ProductTiming> {
+        let buffers = &self.scratch.ppe;
+        let n = buffers.row_ptr.len().checked_sub(1).filter(|&n| n > 0)?;
+        let matrix = Csr::new(
+            n,
+            n,
+            buffers.row_ptr.clone(),
+            buffers.col.clone(),
+            buffers.val.clone(),
+        )
+        .ok()?;
+        let a = PpeMatrix::new(matrix, self.ppe_par(), buffers.row_ids.clone()).ok()?;
+        let x: Vec<f64> = (0..n).map(|i| 1.0 + (i % 7) as f64 * 0.125).collect();
+        let mut y = vec![0.0; n];
+        let mut times = self.workers.install(|| {
+            a.mul(&x, &mut y);
+            (0..repetitions.max(1))
+                .map(|_| {
+                    let started = std::time::Instant::now();
+                    a.mul(std::hint::black_box(&x), &mut y);
+                    std::hint::black_box(&y);
+                    started.elapsed().as_secs_f64()
+                })
+                .collect::<Vec<f64>>()
+        });
+        times.sort_by(f64::total_cmp);
+        Some(ProductTiming {
+            rows: n,
+            nnz: a.matrix().nnz(),
+            median_seconds: times[times.len() / 2],
+            best_seconds: times[0],
+        })
+    }
+
     /// Parallelism of the PPE matrix and its solve: the simulation's threads.
     pub(super) fn ppe_par(&self) -> Par {
         match self.workers.threads() {
@@ -339,5 +391,38 @@ impl Simulation {
             }
         }
         changed
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use crate::recorder::NoRecorder;
+    use crate::Simulation;
+
+    #[test]
+    fn the_timed_product_is_the_last_solves_matrix() {
+        // Still water 0.2 × 0.1 m at l0 = 10 mm: after a step the timed matrix has one row
+        // per PPE unknown (every fluid and wall-layer particle off the free surface, and the
+        // surface particles that carry the physical-surface condition) and the entries of
+        // their neighbourhoods, and its times are positive and ordered.
+        let mut sim = Simulation::from_toml_str(
+            "l0 = 0.01\n[tank]\nlength = 0.2\nheight = 0.15\n[fluid]\ndepth = 0.1\n[time]\nend = 1.0",
+        )
+        .unwrap();
+        sim.advance_to(1e-3, &mut NoRecorder).unwrap();
+        let t = sim.time_ppe_product(5).expect("a solve was made");
+        let np = sim.particles.n_pressure();
+        let boundary = sim.surface_boundary_coefficients();
+        let unknowns = (0..np)
+            .filter(|&i| !sim.surface[i] || boundary[i] > 0.0)
+            .count();
+        assert!(unknowns < np, "the top row is not flagged");
+        assert_eq!(t.rows, unknowns);
+        assert!(
+            t.nnz > 5 * t.rows && t.nnz < 30 * t.rows,
+            "{} entries",
+            t.nnz
+        );
+        assert!(t.best_seconds > 0.0 && t.best_seconds <= t.median_seconds);
     }
 }

@@ -4,6 +4,7 @@
 
 pub mod alloc;
 pub mod bench;
+pub mod roofline;
 pub mod signal;
 pub mod stress;
 pub mod study;
