@@ -697,14 +697,11 @@ mod tests {
         assert_eq!(fused.centroid_offset, f64::INFINITY);
     }
 
-    #[test]
-    fn symmetric_pressure_forces_conserve_momentum() {
-        // Jittered particles, random pressures: Σ_i ∇p_i (unit volumes) vanishes to round-off
-        // for the antisymmetric pair forces (symmetric and CMPS forms), not for Koshizuka's.
-        let re = 2.1 * L0;
-        let c = LatticeConstants::new(L0, re);
+    /// The 13 × 13 lattice jittered by up to ±0.15 l0 and random pressures in [0, 1000) Pa,
+    /// from a fixed seed.
+    fn jittered_with_pressures(seed: u64) -> (Vec<Vec2>, Vec<f64>) {
         let (mut pos, _) = lattice(6);
-        let mut s = 7u64;
+        let mut s = seed;
         let mut rnd = || {
             s = s
                 .wrapping_mul(6364136223846793005)
@@ -714,8 +711,18 @@ mod tests {
         for p in pos.iter_mut() {
             *p += Vec2::new(rnd() - 0.5, rnd() - 0.5) * 0.3 * L0;
         }
+        let p = (0..pos.len()).map(|_| 1000.0 * rnd()).collect();
+        (pos, p)
+    }
+
+    #[test]
+    fn symmetric_pressure_forces_conserve_momentum() {
+        // Jittered particles, random pressures: Σ_i ∇p_i (unit volumes) vanishes to round-off
+        // for the antisymmetric pair forces (symmetric and CMPS forms), not for Koshizuka's.
+        let re = 2.1 * L0;
+        let c = LatticeConstants::new(L0, re);
+        let (pos, p) = jittered_with_pressures(7);
         let n = pos.len();
-        let p: Vec<f64> = (0..n).map(|_| 1000.0 * rnd()).collect();
         let nl = neighbours::build(&pos, n, re).unwrap();
         let pmin: Vec<f64> = (0..n)
             .map(|i| min_pressure(i, &pos, &p, &nl, re, n))
@@ -752,20 +759,9 @@ mod tests {
         // bit, and the gradients are not trivially zero.
         let re = 2.1 * L0;
         let c = LatticeConstants::new(L0, re);
-        let (mut pos, _) = lattice(6);
-        let mut s = 11u64;
-        let mut rnd = || {
-            s = s
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            (s >> 11) as f64 / (1u64 << 53) as f64
-        };
-        for p in pos.iter_mut() {
-            *p += Vec2::new(rnd() - 0.5, rnd() - 0.5) * 0.3 * L0;
-        }
+        let (pos, p) = jittered_with_pressures(11);
         let n = pos.len();
         let np = 100;
-        let p: Vec<f64> = (0..n).map(|_| 1000.0 * rnd()).collect();
         let nl = neighbours::build(&pos, n, re + 0.3 * L0).unwrap();
         let pmin: Vec<f64> = (0..np)
             .map(|i| min_pressure(i, &pos, &p, &nl, re, np))

@@ -58,9 +58,12 @@ pub struct ProductTiming {
 }
 
 impl Simulation {
-    /// Times y = A x, the product every CG iteration makes (the same rows, threads and code
-    /// path), on the matrix of the last PPE solve, `repetitions` times after one untimed
-    /// product. None before the first solve. The step never calls it.
+    /// Times y = A x with the CG's product rows (`PpeMatrix::mul`: the pairs of rows of the
+    /// CG's q = A p, without its fused p·q) on the simulation's threads, on the matrix of the
+    /// last PPE assembly that was solved (after a rejected step, the rejected attempt's),
+    /// `repetitions` times after one untimed product. None before the first solve or after a
+    /// failed assembly. The step never calls it; with the Cholesky solver it times a product
+    /// that solver does not make.
     pub fn time_ppe_product(&self, repetitions: usize) -> Option<ProductTiming> {
         let buffers = &self.scratch.ppe;
         let n = buffers.row_ptr.len().checked_sub(1).filter(|&n| n > 0)?;
@@ -72,7 +75,7 @@ impl Simulation {
             buffers.val.clone(),
         )
         .ok()?;
-        let a = PpeMatrix::new(matrix, self.ppe_par(), buffers.row_ids.clone()).ok()?;
+        let a = PpeMatrix::new(matrix, self.ppe_par(), Vec::new()).ok()?;
         let x: Vec<f64> = (0..n).map(|i| 1.0 + (i % 7) as f64 * 0.125).collect();
         let mut y = vec![0.0; n];
         let mut times = self.workers.install(|| {

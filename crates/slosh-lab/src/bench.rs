@@ -129,8 +129,8 @@ pub struct ScalingOptions {
 pub const SCALING_L0S: [f64; 6] = [0.01, 0.005, 0.0025, 0.00125, 0.000625, 0.0003125];
 
 /// The dam break at spacing `l0` and `threads`, validated (a spacing the tank refuses is an
-/// error that names it).
-fn scaling_scene(base: &Scene, l0: f64, threads: usize) -> Result<Scene, String> {
+/// error that names it). The scaling ladder's scenes, and the roofline example's.
+pub fn scaling_scene(base: &Scene, l0: f64, threads: usize) -> Result<Scene, String> {
     let mut scene = base.clone();
     Overrides {
         l0: Some(l0),
