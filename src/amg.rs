@@ -45,17 +45,7 @@ fn in_row_tasks(par: Par, y: &mut [f64], body: impl Fn(usize, &mut [f64]) + Sync
 fn for_rows_dot(par: Par, y: &mut [f64], a: &Csr, x: &[f64], f: impl Fn(usize, f64) -> f64 + Sync) {
     debug_assert_eq!(y.len(), a.rows(), "one output per row");
     in_row_tasks(par, y, |lo, ys| {
-        let end = lo + ys.len();
-        let mut pairs = ys.chunks_exact_mut(2);
-        for (k, yk) in (&mut pairs).enumerate() {
-            let i = lo + 2 * k;
-            let [d0, d1] = a.row_dot_pair(i, x);
-            yk[0] = f(i, d0);
-            yk[1] = f(i + 1, d1);
-        }
-        if let [last] = pairs.into_remainder() {
-            *last = f(end - 1, a.row_dot(end - 1, x));
-        }
+        a.each_row_dot(lo, ys.len(), x, |i, d| ys[i - lo] = f(i, d));
     });
 }
 

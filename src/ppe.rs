@@ -83,37 +83,12 @@ impl PpeMatrix {
         self.matrix.diagonal()
     }
 
-    #[inline]
-    fn row_dot(&self, i: usize, x: &[f64]) -> f64 {
-        self.matrix.row_dot(i, x)
-    }
-
     pub fn mul(&self, x: &[f64], y: &mut [f64]) {
         chunked_update(self.par, y, |lo, ys| {
-            self.rows_dot(lo, ys, x, |_, _| ());
+            self.matrix
+                .each_row_dot(lo, ys.len(), x, |i, d| ys[i - lo] = d);
             0.0
         });
-    }
-
-    /// y_k = (A x)_{lo+k} for the rows of the chunk `ys`, two rows per loop
-    /// ([`Csr::row_dot_pair`], the bits of `row_dot`), calling `each(i, y_i)` row by row in
-    /// increasing order (for a sum that must keep its order).
-    #[inline(always)]
-    fn rows_dot(&self, lo: usize, ys: &mut [f64], x: &[f64], mut each: impl FnMut(usize, f64)) {
-        let end = lo + ys.len();
-        let mut pairs = ys.chunks_exact_mut(2);
-        for (k, yk) in (&mut pairs).enumerate() {
-            let i = lo + 2 * k;
-            let [d0, d1] = self.matrix.row_dot_pair(i, x);
-            yk[0] = d0;
-            yk[1] = d1;
-            each(i, d0);
-            each(i + 1, d1);
-        }
-        if let [last] = pairs.into_remainder() {
-            *last = self.row_dot(end - 1, x);
-            each(end - 1, *last);
-        }
     }
 }
 
@@ -516,7 +491,10 @@ fn run_cg(
         let p_ref = &*p;
         let pq = chunked_update(par, q, |lo, qc| {
             let mut d = 0.0;
-            a.rows_dot(lo, qc, p_ref, |i, qi| d += p_ref[i] * qi);
+            a.matrix.each_row_dot(lo, qc.len(), p_ref, |i, qi| {
+                qc[i - lo] = qi;
+                d += p_ref[i] * qi;
+            });
             d
         });
         if !(pq > 0.0) {

@@ -64,9 +64,10 @@ impl Probe {
     }
 
     /// Pressure at the physical wall: the mean of the wall-layer particles under the sensor
-    /// (their pressures `wall_p`, indexed from the first wall particle) averaged with the first fluid row's pressure in front of them at the probe position
-    /// ([`front_value`]; each row sits l0/2 from the wall, so the average is the wall value for
-    /// a linear profile; METHOD.md finding 3). `tank_pos(i)` gives particle i's tank
+    /// (their pressures `wall_p`, indexed from the first wall particle) averaged with the
+    /// first fluid row's pressure in front of them at the probe position ([`front_value`];
+    /// each row sits l0/2 from the wall, so the average is the wall value for a linear
+    /// profile; METHOD.md finding 3). `tank_pos(i)` gives particle i's tank
     /// coordinates.
     pub fn sample(
         &self,

@@ -239,6 +239,25 @@ impl Csr {
         [s0, s1]
     }
 
+    /// (A x)_i for the rows lo..lo + len, two rows per loop ([`Csr::row_dot_pair`], the bits of
+    /// `row_dot`) and the last one alone when len is odd, handed to `each(i, (A x)_i)` in
+    /// increasing i: the row loop of every product (CG's, the multigrid's sweeps and
+    /// transfers), so that a sum over the rows keeps its order.
+    #[inline(always)]
+    pub fn each_row_dot(&self, lo: usize, len: usize, x: &[f64], mut each: impl FnMut(usize, f64)) {
+        let end = lo + len;
+        let mut i = lo;
+        while i + 1 < end {
+            let [d0, d1] = self.row_dot_pair(i, x);
+            each(i, d0);
+            each(i + 1, d1);
+            i += 2;
+        }
+        if i < end {
+            each(i, self.row_dot(i, x));
+        }
+    }
+
     /// The diagonal (0 where a row stores none).
     pub fn diagonal(&self) -> Vec<f64> {
         (0..self.rows).map(|i| self.diagonal_entry(i)).collect()

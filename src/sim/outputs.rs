@@ -9,6 +9,7 @@ use crate::particles::Vec2;
 use crate::probes::{wall_load, Outputs};
 use crate::scene::{GradientForm, WallPressure};
 use rayon::prelude::*;
+use std::borrow::Cow;
 
 /// The fluid's rigid-body mass properties, as if it were frozen in the tank: what a
 /// ship-motion model puts on its own left-hand side so that only the sloshing part of the
@@ -92,12 +93,12 @@ impl Simulation {
     /// own PPE row sees a one-sided neighbourhood: in still water at 10 rows its pressure
     /// settles about 2.5 % under hydrostatic, and the weight read from it came out 2–3.5 %
     /// light (docs/ACCURACY.md "Session 23").
-    fn wall_pressures(&self) -> Vec<f64> {
+    fn wall_pressures(&self) -> Cow<'_, [f64]> {
         let nf = self.particles.n_fluid;
         let np = self.particles.n_pressure();
         let p = &self.particles.pressure;
         if self.cfg.wall_pressure == WallPressure::Ppe {
-            return p[nf..np].to_vec();
+            return Cow::Borrowed(&p[nf..np]);
         }
         let (pos, nl, cfg) = (&self.particles.pos, &self.neighbours, &self.cfg);
         let re = cfg.density.re;
@@ -165,7 +166,8 @@ impl Simulation {
                         pk
                     }
                 })
-                .collect()
+                .collect::<Vec<f64>>()
+                .into()
         })
     }
 
